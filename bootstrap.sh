@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# One-step set-up for a fresh Debian machine, then run the main job or the tests.
+#   ./bootstrap.sh demo   set up, then run the product on the bundled demo
+#   ./bootstrap.sh test   set up, then run the whole test suite (extra args go to pytest)
+set -euo pipefail
+cd "$(dirname "$0")"
+
+DEBIAN_PACKAGES=(
+  # Qt offscreen
+  libglib2.0-0 libegl1 libgl1 libx11-6 libdbus-1-3 libfontconfig1 libfreetype6 libxkbcommon0
+  # QtMultimedia
+  libpulse0 libva2 libva-drm2 libxext6 libxrandr2 libdrm2
+  # a real X window under Xvfb
+  xvfb xauth libx11-xcb1 libxcb1 libxcb-cursor0 libxcb-icccm4 libxcb-image0 libxcb-keysyms1
+  libxcb-randr0 libxcb-render0 libxcb-render-util0 libxcb-shape0 libxcb-shm0 libxcb-sync1
+  libxcb-util1 libxcb-xfixes0 libxcb-xkb1 libxkbcommon-x11-0 libxcb-glx0
+  # audio path for tests (null sink) and test speech
+  pulseaudio pulseaudio-utils espeak-ng sox
+)
+
+install_debian_packages() {
+  command -v dpkg-query >/dev/null || return 0
+  local missing=()
+  for p in "${DEBIAN_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  if [ "$(id -u)" -eq 0 ]; then
+    echo "bootstrap: installing Debian packages: ${missing[*]}" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  else
+    echo "bootstrap: missing Debian packages; run as root:" >&2
+    echo "  sudo apt-get install ${missing[*]}" >&2
+  fi
+}
+
+setup_venv() {
+  local stamp=.venv/.installed
+  if [ ! -x .venv/bin/python ]; then
+    python3 -m venv .venv
+  fi
+  if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e ".[test,bench]"
+    touch "$stamp"
+  fi
+}
+
+cmd=${1:-demo}
+shift || true
+install_debian_packages
+setup_venv
+case "$cmd" in
+  demo)
+    mkdir -p out
+    .venv/bin/python -m solver resources/demo/demo_problem.json -o out/demo_solution.json "$@"
+    ;;
+  test)
+    export QT_QPA_PLATFORM=${QT_QPA_PLATFORM:-offscreen}
+    exec .venv/bin/python -m pytest "$@"
+    ;;
+  *)
+    echo "usage: ./bootstrap.sh demo|test [args]" >&2
+    exit 2
+    ;;
+esac

@@ -1,0 +1,330 @@
+"""The spacetime-constraints problem: frames, parameters, targets and limits.
+
+Everything here is plain data with validation; the numerics live in `ipm.py`.
+Times are in seconds, frames k = 0..n_frames-1 sit at k / fps, and values are in
+the parameter's own units. See README.md ("Solver") for the exact mathematics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+# Tie-break weight lambda of lambda * integral(S''(t)^2 dt), in s^3 (per unit of target weight).
+# Small enough that values at targets of positive weight move < 1e-3 of a 0..1 range
+# (tests/test_solver_paper.py measures it); large enough to keep the Newton systems well conditioned.
+DEFAULT_SMOOTHING = 1e-7
+DEFAULT_RANGE_SIGMAS = 3.0
+
+_PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}
+_PARAMETER_KEYS = {
+    "name", "targets", "accel_limit", "range_sigmas", "rise_limit", "fall_limit",
+    "rest_start", "rest_end", "velocity_constraints", "value_bounds",
+}
+_TARGET_KEYS = {"time", "mean", "sigma", "weight", "label"}
+_VELOCITY_KEYS = {"time", "min", "max"}
+_BOUND_KEYS = {"time", "min", "max"}
+
+
+@dataclass(frozen=True)
+class Target:
+    """A viseme's pull on one parameter: S(time) should be near mean.
+
+    sigma None means no range limit (only the pull); otherwise |S(time) - mean| <= range_sigmas * sigma.
+    """
+
+    time: float
+    mean: float
+    weight: float = 1.0
+    sigma: float | None = None
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class VelocityConstraint:
+    """One-sided (or two-sided) velocity at a time, units per second: min <= S'(time) <= max."""
+
+    time: float
+    min: float | None = None
+    max: float | None = None
+
+
+@dataclass(frozen=True)
+class ValueBound:
+    """min <= S(time) <= max at one instant (linear interpolation between frames)."""
+
+    time: float
+    min: float | None = None
+    max: float | None = None
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One mouth parameter's targets and limits.
+
+    accel_limit: |S''| bound in units/s^2 at every interior frame (None: no bound).
+    rise_limit / fall_limit: bounds on S' > 0 and S' < 0 in units/s (None: no bound).
+    rest_start / rest_end: value held with zero velocity at the first / last frame.
+    """
+
+    name: str
+    targets: tuple[Target, ...] = ()
+    accel_limit: float | None = None
+    range_sigmas: float | None = DEFAULT_RANGE_SIGMAS
+    rise_limit: float | None = None
+    fall_limit: float | None = None
+    rest_start: float | None = None
+    rest_end: float | None = None
+    velocity_constraints: tuple[VelocityConstraint, ...] = ()
+    value_bounds: tuple[ValueBound, ...] = ()
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A whole solve: all parameters share the frame grid."""
+
+    fps: float
+    n_frames: int
+    parameters: tuple[Parameter, ...]
+    smoothing: float = DEFAULT_SMOOTHING
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "parameters", tuple(self.parameters))
+        _validate_problem(self)
+
+    @property
+    def duration(self) -> float:
+        """Time of the last frame, seconds."""
+        return (self.n_frames - 1) / self.fps
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.n_frames) / self.fps
+
+    @property
+    def parameter_names(self) -> list[str]:
+        return [p.name for p in self.parameters]
+
+    def parameter(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "Problem":
+        """Build from the JSON form; raises ValueError naming the offending field."""
+        if not isinstance(d, Mapping):
+            raise ValueError(f"problem: expected an object, got {type(d).__name__}")
+        _reject_unknown(d, _PROBLEM_KEYS, "problem")
+        for key in ("fps", "n_frames", "parameters"):
+            if key not in d:
+                raise ValueError(f"problem: missing required field '{key}'")
+        fps = _number(d["fps"], "fps")
+        n_frames = d["n_frames"]
+        if isinstance(n_frames, bool) or not isinstance(n_frames, (int, float)) or int(n_frames) != n_frames:
+            raise ValueError(f"n_frames: expected an integer, got {n_frames!r}")
+        raw_params = d["parameters"]
+        if not isinstance(raw_params, Sequence) or isinstance(raw_params, (str, bytes)):
+            raise ValueError("parameters: expected a list of parameter objects")
+        params = tuple(_parameter_from_dict(p, i) for i, p in enumerate(raw_params))
+        smoothing = _number(d.get("smoothing", DEFAULT_SMOOTHING), "smoothing")
+        return cls(fps=fps, n_frames=int(n_frames), parameters=params, smoothing=smoothing)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"fps": self.fps, "n_frames": self.n_frames}
+        if self.smoothing != DEFAULT_SMOOTHING:
+            out["smoothing"] = self.smoothing
+        out["parameters"] = [_parameter_to_dict(p) for p in self.parameters]
+        return out
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _reject_unknown(d: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{where}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{where}: must be finite, got {value!r}")
+    return value
+
+
+def _optional_number(value: Any, where: str) -> float | None:
+    return None if value is None else _number(value, where)
+
+
+def _object(value: Any, where: str) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{where}: expected an object, got {type(value).__name__}")
+    return value
+
+
+def _list(value: Any, where: str) -> Sequence[Any]:
+    if not isinstance(value, Sequence) or isinstance(value, (str, bytes)):
+        raise ValueError(f"{where}: expected a list")
+    return value
+
+
+def _parameter_from_dict(raw: Any, index: int) -> Parameter:
+    where = f"parameters[{index}]"
+    raw = _object(raw, where)
+    if "name" in raw and isinstance(raw["name"], str):
+        where = f"parameter '{raw['name']}'"
+    _reject_unknown(raw, _PARAMETER_KEYS, where)
+    name = raw.get("name")
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{where}: 'name' must be a non-empty string")
+    targets = tuple(
+        _target_from_dict(t, f"{where} targets[{i}]") for i, t in enumerate(_list(raw.get("targets", []), f"{where} targets"))
+    )
+    velocities = tuple(
+        _interval_from_dict(v, f"{where} velocity_constraints[{i}]", _VELOCITY_KEYS, VelocityConstraint)
+        for i, v in enumerate(_list(raw.get("velocity_constraints", []), f"{where} velocity_constraints"))
+    )
+    bounds = tuple(
+        _interval_from_dict(v, f"{where} value_bounds[{i}]", _BOUND_KEYS, ValueBound)
+        for i, v in enumerate(_list(raw.get("value_bounds", []), f"{where} value_bounds"))
+    )
+    opt = {k: _optional_number(raw.get(k), f"{where} {k}") for k in
+           ("accel_limit", "rise_limit", "fall_limit", "rest_start", "rest_end")}
+    range_sigmas = _optional_number(raw.get("range_sigmas", DEFAULT_RANGE_SIGMAS), f"{where} range_sigmas")
+    return Parameter(name=name, targets=targets, range_sigmas=range_sigmas,
+                     velocity_constraints=velocities, value_bounds=bounds, **opt)
+
+
+def _target_from_dict(raw: Any, where: str) -> Target:
+    raw = _object(raw, where)
+    _reject_unknown(raw, _TARGET_KEYS, where)
+    for key in ("time", "mean"):
+        if key not in raw:
+            raise ValueError(f"{where}: missing required field '{key}'")
+    label = raw.get("label", "")
+    if not isinstance(label, str):
+        raise ValueError(f"{where} label: expected a string")
+    return Target(
+        time=_number(raw["time"], f"{where} time"),
+        mean=_number(raw["mean"], f"{where} mean"),
+        weight=_number(raw.get("weight", 1.0), f"{where} weight"),
+        sigma=_optional_number(raw.get("sigma"), f"{where} sigma"),
+        label=label,
+    )
+
+
+def _interval_from_dict(raw: Any, where: str, keys: set[str], cls: type) -> Any:
+    raw = _object(raw, where)
+    _reject_unknown(raw, keys, where)
+    if "time" not in raw:
+        raise ValueError(f"{where}: missing required field 'time'")
+    return cls(time=_number(raw["time"], f"{where} time"),
+               min=_optional_number(raw.get("min"), f"{where} min"),
+               max=_optional_number(raw.get("max"), f"{where} max"))
+
+
+def _parameter_to_dict(p: Parameter) -> dict[str, Any]:
+    out: dict[str, Any] = {"name": p.name}
+    for key in ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end"):
+        value = getattr(p, key)
+        if value is not None or key == "range_sigmas":
+            out[key] = value
+    out["targets"] = [
+        {k: v for k, v in (("time", t.time), ("mean", t.mean), ("sigma", t.sigma), ("weight", t.weight),
+                           ("label", t.label)) if v is not None and v != ""}
+        for t in p.targets
+    ]
+    if p.velocity_constraints:
+        out["velocity_constraints"] = [_interval_to_dict(v) for v in p.velocity_constraints]
+    if p.value_bounds:
+        out["value_bounds"] = [_interval_to_dict(v) for v in p.value_bounds]
+    return out
+
+
+def _interval_to_dict(v: VelocityConstraint | ValueBound) -> dict[str, float]:
+    return {k: val for k, val in (("time", v.time), ("min", v.min), ("max", v.max)) if val is not None}
+
+
+# ----------------------------------------------------------------------------- validation
+
+
+def _check_finite(value: float | None, where: str) -> None:
+    if value is not None and not math.isfinite(value):
+        raise ValueError(f"{where}: must be finite, got {value!r}")
+
+
+def _check_time(t: float, where: str, duration: float) -> None:
+    _check_finite(t, f"{where} time")
+    if t < 0 or t > duration + 1e-9:
+        raise ValueError(f"{where} time: {t:g} s is outside the clip (0 .. {duration:g} s)")
+
+
+def _check_interval(lo: float | None, hi: float | None, where: str) -> None:
+    _check_finite(lo, f"{where} min")
+    _check_finite(hi, f"{where} max")
+    if lo is None and hi is None:
+        raise ValueError(f"{where}: needs 'min', 'max' or both")
+    if lo is not None and hi is not None and lo > hi:
+        raise ValueError(f"{where}: min {lo:g} is greater than max {hi:g}")
+
+
+def _validate_problem(p: Problem) -> None:
+    _check_finite(p.fps, "fps")
+    if not p.fps > 0:
+        raise ValueError(f"fps: must be > 0, got {p.fps!r}")
+    if isinstance(p.n_frames, bool) or int(p.n_frames) != p.n_frames or p.n_frames < 3:
+        raise ValueError(f"n_frames: must be an integer >= 3, got {p.n_frames!r}")
+    _check_finite(p.smoothing, "smoothing")
+    if not p.smoothing > 0:
+        raise ValueError(f"smoothing: must be > 0 (it makes the problem strictly convex), got {p.smoothing!r}")
+    if not p.parameters:
+        raise ValueError("parameters: at least one parameter is required")
+    seen: set[str] = set()
+    duration = (p.n_frames - 1) / p.fps
+    for i, par in enumerate(p.parameters):
+        where = f"parameter '{par.name}'" if isinstance(par.name, str) and par.name else f"parameters[{i}]"
+        if not isinstance(par.name, str) or not par.name:
+            raise ValueError(f"{where}: 'name' must be a non-empty string")
+        if par.name in seen:
+            raise ValueError(f"{where}: duplicate parameter name")
+        seen.add(par.name)
+        _validate_parameter(par, where, duration)
+
+
+def _validate_parameter(par: Parameter, where: str, duration: float) -> None:
+    for key in ("accel_limit", "rise_limit", "fall_limit"):
+        value = getattr(par, key)
+        _check_finite(value, f"{where} {key}")
+        if value is not None and value < 0:
+            raise ValueError(f"{where} {key}: must be >= 0, got {value:g}")
+    for key in ("rest_start", "rest_end"):
+        _check_finite(getattr(par, key), f"{where} {key}")
+    _check_finite(par.range_sigmas, f"{where} range_sigmas")
+    if par.range_sigmas is not None and par.range_sigmas < 0:
+        raise ValueError(f"{where} range_sigmas: must be >= 0, got {par.range_sigmas:g}")
+    for i, t in enumerate(par.targets):
+        tw = f"{where} targets[{i}]"
+        _check_time(t.time, tw, duration)
+        _check_finite(t.mean, f"{tw} mean")
+        _check_finite(t.weight, f"{tw} weight")
+        if not 0.0 <= t.weight <= 1.0:
+            raise ValueError(f"{tw} weight: must be in [0, 1], got {t.weight:g}")
+        _check_finite(t.sigma, f"{tw} sigma")
+        if t.sigma is not None and t.sigma < 0:
+            raise ValueError(f"{tw} sigma: must be >= 0, got {t.sigma:g}")
+    for i, v in enumerate(par.velocity_constraints):
+        vw = f"{where} velocity_constraints[{i}]"
+        _check_time(v.time, vw, duration)
+        _check_interval(v.min, v.max, vw)
+    for i, b in enumerate(par.value_bounds):
+        bw = f"{where} value_bounds[{i}]"
+        _check_time(b.time, bw, duration)
+        _check_interval(b.min, b.max, bw)

@@ -1,0 +1,1 @@
+"""Document model: pure Python, no widgets."""
