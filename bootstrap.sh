@@ -54,7 +54,7 @@ setup_venv
 case "$cmd" in
   demo)
     mkdir -p out
-    .venv/bin/python -m solver resources/demo/demo_problem.json -o out/demo_solution.json "$@"
+    .venv/bin/python -m solver resources/problems/demo_problem.json -o out/demo_solution.json "$@"
     ;;
   test)
     export QT_QPA_PLATFORM=${QT_QPA_PLATFORM:-offscreen}

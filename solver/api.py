@@ -1,0 +1,301 @@
+"""Public entry points: solve, solve_window, changed_region."""
+
+from __future__ import annotations
+
+import time as _time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from . import assemble as asm
+from .assemble import Stacked, assemble, sample_position
+from .ipm import IpmOutcome, initial_state, interior_point, objective_value, unconstrained_start, _Rows
+from .problem import Problem
+from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
+
+# A soft limit missed by more than this (relative to the parameter's scale) makes the result "relaxed".
+VIOLATION_TOLERANCE = 1e-6
+DEFAULT_TOL = 1e-9
+DEFAULT_MAX_ITER = 100
+DEFAULT_ELASTIC_PENALTY = 1e3
+# Windowed solves: how many targets beyond the edit on each side, and at least how many seconds.
+DEFAULT_MARGIN_TARGETS = 8
+DEFAULT_MARGIN_SECONDS = 0.3
+
+
+def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Callable[[], bool] | None = None,
+          tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER,
+          elastic_penalty: float = DEFAULT_ELASTIC_PENALTY) -> SolveResult:
+    """Solve the spacetime-constraints problem for all parameters.
+
+    warm_start: a previous result of a similar problem (same frames and parameter names) to start from.
+    cancel: called once per iteration; returning True abandons the solve (status "cancelled",
+    the current iterate is returned).
+    Raises ValueError for bad options; never for a conflicting set of limits (status "relaxed").
+    """
+    _check_options(problem, tol, max_iter, elastic_penalty)
+    start = _time.perf_counter()
+    st = assemble(problem, elastic_penalty=elastic_penalty)
+    outcome = _run(st, problem, warm_start, cancel, tol, max_iter)
+    if outcome.status not in ("optimal", "cancelled") and st.fixed.any():
+        # the rest poses may conflict with the physical limits: let them give way elastically
+        st = assemble(problem, elastic_penalty=elastic_penalty, pin_rest=False)
+        retry = _run(st, problem, None, cancel, tol, max_iter)
+        retry.iterations += outcome.iterations
+        outcome = retry
+    trajectory = _unscale(st, outcome.state.x)
+    return _make_result(problem, trajectory, outcome, st, _time.perf_counter() - start)
+
+
+def solve_window(problem: Problem, previous: SolveResult, start: float, end: float, *,
+                 parameters: Sequence[str] | None = None, margin_targets: int = DEFAULT_MARGIN_TARGETS,
+                 margin_seconds: float = DEFAULT_MARGIN_SECONDS, cancel: Callable[[], bool] | None = None,
+                 tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER,
+                 elastic_penalty: float = DEFAULT_ELASTIC_PENALTY) -> SolveResult:
+    """Re-solve only frames near [start, end] s of the named parameters; everything else is `previous`.
+
+    The window grows by `margin_targets` targets (and at least `margin_seconds`) on each side; the two
+    frames beyond each edge are pinned to `previous`, so the curve joins it with matching value and
+    slope. Use it while a drag is under way, then solve() the whole problem when the gesture ends.
+    """
+    _check_options(problem, tol, max_iter, elastic_penalty)
+    _check_previous(problem, previous)
+    if not end >= start:
+        raise ValueError(f"end: must be >= start, got start={start!r}, end={end!r}")
+    names = problem.parameter_names if parameters is None else list(parameters)
+    unknown = [n for n in names if n not in problem.parameter_names]
+    if unknown:
+        raise ValueError(f"parameters: unknown parameter(s) {', '.join(unknown)}")
+    t0 = _time.perf_counter()
+    params = [problem.parameter_names.index(n) for n in names]
+    trajectory = previous.trajectory.copy()
+    if not params:
+        return _window_result(problem, previous, trajectory, 0, 0.0, _time.perf_counter() - t0)
+    lo, hi = _window_frames(problem, params, start, end, margin_targets, margin_seconds)
+    pins = {}
+    for pi in params:
+        for frame in (lo, lo + 1):
+            if lo > 0:
+                pins[(pi, frame)] = float(previous.trajectory[frame, pi])
+        for frame in (hi - 1, hi):
+            if hi < problem.n_frames - 1:
+                pins[(pi, frame)] = float(previous.trajectory[frame, pi])
+    st = assemble(problem, params=params, frame_lo=lo, frame_hi=hi, pins=pins, elastic_penalty=elastic_penalty)
+    x0 = ((previous.trajectory[lo:hi + 1, params] - st.offset) / st.scale).T.reshape(-1)
+    state = initial_state(st, _Rows(st), x0)
+    outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+    if outcome.status not in ("cancelled",):
+        trajectory[lo:hi + 1, params] = _unscale(st, outcome.state.x)
+    result = _make_result(problem, trajectory, outcome, None, _time.perf_counter() - t0)
+    return result
+
+
+def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float] | None:
+    """What an edit changed: (parameter names, start, end) in seconds, or None when a full solve is needed.
+
+    None when the frame grid, the parameter list, or any per-parameter limit changed; an empty
+    name list when nothing changed.
+    """
+    if (old.fps, old.n_frames, old.smoothing) != (new.fps, new.n_frames, new.smoothing):
+        return None
+    if old.parameter_names != new.parameter_names:
+        return None
+    names: list[str] = []
+    lo, hi = np.inf, -np.inf
+    for a, b in zip(old.parameters, new.parameters):
+        if a == b:
+            continue
+        same_limits = all(getattr(a, k) == getattr(b, k) for k in
+                          ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end"))
+        if not same_limits:
+            return None
+        times = _differing_times(a.targets, b.targets) + _differing_times(a.velocity_constraints,
+                                                                           b.velocity_constraints) \
+            + _differing_times(a.value_bounds, b.value_bounds)
+        if not times:
+            continue
+        names.append(a.name)
+        lo, hi = min(lo, min(times)), max(hi, max(times))
+    if not names:
+        return [], 0.0, 0.0
+    return names, float(lo), float(hi)
+
+
+# ----------------------------------------------------------------------------- internals
+
+
+def _differing_times(a: Sequence, b: Sequence) -> list[float]:
+    sa, sb = set(a), set(b)
+    return [x.time for x in sa ^ sb]
+
+
+def _check_options(problem: Problem, tol: float, max_iter: int, elastic_penalty: float) -> None:
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem: expected a solver.Problem, got {type(problem).__name__}")
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol: must be a positive number, got {tol!r}")
+    if not (isinstance(max_iter, int) and max_iter >= 1):
+        raise ValueError(f"max_iter: must be an integer >= 1, got {max_iter!r}")
+    if not (np.isfinite(elastic_penalty) and elastic_penalty > 0):
+        raise ValueError(f"elastic_penalty: must be a positive number, got {elastic_penalty!r}")
+
+
+def _check_previous(problem: Problem, previous: SolveResult) -> None:
+    if not isinstance(previous, SolveResult):
+        raise ValueError("previous: expected a SolveResult")
+    if previous.trajectory.shape != (problem.n_frames, len(problem.parameters)) \
+            or list(previous.parameter_names) != problem.parameter_names:
+        raise ValueError("previous: result has other frames or parameters than the problem")
+
+
+def _window_frames(problem: Problem, params: list[int], start: float, end: float, margin_targets: int,
+                   margin_seconds: float) -> tuple[int, int]:
+    times = np.sort(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params] + [[]]))
+    before = times[times < start]
+    after = times[times > end]
+    t_lo = start - margin_seconds
+    t_hi = end + margin_seconds
+    if len(before) >= margin_targets:
+        t_lo = min(t_lo, before[-margin_targets])
+    else:
+        t_lo = -np.inf
+    if len(after) >= margin_targets:
+        t_hi = max(t_hi, after[margin_targets - 1])
+    else:
+        t_hi = np.inf
+    lo = max(0, int(np.floor(t_lo * problem.fps)) - 2) if np.isfinite(t_lo) else 0
+    hi = min(problem.n_frames - 1, int(np.ceil(t_hi * problem.fps)) + 2) if np.isfinite(t_hi) else problem.n_frames - 1
+    if hi - lo < 6:
+        lo, hi = max(0, lo - 3), min(problem.n_frames - 1, hi + 3)
+    return lo, hi
+
+
+def _run(st: Stacked, problem: Problem, warm_start: SolveResult | None, cancel, tol: float,
+         max_iter: int) -> IpmOutcome:
+    rows = _Rows(st)
+    warm = None
+    if warm_start is not None:
+        _check_previous(problem, warm_start)
+        x0 = ((warm_start.trajectory - st.offset) / st.scale).T.reshape(-1)
+        warm = _match_duals(st, warm_start.warm)
+    else:
+        x0 = unconstrained_start(st)
+    state = initial_state(st, rows, x0, warm)
+    outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+    if warm is not None and outcome.status not in ("optimal", "cancelled"):
+        # a poor warm start must never cost the answer: fall back to a cold start
+        state = initial_state(st, rows, unconstrained_start(st))
+        cold = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+        cold.iterations += outcome.iterations
+        outcome = cold
+    return outcome
+
+
+def _row_keys(st: Stacked) -> np.ndarray:
+    return ((st.param_row * 8 + st.kind) * (1 << 40) + st.idx0 * 4 + st.item % 4).astype(np.int64)
+
+
+def _match_duals(st: Stacked, warm: dict | None) -> dict | None:
+    if not warm:
+        return None
+    keys = _row_keys(st)
+    order = np.argsort(warm["keys"], kind="stable")
+    sorted_keys = warm["keys"][order]
+    pos = np.clip(np.searchsorted(sorted_keys, keys), 0, max(len(sorted_keys) - 1, 0))
+    if len(sorted_keys) == 0:
+        return None
+    hit = sorted_keys[pos] == keys
+    out = {}
+    for name in ("z_l", "z_u", "z_e"):
+        values = warm[name][order][pos]
+        out[name] = np.where(hit, values, 1e-2)
+    return out
+
+
+def _unscale(st: Stacked, x: np.ndarray) -> np.ndarray:
+    return x.reshape(len(st.params), st.n).T * st.scale + st.offset
+
+
+def _samples(x: np.ndarray, times: np.ndarray, fps: float) -> np.ndarray:
+    k, f = asm.sample_positions(times, fps, len(x))
+    return (1 - f) * x[k] + f * x[k + 1]
+
+
+def _sample(traj: np.ndarray, time: float, fps: float) -> float:
+    k, f = sample_position(time, fps, traj.shape[0])
+    return float((1 - f) * traj[k] + f * traj[k + 1])
+
+
+def _evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, list[np.ndarray], list[Violation]]:
+    """Objective, smoothing term and every soft-limit miss, measured on the unscaled trajectory."""
+    fps = problem.fps
+    objective = 0.0
+    smoothing = 0.0
+    target_viol: list[np.ndarray] = []
+    violations: list[Violation] = []
+    for j, par in enumerate(problem.parameters):
+        x = trajectory[:, j]
+        _, scale = asm.parameter_scale(par)
+        tol = VIOLATION_TOLERANCE * scale
+        d2 = x[:-2] - 2 * x[1:-1] + x[2:]
+        smoothing += problem.smoothing * fps ** 3 * float(d2 @ d2)
+        times, means, weights, sigmas = asm.target_arrays(par)
+        values = _samples(x, times, fps)
+        objective += float(weights @ (values - means) ** 2)
+        tv = np.zeros(len(times))
+        if par.range_sigmas is not None:
+            has = ~np.isnan(sigmas)
+            tv[has] = np.maximum(0.0, np.abs(values[has] - means[has]) - par.range_sigmas * sigmas[has])
+            for i in np.flatnonzero(tv > tol):
+                violations.append(Violation(par.name, "range", int(i), float(times[i]), float(tv[i])))
+        target_viol.append(tv)
+        for kind, rest, frames in (("rest_start", par.rest_start, (0, 1)),
+                                   ("rest_end", par.rest_end, (-1, -2))):
+            if rest is not None:
+                miss = max(abs(x[frames[0]] - rest), abs(x[frames[1]] - rest))
+                if miss > tol:
+                    violations.append(Violation(par.name, kind, 0, 0.0 if kind == "rest_start" else
+                                                problem.duration, float(miss)))
+        for i, v in enumerate(par.velocity_constraints):
+            k, _ = sample_position(v.time, fps, len(x))
+            vel = (x[k + 1] - x[k]) * fps
+            miss = max(0.0, (v.min - vel) if v.min is not None else 0.0, (vel - v.max) if v.max is not None else 0.0)
+            if miss > tol * fps:
+                violations.append(Violation(par.name, "velocity", i, v.time, float(miss)))
+        for i, b in enumerate(par.value_bounds):
+            value = _sample(x, b.time, fps)
+            miss = max(0.0, (b.min - value) if b.min is not None else 0.0,
+                       (value - b.max) if b.max is not None else 0.0)
+            if miss > tol:
+                violations.append(Violation(par.name, "value_bound", i, b.time, float(miss)))
+    return objective, smoothing, target_viol, violations
+
+
+def _make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, st: Stacked | None,
+                 elapsed: float) -> SolveResult:
+    trajectory = np.where(np.isfinite(trajectory), trajectory, 0.0)
+    objective, smoothing, target_viol, violations = _evaluate(problem, trajectory)
+    status, message = outcome.status, outcome.message
+    if status == "optimal" and violations:
+        status = RELAXED
+        message = (f"the limits conflict: {len(violations)} soft limit(s) could not be met; "
+                   "the physical limits were kept and the total violation minimised")
+    warm = None
+    if st is not None and status != CANCELLED:
+        warm = {"keys": _row_keys(st), "z_l": outcome.state.z_l, "z_u": outcome.state.z_u, "z_e": outcome.state.z_e}
+    return SolveResult(
+        trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
+        status=status, message=message, iterations=outcome.iterations, objective=float(objective),
+        smoothing_objective=float(smoothing), residual=outcome.residual,
+        target_violations=tuple(target_viol), violations=tuple(violations), solve_time=elapsed, warm=warm,
+    )
+
+
+def _window_result(problem: Problem, previous: SolveResult, trajectory: np.ndarray, iterations: int,
+                   residual: float, elapsed: float) -> SolveResult:
+    objective, smoothing, target_viol, violations = _evaluate(problem, trajectory)
+    return SolveResult(trajectory=trajectory, parameter_names=previous.parameter_names, fps=problem.fps,
+                       status=RELAXED if violations else OPTIMAL, message="nothing to re-solve",
+                       iterations=iterations, objective=objective, smoothing_objective=smoothing,
+                       residual=residual, target_violations=tuple(target_viol), violations=tuple(violations),
+                       solve_time=elapsed, warm=previous.warm)

@@ -1,0 +1,310 @@
+"""Turn a Problem (or a window of it) into stacked, scaled, banded arrays for the interior point.
+
+All parameters are stacked parameter-major into one vector of n_frames * n_params unknowns; each
+parameter's values are scaled to O(1) (x~ = (x - offset) / scale) so that one tolerance fits all.
+Every constraint row touches at most three consecutive frames of one parameter, so C^T D C is
+pentadiagonal and the Newton matrix stays banded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import Parameter, Problem
+
+# Row kinds (codes stored per row; names used in reports and warm-start keys).
+ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND = range(7)
+KIND_NAMES = ("accel", "velocity", "range", "rest_start", "rest_end", "velocity", "value_bound")
+SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
+
+# Tiny ridge (scaled units) toward the parameter's offset: keeps Q positive definite when a
+# parameter has fewer than two weighted targets. Its effect on values is far below solver tolerance.
+RIDGE = 1e-10
+# Hard rows narrower than this (scaled) are widened symmetrically: an interior must exist.
+MIN_HARD_WIDTH = 1e-9
+# Importance of soft rows in the elastic penalty: targets by their weight, the others as the strongest.
+TARGET_IMPORTANCE_FLOOR = 0.1
+OTHER_IMPORTANCE = 1.1
+
+
+@dataclass
+class Window:
+    """Frames lo..hi (inclusive) of the listed parameters; `pins` fixes frames to given values."""
+
+    lo: int
+    hi: int
+    params: list[int]
+    pinned_local: np.ndarray  # bool (n_local * n_sel): variable fixed
+    pinned_values: np.ndarray  # values (unscaled) where pinned
+
+
+@dataclass
+class Stacked:
+    n: int  # frames per parameter in this system
+    params: list[int]  # indices into problem.parameters
+    frame_lo: int
+    offset: np.ndarray  # per selected parameter
+    scale: np.ndarray
+    # objective 1/2 x^T Q x + q^T x + const (scaled units), Q as lower bands
+    q_diag: np.ndarray
+    q_off1: np.ndarray
+    q_off2: np.ndarray
+    q: np.ndarray
+    const: float
+    # smoothing part of Q's bands, kept separately to report the term
+    s_diag_coef: float  # 2 * lambda * fps^3 per parameter (same for all)
+    # constraint rows
+    idx0: np.ndarray
+    c: np.ndarray  # (R, 3)
+    lo: np.ndarray
+    hi: np.ndarray
+    soft: np.ndarray  # bool
+    rho: np.ndarray  # penalty per soft row (0 for hard)
+    kind: np.ndarray
+    param_row: np.ndarray  # selected-parameter position of each row
+    item: np.ndarray  # index into the parameter's targets / constraints list
+    time: np.ndarray
+    fixed: np.ndarray  # bool per variable
+    fixed_values: np.ndarray  # scaled, where fixed
+
+
+def parameter_scale(par: Parameter) -> tuple[float, float]:
+    """Offset and scale that map the parameter's values to about -1..1."""
+    values: list[float] = []
+    for t in par.targets:
+        values.append(t.mean)
+    for v in (par.rest_start, par.rest_end):
+        if v is not None:
+            values.append(v)
+    for b in par.value_bounds:
+        values.extend(x for x in (b.min, b.max) if x is not None)
+    if not values:
+        return 0.0, 1.0
+    lo, hi = min(values), max(values)
+    offset = 0.5 * (lo + hi)
+    scale = max(0.5 * (hi - lo), 1e-6 * max(1.0, abs(lo), abs(hi)))
+    if hi == lo:
+        scale = max(1.0, abs(lo)) if lo != 0 else 1.0
+    return offset, scale
+
+
+def sample_position(time: float, fps: float, n: int) -> tuple[int, float]:
+    """Frame k and fraction f with sample = (1-f) x_k + f x_{k+1}, k <= n-2."""
+    k, f = sample_positions(np.array([time], float), fps, n)
+    return int(k[0]), float(f[0])
+
+
+def sample_positions(times: np.ndarray, fps: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised sample_position: frames k (int) and fractions f."""
+    pos = np.asarray(times, float) * fps
+    k = np.clip(np.floor(pos + 1e-9).astype(np.int64), 0, n - 2)
+    f = np.clip(pos - k, 0.0, 1.0)
+    f[f < 1e-9] = 0.0
+    return k, f
+
+
+def target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """times, means, weights and sigmas (NaN: no sigma) of a parameter's targets."""
+    ts = par.targets
+    times = np.fromiter((t.time for t in ts), float, len(ts))
+    means = np.fromiter((t.mean for t in ts), float, len(ts))
+    weights = np.fromiter((t.weight for t in ts), float, len(ts))
+    sigmas = np.fromiter((np.nan if t.sigma is None else t.sigma for t in ts), float, len(ts))
+    return times, means, weights, sigmas
+
+
+class _RowBuffer:
+    def __init__(self) -> None:
+        self.cols: dict[str, list[np.ndarray]] = {k: [] for k in
+                                                    ("idx0", "c0", "c1", "c2", "lo", "hi", "soft", "rho",
+                                                     "kind", "param", "item", "time")}
+
+    def add(self, **arrays: np.ndarray | float | int | bool) -> None:
+        m = len(np.atleast_1d(arrays["idx0"]))
+        for key, value in arrays.items():
+            self.cols[key].append(np.broadcast_to(np.asarray(value), (m,)).copy())
+
+    def build(self) -> dict[str, np.ndarray]:
+        dtypes = {"idx0": np.int64, "kind": np.int64, "param": np.int64, "item": np.int64, "soft": bool}
+        out = {}
+        for key, parts in self.cols.items():
+            dt = dtypes.get(key, float)
+            out[key] = np.concatenate(parts).astype(dt) if parts else np.zeros(0, dt)
+        return out
+
+
+def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int = 0, frame_hi: int | None = None,
+             pins: dict[tuple[int, int], float] | None = None, elastic_penalty: float = 1e3,
+             pin_rest: bool = True) -> Stacked:
+    """Build the stacked system for frames frame_lo..frame_hi of the selected parameters.
+
+    pins maps (parameter index, global frame) to a fixed value; rows whose frames are all pinned
+    are dropped (nothing can change them). pin_rest holds rest poses exactly (the two end frames of
+    each side are pinned); otherwise they become elastic rows, for when they conflict with the
+    physical limits.
+    """
+    fps = problem.fps
+    n_total = problem.n_frames
+    frame_hi = n_total - 1 if frame_hi is None else frame_hi
+    params = list(range(len(problem.parameters))) if params is None else list(params)
+    n = frame_hi - frame_lo + 1
+    n_sel = len(params)
+    N = n * n_sel
+    pins = dict(pins or {})
+    if pin_rest:
+        pins.update(rest_pins(problem, params, frame_lo, frame_hi))
+
+    offset = np.zeros(n_sel)
+    scale = np.ones(n_sel)
+    q_diag = np.zeros(N + 2)
+    q_off1 = np.zeros(N + 2)
+    q_off2 = np.zeros(N + 2)
+    q = np.zeros(N + 2)
+    const = 0.0
+    rows = _RowBuffer()
+    fixed = np.zeros(N, bool)
+    fixed_values = np.zeros(N)
+
+    smooth = 2.0 * problem.smoothing * fps ** 3
+    for j, pi in enumerate(params):
+        par = problem.parameters[pi]
+        o, s = parameter_scale(par)
+        offset[j], scale[j] = o, s
+        base = j * n
+        # smoothing tie-break: smooth * D2^T D2 over this parameter's interior frames
+        _add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
+        q_diag[base:base + n] += RIDGE
+        const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, q_diag, q_off1, q, rows, elastic_penalty)
+        _add_limits(par, j, base, frame_lo, n, n_total, fps, o, s, rows, elastic_penalty, not pin_rest)
+        for (pp, frame), value in pins.items():
+            if pp == pi and frame_lo <= frame <= frame_hi:
+                fixed[base + frame - frame_lo] = True
+                fixed_values[base + frame - frame_lo] = (value - o) / s
+
+    r = rows.build()
+    c = np.stack([r["c0"], r["c1"], r["c2"]], axis=1) if len(r["idx0"]) else np.zeros((0, 3))
+    keep = _rows_with_free_variables(r["idx0"], c, fixed)
+    # an interior must exist for hard rows
+    width = r["hi"] - r["lo"]
+    narrow = ~r["soft"] & (width < MIN_HARD_WIDTH)
+    mid = 0.5 * (r["hi"] + r["lo"])
+    r["lo"] = np.where(narrow, mid - 0.5 * MIN_HARD_WIDTH, r["lo"])
+    r["hi"] = np.where(narrow, mid + 0.5 * MIN_HARD_WIDTH, r["hi"])
+    return Stacked(
+        n=n, params=params, frame_lo=frame_lo, offset=offset, scale=scale,
+        q_diag=q_diag[:N], q_off1=q_off1[:N], q_off2=q_off2[:N], q=q[:N], const=const, s_diag_coef=smooth,
+        idx0=r["idx0"][keep], c=c[keep], lo=r["lo"][keep], hi=r["hi"][keep], soft=r["soft"][keep],
+        rho=r["rho"][keep], kind=r["kind"][keep], param_row=r["param"][keep], item=r["item"][keep],
+        time=r["time"][keep], fixed=fixed, fixed_values=fixed_values,
+    )
+
+
+def rest_pins(problem: Problem, params: list[int], frame_lo: int, frame_hi: int) -> dict[tuple[int, int], float]:
+    """Rest pose as pinned frames: value and zero velocity at the ends that lie in the window."""
+    last = problem.n_frames - 1
+    pins: dict[tuple[int, int], float] = {}
+    for pi in params:
+        par = problem.parameters[pi]
+        if par.rest_start is not None and frame_lo == 0:
+            pins[(pi, 0)] = pins[(pi, 1)] = par.rest_start
+        if par.rest_end is not None and frame_hi == last:
+            pins[(pi, last - 1)] = pins[(pi, last)] = par.rest_end
+    return pins
+
+
+def _rows_with_free_variables(idx0: np.ndarray, c: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    if not fixed.any() or len(idx0) == 0:
+        return np.ones(len(idx0), bool)
+    padded = np.concatenate([fixed, [True, True]])
+    free = np.zeros(len(idx0), bool)
+    for a in range(3):
+        free |= (c[:, a] != 0) & ~padded[idx0 + a]
+    return free
+
+
+def _add_second_difference_gram(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray, base: int, n: int,
+                                coef: float) -> None:
+    """Add coef * D2^T D2 for one parameter block (rows k-1, k, k+1 for k = 1..n-2)."""
+    m = n - 2
+    if m <= 0:
+        return
+    for a, ca in enumerate((1.0, -2.0, 1.0)):
+        diag[base + a:base + a + m] += coef * ca * ca
+    off1[base:base + m] += coef * 1.0 * -2.0
+    off1[base + 1:base + 1 + m] += coef * -2.0 * 1.0
+    off2[base:base + m] += coef * 1.0
+
+
+def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_total: int, fps: float,
+                 o: float, s: float, q_diag: np.ndarray, q_off1: np.ndarray, q: np.ndarray, rows: _RowBuffer,
+                 elastic_penalty: float) -> float:
+    """Objective terms and range rows of the targets that fall in the window. Returns the constant."""
+    if not par.targets:
+        return 0.0
+    times, means, weights, sigmas = target_arrays(par)
+    k, f = sample_positions(times, fps, n_total)
+    frame_hi = frame_lo + n - 1
+    inside = (k >= frame_lo) & ((k + 1 <= frame_hi) | ((f == 0.0) & (k <= frame_hi)))
+    items = np.flatnonzero(inside)
+    k, f, times, means, weights, sigmas = k[items], f[items], times[items], means[items], weights[items], sigmas[items]
+    lk = base + k - frame_lo
+    a0, a1 = 1.0 - f, f
+    m = (means - o) / s
+    w2 = 2.0 * weights
+    size = len(q_diag)
+    q_diag += np.bincount(lk, w2 * a0 * a0, size) + np.bincount(lk + 1, w2 * a1 * a1, size)
+    q_off1 += np.bincount(lk, w2 * a0 * a1, size)
+    q += np.bincount(lk, -w2 * m * a0, size) + np.bincount(lk + 1, -w2 * m * a1, size)
+    ranged = ~np.isnan(sigmas)
+    if par.range_sigmas is not None and ranged.any():
+        r = np.flatnonzero(ranged)
+        half = par.range_sigmas * sigmas[r] / s
+        rows.add(idx0=lk[r], c0=a0[r], c1=a1[r], c2=0.0, lo=m[r] - half, hi=m[r] + half, soft=True,
+                 rho=elastic_penalty * (TARGET_IMPORTANCE_FLOOR + weights[r]), kind=RANGE, param=j,
+                 item=items[r], time=times[r])
+    return float(weights @ (m * m))
+
+
+def _add_limits(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_total: int, fps: float,
+                o: float, s: float, rows: _RowBuffer, elastic_penalty: float, soft_rest: bool) -> None:
+    frame_hi = frame_lo + n - 1
+    soft_rho = elastic_penalty * OTHER_IMPORTANCE
+    if par.accel_limit is not None and n >= 3:
+        a = par.accel_limit / fps ** 2 / s
+        ks = np.arange(1, n - 1)
+        rows.add(idx0=base + ks - 1, c0=1.0, c1=-2.0, c2=1.0, lo=-a, hi=a, soft=False, rho=0.0,
+                 kind=ACCEL, param=j, item=0, time=(ks + frame_lo) / fps)
+    if par.rise_limit is not None or par.fall_limit is not None:
+        hi = np.inf if par.rise_limit is None else par.rise_limit / fps / s
+        lo = -np.inf if par.fall_limit is None else -par.fall_limit / fps / s
+        ks = np.arange(0, n - 1)
+        rows.add(idx0=base + ks, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
+                 kind=VELOCITY, param=j, item=0, time=(ks + frame_lo) / fps)
+    if soft_rest and par.rest_start is not None and frame_lo == 0:
+        r = (par.rest_start - o) / s
+        rows.add(idx0=base, c0=1.0, c1=0.0, c2=0.0, lo=r, hi=r, soft=True, rho=soft_rho,
+                 kind=REST_START, param=j, item=0, time=0.0)
+        rows.add(idx0=base, c0=-1.0, c1=1.0, c2=0.0, lo=0.0, hi=0.0, soft=True, rho=soft_rho,
+                 kind=REST_START, param=j, item=1, time=0.0)
+    if soft_rest and par.rest_end is not None and frame_hi == n_total - 1:
+        r = (par.rest_end - o) / s
+        rows.add(idx0=base + n - 3, c0=0.0, c1=0.0, c2=1.0, lo=r, hi=r, soft=True, rho=soft_rho,
+                 kind=REST_END, param=j, item=0, time=(n_total - 1) / fps)
+        rows.add(idx0=base + n - 2, c0=-1.0, c1=1.0, c2=0.0, lo=0.0, hi=0.0, soft=True, rho=soft_rho,
+                 kind=REST_END, param=j, item=1, time=(n_total - 1) / fps)
+    for i, v in enumerate(par.velocity_constraints):
+        k, _ = sample_position(v.time, fps, n_total)
+        if frame_lo <= k and k + 1 <= frame_hi:
+            lo = -np.inf if v.min is None else v.min / fps / s
+            hi = np.inf if v.max is None else v.max / fps / s
+            rows.add(idx0=base + k - frame_lo, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=True, rho=soft_rho,
+                     kind=VELOCITY_AT, param=j, item=i, time=v.time)
+    for i, b in enumerate(par.value_bounds):
+        k, f = sample_position(b.time, fps, n_total)
+        if frame_lo <= k and k + 1 <= frame_hi:
+            lo = -np.inf if b.min is None else (b.min - o) / s
+            hi = np.inf if b.max is None else (b.max - o) / s
+            rows.add(idx0=base + k - frame_lo, c0=1.0 - f, c1=f, c2=0.0, lo=lo, hi=hi, soft=True, rho=soft_rho,
+                     kind=VALUE_BOUND, param=j, item=i, time=b.time)

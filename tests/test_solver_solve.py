@@ -1,0 +1,166 @@
+"""solve(): statuses, the elastic (relaxed) answer, cancellation, the command line."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import solver
+from solver import Problem
+
+
+def one_parameter(targets, **extra):
+    par = {"name": "p", "targets": targets, **extra}
+    return Problem.from_dict({"fps": 60, "n_frames": 61, "parameters": [par]})
+
+
+def test_unconstrained_targets_are_interpolated():
+    p = one_parameter([{"time": 0.2, "mean": 0.1}, {"time": 0.5, "mean": 0.9}, {"time": 0.8, "mean": 0.3}])
+    r = solver.solve(p)
+    assert r.status == solver.OPTIMAL
+    assert r.curve("p")[[12, 30, 48]] == pytest.approx([0.1, 0.9, 0.3], abs=1e-4)
+    assert r.objective < 1e-8
+
+
+def test_target_between_frames_samples_by_linear_interpolation():
+    # t = 0.255 s is a quarter of the way from frame 15 to frame 16 at 60 fps: pin it with a tight sigma
+    p = one_parameter([{"time": 0.1, "mean": 0.0}, {"time": 0.2625, "mean": 1.0, "sigma": 1e-4},
+                       {"time": 0.9, "mean": 0.0}], accel_limit=30.0)
+    r = solver.solve(p)
+    x = r.curve("p")
+    assert r.status == solver.OPTIMAL
+    assert 0.25 * x[15] + 0.75 * x[16] == pytest.approx(1.0, abs=3.1e-4)
+    assert r.target_violations[0][1] == 0.0
+
+
+def test_acceleration_limit_holds_everywhere():
+    p = one_parameter([{"time": t, "mean": m} for t, m in [(0.1, 0), (0.3, 1), (0.5, 0), (0.7, 1), (0.9, 0)]],
+                      accel_limit=40.0)
+    r = solver.solve(p)
+    x = r.curve("p")
+    accel = np.abs(x[:-2] - 2 * x[1:-1] + x[2:]) * 60 ** 2
+    assert accel.max() <= 40.0 * (1 + 1e-6)
+    assert accel.max() > 39.0  # the limit is active: the motion is damped
+    assert r.status == solver.OPTIMAL
+
+
+def test_rise_and_fall_limits_are_separate():
+    p = one_parameter([{"time": 0.1, "mean": 0}, {"time": 0.4, "mean": 1}, {"time": 0.8, "mean": 0}],
+                      rise_limit=2.0, fall_limit=6.0, rest_start=0.0, rest_end=0.0)
+    r = solver.solve(p)
+    v = np.diff(r.curve("p")) * 60
+    assert v.max() <= 2.0 + 1e-6 and v.max() > 1.9
+    assert v.min() >= -6.0 - 1e-6 and v.min() < -2.5
+
+
+def test_rest_pose_at_both_ends():
+    p = one_parameter([{"time": 0.5, "mean": 0.8}], rest_start=0.2, rest_end=0.3, accel_limit=100.0)
+    x = solver.solve(p).curve("p")
+    assert x[0] == pytest.approx(0.2, abs=1e-6) and x[1] == pytest.approx(0.2, abs=1e-6)
+    assert x[-1] == pytest.approx(0.3, abs=1e-6) and x[-2] == pytest.approx(0.3, abs=1e-6)
+
+
+def test_one_sided_velocity_and_value_bound():
+    # lips closed at 0.3 s and moving apart (>= 1 unit/s) right after: a plosive release
+    p = one_parameter([{"time": 0.3, "mean": 0.2, "weight": 0.2}, {"time": 0.6, "mean": 0.2}],
+                      value_bounds=[{"time": 0.3, "max": 0.02}], velocity_constraints=[{"time": 0.35, "min": 1.0}],
+                      accel_limit=200.0)
+    r = solver.solve(p)
+    x = r.curve("p")
+    assert r.status == solver.OPTIMAL
+    assert x[18] <= 0.02 + 1e-6
+    k = 21
+    assert (x[k + 1] - x[k]) * 60 >= 1.0 - 1e-6
+
+
+def test_conflicting_limits_give_relaxed_status_not_an_error():
+    # +-3 sigma bands 1 unit apart within 0.1 s, starting from rest: the acceleration bound cannot get there
+    p = one_parameter([{"time": 0.4, "mean": 0.0, "sigma": 0.01}, {"time": 0.5, "mean": 1.0, "sigma": 0.01}],
+                      accel_limit=10.0, rest_start=0.0, rest_end=0.0)
+    r = solver.solve(p)
+    assert r.status == solver.RELAXED
+    assert np.all(np.isfinite(r.trajectory))
+    x = r.curve("p")
+    assert np.abs(x[:-2] - 2 * x[1:-1] + x[2:]).max() * 3600 <= 10.0 * (1 + 1e-6)  # physical limit kept
+    tv = r.target_violations[0]
+    assert tv.sum() > 0.5  # the gap cannot be closed: about 1 - 0.06 - reachable
+    kinds = {(v.kind, v.index) for v in r.violations}
+    assert ("range", 0) in kinds or ("range", 1) in kinds
+    # the violation reported matches the curve
+    for v in r.violations:
+        assert v.kind == "range"  # rest poses are held exactly
+        target = p.parameters[0].targets[v.index]
+        value = np.interp(target.time, r.times, x)
+        assert v.amount == pytest.approx(abs(value - target.mean) - 0.03, abs=1e-6)
+    assert "conflict" in r.message
+
+
+def test_relaxed_prefers_missing_the_less_dominant_viseme():
+    targets = [{"time": 0.4, "mean": 0.0, "sigma": 0.01, "weight": 1.0},
+               {"time": 0.5, "mean": 1.0, "sigma": 0.01, "weight": 0.1}]
+    r = solver.solve(one_parameter(targets, accel_limit=10.0, rest_start=0.0, rest_end=0.0))
+    tv = r.target_violations[0]
+    assert tv[0] < 1e-6 < tv[1]
+
+
+def test_cancellation_returns_finite_iterate():
+    calls = []
+
+    def cancel():
+        calls.append(1)
+        return len(calls) > 2
+
+    p = one_parameter([{"time": t, "mean": float(np.sin(9 * t)), "sigma": 0.1} for t in np.arange(0.05, 1.0, 0.1)],
+                      accel_limit=20.0)
+    r = solver.solve(p, cancel=cancel)
+    assert r.status == solver.CANCELLED
+    assert r.iterations == 2
+    assert np.all(np.isfinite(r.trajectory))
+    assert not r.success
+
+
+def test_bad_options_raise_value_error_naming_them():
+    p = one_parameter([{"time": 0.5, "mean": 1.0}])
+    with pytest.raises(ValueError, match="tol"):
+        solver.solve(p, tol=-1)
+    with pytest.raises(ValueError, match="max_iter"):
+        solver.solve(p, max_iter=0)
+    with pytest.raises(ValueError, match="problem"):
+        solver.solve({"fps": 60})
+
+
+def test_to_dict_is_json_serialisable():
+    p = one_parameter([{"time": 0.5, "mean": 1.0, "sigma": 0.1}])
+    d = solver.solve(p).to_dict()
+    text = json.dumps(d)
+    back = json.loads(text)
+    assert back["status"] == "optimal" and len(back["curves"]["p"]) == 61
+    assert back["target_violations"]["p"] == [0.0]
+
+
+def test_command_line_solves_a_file_and_rejects_a_bad_one(tmp_path):
+    good = tmp_path / "problem.json"
+    good.write_text(json.dumps({"fps": 30, "n_frames": 31, "parameters": [
+        {"name": "jaw_open", "accel_limit": 50.0, "targets": [{"time": 0.5, "mean": 0.7, "sigma": 0.1}]}]}))
+    out = tmp_path / "solution.json"
+    ok = subprocess.run([sys.executable, "-m", "solver", str(good), "-o", str(out)], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    sol = json.loads(out.read_text())
+    assert sol["status"] == "optimal" and len(sol["curves"]["jaw_open"]) == 31
+
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"fps": 30, "n_frames": 31, "parameters": [
+        {"name": "jaw_open", "targets": [{"time": 0.5, "mean": 0.7, "weight": 3}]}]}))
+    out2 = tmp_path / "never.json"
+    res = subprocess.run([sys.executable, "-m", "solver", str(bad), "-o", str(out2)], capture_output=True, text=True)
+    assert res.returncode == 2
+    assert str(bad) in res.stderr and "weight" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not out2.exists()
+
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"fps": 30,')
+    res = subprocess.run([sys.executable, "-m", "solver", str(broken)], capture_output=True, text=True)
+    assert res.returncode == 2 and "invalid JSON" in res.stderr
