@@ -14,7 +14,7 @@ import pytest
 import scipy.sparse as sp
 
 from solver import Parameter, Problem, Target, solve
-from solver.baselines import sample
+from solver.baselines import cubic_spline, sample
 
 FPS = 100.0
 N_FRAMES = 101
@@ -105,6 +105,17 @@ def test_relaxing_the_bound_interpolates_every_target(figure, accel_limit):
     err = np.abs(at_targets(run(p), p) - means)
     # 1e-3 of the span of the means (0.2 for -100..100, 0.07 for 20..90).
     assert err.max() <= 1e-3 * np.ptp(means), err
+
+
+@pytest.mark.parametrize("figure", ["fig3", "fig4-equal-weights"])
+def test_without_a_bound_the_solution_is_the_natural_spline_between_the_targets(figure):
+    # DESIGN.md: with no active limit the tie-break makes the result the natural cubic spline.
+    targets = FIG3 if figure == "fig3" else tuple((f, m, 1.0) for f, m, _ in FIG4)
+    p = make(targets)
+    first, last = targets[0][0], targets[-1][0]
+    gap = np.abs(run(p).curve("p") - cubic_spline(p).curve("p"))[first:last + 1]
+    span = np.ptp([m for _, m, _ in targets])
+    assert gap.max() <= 1e-3 * span, gap.max()
 
 
 # ----------------------------------------------------------------------------- (b) dominance weights
@@ -245,3 +256,15 @@ def test_fig3_with_rest_poses_solves_and_matches_the_reference(scale, accel_limi
     span = 200.0 if scale == "pm100" else 1.0
     err = np.abs(at_targets(r, p) - exact_at_targets(p))
     assert err.max() <= 1e-3 * span, err
+
+
+@NO_CONVERGENCE
+def test_fig3_with_rest_poses_converges_across_a_sweep_of_bounds():
+    failures = []
+    for scale, rest, bounds in (("pm100", 0.0, np.geomspace(100.0, 2e4, 25)), ("unit", 0.5, np.geomspace(0.5, 100.0, 25))):
+        targets = FIG3 if scale == "pm100" else scaled(FIG3, -100, 100)
+        for a in bounds:
+            r = solve(make(targets, float(a), rest_start=rest, rest_end=rest))
+            if r.status != "optimal":
+                failures.append(f"{scale} accel_limit={float(a)!r}: {r.status} ({r.message})")
+    assert not failures, "\n".join(failures)
