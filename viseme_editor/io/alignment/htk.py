@@ -1,0 +1,149 @@
+"""HTK label files (.lab, .rec) and master label files (.mlf).
+
+Structure relied on (the HTK Book, "Label files"): one label per line,
+``[start [end]] name [score] {auxname [auxscore]}``, times are integers in units of 100 ns.
+HVite's aligned output puts the word as the auxiliary name on the first phone of each word.
+Alternative transcriptions are separated by a line ``///`` (we read the first). A master label file
+starts with ``#!MLF!#``; each entry starts with a quoted file pattern (``"*/utt1.lab"``) and ends
+with a line holding a single ``.`` (we read the first entry; entries that point to other files with
+``->`` or ``=>`` are not followed).
+
+A line with no times, or only one time, cannot be placed on the track and is an error. Files whose
+times have a decimal point and stay below 10 000 are read as seconds (wavesurfer/Audacity-style
+label files saved as .lab), with a note.
+"""
+
+from __future__ import annotations
+
+import re
+
+from viseme_editor.errors import InputError
+from viseme_editor.model.alignment import Alignment, Word
+
+from . import labels as L
+from ._common import (
+    PathLike,
+    RawPhone,
+    canonical_labels,
+    decode,
+    finish,
+    label_set_for,
+    parse_number,
+    read_bytes,
+)
+
+_NUM_RE = re.compile(r"^[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?$")
+_WORD_SILENCE = {"sent-start", "sent-end", "<s>", "</s>", "!enter", "!exit", "sil", "sp", "<sil>", "silence", ""}
+
+
+def _is_num(tok: str) -> bool:
+    return bool(_NUM_RE.match(tok))
+
+
+def _label_lines(path: PathLike, text: str, notes: list[str]) -> list[tuple[int, str]]:
+    lines = text.split("\n")
+    numbered = list(enumerate(lines, 1))
+    first = next(((n, ln.strip()) for n, ln in numbered if ln.strip()), None)
+    if first is None:
+        raise InputError(path, "file is empty")
+    if first[1] == "#!MLF!#":
+        body: list[tuple[int, str]] = []
+        entries = 0
+        state = "pattern"
+        for n, ln in numbered[first[0]:]:
+            s = ln.strip()
+            if not s:
+                continue
+            if state == "pattern":
+                if not (s.startswith('"') and s.count('"') >= 2):
+                    raise InputError(path, f"expected a quoted file pattern such as \"*/utt.lab\" in the "
+                                           f"master label file, found {s[:40]!r}", line=n)
+                if "->" in s or "=>" in s:
+                    raise InputError(path, "the master label file points to other files ('->' or '=>'); "
+                                           "only labels stored inside the MLF can be read", line=n)
+                entries += 1
+                state = "labels" if entries == 1 else "skip"
+            elif s == ".":
+                state = "pattern"
+            elif state == "labels":
+                body.append((n, s))
+        if state != "pattern":
+            raise InputError(path, "the last entry of the master label file does not end with a '.' line "
+                                   "(truncated file?)")
+        if entries == 0:
+            raise InputError(path, "the master label file has no entries")
+        if entries > 1:
+            notes.append(f"the master label file has {entries} entries; read the first")
+        lines_out = body
+    else:
+        lines_out = [(n, ln.strip()) for n, ln in numbered if ln.strip()]
+    out: list[tuple[int, str]] = []
+    for n, s in lines_out:
+        if s == "///":
+            notes.append("the file has alternative transcriptions; read the first")
+            break
+        out.append((n, s))
+    return out
+
+
+def read_htk_text(path: PathLike, text: str) -> Alignment:
+    notes: list[str] = []
+    rows = []
+    for n, s in _label_lines(path, text, notes):
+        fields = s.split()
+        if len(fields) >= 2 and _is_num(fields[0]) and _is_num(fields[1]):
+            if len(fields) < 3:
+                raise InputError(path, f"label line {s[:40]!r} has times but no label", line=n)
+            start_tok, end_tok, label = fields[0], fields[1], fields[2]
+            rest = fields[3:]
+        elif _is_num(fields[0]):
+            raise InputError(path, f"label line {s[:40]!r} has only one time; HTK labels need start and end "
+                                   "times (in 100 ns units)", line=n)
+        else:
+            raise InputError(path, f"label line {s[:40]!r} has no start and end times, so it cannot be "
+                                   "placed in time", line=n)
+        if rest and _is_num(rest[0]):
+            rest = rest[1:]  # the score
+        word = rest[0] if rest and not _is_num(rest[0]) else None
+        rows.append((n, start_tok, end_tok, label, word))
+    if not rows:
+        raise InputError(path, "contains no labels")
+    fractional = any("." in r[1] or "." in r[2] or "e" in r[1].lower() or "e" in r[2].lower() for r in rows)
+    values = [(parse_number(path, r[1], "start time", r[0]), parse_number(path, r[2], "end time", r[0])) for r in rows]
+    seconds = fractional and max(max(v) for v in values) < 1e4
+    scale = 1.0 if seconds else 1e-7
+    if seconds:
+        notes.append("times have decimals and are small, so they were read as seconds, not 100 ns units")
+    raw = [
+        RawPhone(a * scale, b * scale, label, line=n)
+        for (n, _, _, label, _), (a, b) in zip(rows, values)
+    ]
+    label_set = label_set_for(path, raw)
+    canonical_labels(path, raw, label_set)
+    silence = L.SILENCE[label_set]
+    words: list[Word] = []
+    current: list = []  # [text, start, end]
+    for p, row in zip(raw, rows):
+        word = row[4]
+        if word is not None or p.label == silence:
+            if current:
+                words.append(Word(current[1], current[2], current[0]))
+            current = []
+            if word is not None and word.lower() not in _WORD_SILENCE and p.label != silence:
+                current = [word, p.start, p.end]
+        elif current:
+            current[2] = p.end
+        if current and p.label != silence:
+            current[2] = p.end
+            p.word = current[0]
+    if current:
+        words.append(Word(current[1], current[2], current[0]))
+    return finish(path, raw, label_set=label_set, words=words, notes=notes)
+
+
+def read_htk(path: PathLike) -> Alignment:
+    """Read an HTK label file (.lab/.rec) or the first entry of a master label file (.mlf)."""
+    return read_htk_text(path, decode(path, read_bytes(path)))
+
+
+read_lab = read_htk
