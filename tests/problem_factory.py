@@ -8,6 +8,7 @@ The acceleration limit is set relative to the acceleration a cubic spline throug
     "loose"   10x what the interpolating spline needs: never active
     "active"  0.2..0.5x: many frames at the limit
     "tight"   0.02..0.06x: heavily damped targets
+    "mixed"   per parameter, log-uniform in 0.2..10x: from active to loose (benchmarks)
 
 Unless `infeasible=True`, every problem is feasible by construction: a smooth curve y that obeys
 every hard limit is built first (a Gaussian-smoothed step curve through the means, blended into the
@@ -30,6 +31,7 @@ from scipy.ndimage import gaussian_filter1d
 from solver import DEFAULT_RANGE_SIGMAS, Parameter, Problem, Target, ValueBound, VelocityConstraint
 
 LIMIT_CLASSES = ("loose", "active", "tight")
+ALL_LIMITS = LIMIT_CLASSES + ("mixed",)
 VISEME_SPACING = 0.100  # s
 VISEME_JITTER = 0.030  # s
 N_LIBRARY = 14  # visemes in the random library
@@ -92,8 +94,8 @@ def random_problem(seed: int, *, n_frames: int, n_params: int, fps: float = 60.0
                    with_sigma: bool = True, rest: bool = True, extras: bool = False,
                    infeasible: bool = False, smoothing: float | None = None) -> Problem:
     """A random, realistic problem; feasible by construction unless `infeasible`."""
-    if limit not in LIMIT_CLASSES:
-        raise ValueError(f"limit: expected one of {LIMIT_CLASSES}, got {limit!r}")
+    if limit not in ALL_LIMITS:
+        raise ValueError(f"limit: expected one of {ALL_LIMITS}, got {limit!r}")
     if infeasible and not with_sigma:
         raise ValueError("infeasible: needs with_sigma=True (the conflict is sigma against acceleration)")
     rng = np.random.default_rng(seed)
@@ -120,6 +122,8 @@ def random_problem(seed: int, *, n_frames: int, n_params: int, fps: float = 60.0
             accel = 10.0 * a_spline
         elif limit == "active":
             accel = a_spline * rng.uniform(0.2, 0.5)
+        elif limit == "mixed":
+            accel = a_spline * 10.0 ** rng.uniform(np.log10(0.2), 1.0)
         else:
             accel = a_spline * rng.uniform(0.02, 0.06)
 
