@@ -171,9 +171,8 @@ class RawPhone:
     where: str = ""  # e.g. "interval 4 of tier 'phones'"; empty when the line says enough
 
     def describe(self) -> str:
-        parts = [self.where] if self.where else []
-        parts.append(f"'{self.label}' {self.start:g}-{self.end:g} s")
-        return " ".join(parts)
+        span = f"{self.label!r}, {self.start:g} to {self.end:g} s"
+        return f"{self.where} ({span})" if self.where else f"phone {span}"
 
 
 def label_set_for(

@@ -100,11 +100,14 @@ class _Tokens:
         return self._next("str", context)
 
     def number(self, context: str) -> float:
+        return self.number_at(context)[0]
+
+    def number_at(self, context: str) -> tuple[float, int]:
         value, line = self._next("num", context)
         number = float(value)
         if number != number or number in (float("inf"), float("-inf")):
             raise InputError(self.path, f"{context} is too large", line=line)
-        return number
+        return number, line
 
     def count(self, context: str) -> int:
         value, line = self._next("num", context)
@@ -148,9 +151,9 @@ def _parse(path: PathLike, text: str) -> list[_Tier]:
             items = []
             for i in range(1, n + 1):
                 ctx = f"interval {i} of {label}"
-                xmin = tok.number(f"the xmin of {ctx}")
+                xmin, iline = tok.number_at(f"the xmin of {ctx}")
                 xmax = tok.number(f"the xmax of {ctx}")
-                txt, iline = tok.string(f"the text of {ctx}")
+                txt, _ = tok.string(f"the text of {ctx}")
                 items.append((xmin, xmax, txt, i, iline))
         elif cls == "TextTier":
             n = tok.count(f"the number of points of {label}")
