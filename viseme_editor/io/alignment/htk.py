@@ -111,11 +111,11 @@ def read_htk_text(path: PathLike, text: str) -> Alignment:
     fractional = any("." in r[1] or "." in r[2] or "e" in r[1].lower() or "e" in r[2].lower() for r in rows)
     values = [(parse_number(path, r[1], "start time", r[0]), parse_number(path, r[2], "end time", r[0])) for r in rows]
     seconds = fractional and max(max(v) for v in values) < 1e4
-    scale = 1.0 if seconds else 1e-7
+    divisor = 1.0 if seconds else 1e7
     if seconds:
         notes.append("times have decimals and are small, so they were read as seconds, not 100 ns units")
     raw = [
-        RawPhone(a * scale, b * scale, label, line=n)
+        RawPhone(a / divisor, b / divisor, label, line=n)
         for (n, _, _, label, _), (a, b) in zip(rows, values)
     ]
     label_set = label_set_for(path, raw)
