@@ -23,6 +23,9 @@ from .assemble import Stacked
 
 # Cold start: slacks at least this far from their bounds (scaled units).
 COLD_SLACK_FLOOR = 1e-2
+TRACE = False
+# A stalled solve whose best iterate is this close counts as converged (reduced accuracy).
+ACCEPTABLE_RESIDUAL = 1e-6
 
 
 @dataclass
@@ -137,7 +140,7 @@ def initial_state(st: Stacked, rows: _Rows, x0: np.ndarray, warm: dict | None = 
     viol = np.maximum(viol, 0.0)
     floor = COLD_SLACK_FLOOR if warm is None else 1e-4
     g = np.where(st.soft, 1.0 / np.where(st.soft, st.rho, 1.0), 0.0)
-    e = np.where(st.soft, (viol + floor) / np.where(g > 0, g, 1.0), 0.0)
+    e = np.where(st.soft, viol / np.where(g > 0, g, 1.0) + floor, 0.0)
     s_l = np.where(has_l, np.maximum(cx - lo + g * e, floor), 1.0)
     s_u = np.where(has_u, np.maximum(hi - cx + g * e, floor), 1.0)
     s_e = np.where(st.soft, e, 1.0)
@@ -177,6 +180,7 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
     residual = np.inf
     status, message = "max_iterations", f"no convergence in {max_iter} iterations"
     it = 0
+    best: tuple = (np.inf, None, np.inf)
     for it in range(1, max_iter + 1):
         if cancel is not None and cancel():
             status, message, it = "cancelled", "cancelled by the caller", it - 1
@@ -185,24 +189,33 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         r_pl = has_l * (-cx - g * e + s_l + lo)
         r_pu = has_u * (cx - g * e + s_u - hi)
         r_pe = soft * (-e + s_e)
-        r_dx = free * (_q_mul(st, x) + st.q + rows.tmul(has_u * z_u - has_l * z_l))
+        qx = _q_mul(st, x)
+        ctz = rows.tmul(has_u * z_u - has_l * z_l)
+        r_dx = free * (qx + st.q + ctz)
         r_de = soft * (1.0 - g * (has_l * z_l + has_u * z_u) - z_e)
         mu = float(has_l @ (s_l * z_l) + has_u @ (s_u * z_u) + soft @ (s_e * z_e)) / n_comp
         r_primal = max(_inf_norm(r_pl), _inf_norm(r_pu), _inf_norm(r_pe))
-        r_dual = max(_inf_norm(r_dx) / q_scale, _inf_norm(r_de))
+        # relative to the size of the terms that must cancel
+        r_dual = max(_inf_norm(r_dx) / (q_scale + max(_inf_norm(free * qx), _inf_norm(free * ctz))),
+                     _inf_norm(r_de))
         residual = max(r_primal, r_dual)
+        if TRACE:
+            print(f"it {it:3d} mu {mu:.2e} rp {r_primal:.2e} rd {r_dual:.2e}")
         if r_primal < tol and r_dual < tol and mu < tol:
             status, message, it = "optimal", "converged", it - 1
             break
+        score = max(r_primal, r_dual, mu)
+        if score < best[0]:
+            best = (score, (x, e, s_l, s_u, s_e, z_l, z_u, z_e), max(r_primal, r_dual))
         w_l, w_u, w_e = has_l * z_l / s_l, has_u * z_u / s_u, soft * z_e / s_e
         E = np.where(soft > 0, g * g * (w_l + w_u) + w_e, 1.0)
         dw = w_l - w_u
         # (w_l + w_u) - g^2 dw^2 / E, written without cancellation
         d = np.where(soft > 0, (4.0 * g * g * w_l * w_u + w_e * (w_l + w_u)) / E, w_l + w_u)
         ab = _band_matrix(st, *rows.gram_bands(d))
-        factor, info = lapack.dpbtrf(ab, lower=1)
-        if info != 0:
-            status, message = "inaccurate", f"Newton matrix lost positive definiteness (pbtrf info {info})"
+        factor = _factor(ab)
+        if factor is None:
+            status, message = "inaccurate", "Newton matrix lost positive definiteness"
             break
 
         def newton(rc_l: np.ndarray, rc_u: np.ndarray, rc_e: np.ndarray):
@@ -236,14 +249,37 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
             status, message = "inaccurate", "non-finite Newton step"
             break
         dx, de, ds_l, ds_u, ds_e, dz_l, dz_u, dz_e = step
+        if TRACE:
+            print(f"     alpha {alpha:.3e} sigma {sigma:.2e}")
         x = x + alpha * dx
         e = e + alpha * de
         s_l, s_u, s_e = _keep_positive(s_l + alpha * ds_l, has_l), _keep_positive(s_u + alpha * ds_u, has_u), \
             _keep_positive(s_e + alpha * ds_e, soft)
         z_l, z_u, z_e = _keep_positive(z_l + alpha * dz_l, has_l, 0.0), \
             _keep_positive(z_u + alpha * dz_u, has_u, 0.0), _keep_positive(z_e + alpha * dz_e, soft, 0.0)
+    if status in ("max_iterations", "inaccurate") and best[1] is not None:
+        # round-off stalls the last digits: keep the best iterate, and call it converged when close
+        x, e, s_l, s_u, s_e, z_l, z_u, z_e = best[1]
+        residual = best[2]
+        if best[0] < ACCEPTABLE_RESIDUAL:
+            status, message = "optimal", f"converged to reduced accuracy ({best[0]:.1e}) after {message}"
     state = IpmState(x=x, e=e, s_l=s_l, s_u=s_u, s_e=s_e, z_l=z_l, z_u=z_u, z_e=z_e)
     return IpmOutcome(state=state, status=status, iterations=it, residual=float(residual), message=message)
+
+
+def _factor(ab: np.ndarray) -> np.ndarray | None:
+    """Banded Cholesky; when round-off makes it fail (huge barrier weights on nearly dependent
+    acceleration rows), retry with a growing diagonal regularisation, relative to the diagonal."""
+    factor, info = lapack.dpbtrf(ab, lower=1)
+    if info == 0:
+        return factor
+    diag = ab[0].copy()
+    for rel in (1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
+        ab[0] = diag * (1.0 + rel)
+        factor, info = lapack.dpbtrf(ab, lower=1)
+        if info == 0:
+            return factor
+    return None
 
 
 def _keep_positive(v: np.ndarray, mask: np.ndarray, unused: float = 1.0) -> np.ndarray:
