@@ -1,0 +1,251 @@
+"""From a timed track (Alignment) and a viseme set to a `solver.Problem`.
+
+What the builder produces, per mouth parameter of the set:
+
+* one Target per phone, in track order (so `parameter.targets[i]` belongs to `alignment.phones[i]`
+  and the solver's `target_violations[j][i]` marks phone i): time = the phone's target time (its
+  centre, or start + onset_offset), mean = the viseme's mean (stress rule applied), sigma = the
+  viseme's sigma * sigma_scale, weight = the viseme's dominance (after dominance_overrides);
+* accel_limit = base / constraint and rise/fall limits = base / sqrt(constraint), where base is the
+  parameter space's limit. constraint 1.0 = the set's physical limits; 2.0 = half the acceleration
+  (tighter: targets are damped more, Figures 3a/4a of the seed); 0.5 = twice; 0 = no limits at all
+  (the curve then interpolates the weighted targets). The square root keeps the two kinds of limit
+  consistent: slowing every movement down by a time factor k divides accelerations by k^2 and
+  velocities by k, so constraint = k^2;
+* rest_start / rest_end = the parameter's rest value (the solver holds it with zero velocity at the
+  first and last frame), when settings.rest_pose;
+* speech constraints on lip_aperture, when settings.bilabial_closure: at each phone whose viseme is
+  bilabial (P B M, Rhubarb A, Preston Blair MBP, Oculus PP), a ValueBound max = closure_max at its
+  target time (lips closed), and where it is followed at once by a non-bilabial speech sound, a
+  VelocityConstraint min = release_velocity at its end (the lips moving apart at the release, as the
+  seed proposes).
+
+The clip runs from 0 to max(alignment end, audio duration) + tail, on the frame grid of settings.fps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping, Sequence
+
+from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
+from viseme_editor.errors import InputError
+from viseme_editor.model.alignment import Alignment, Phone
+
+from .viseme_set import Viseme, VisemeSet
+
+CENTRE = "centre"
+ONSET = "onset"
+TARGET_TIMES = (CENTRE, ONSET)
+LIP_APERTURE = "lip_aperture"
+# The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
+# phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
+RELEASE_GAP = 0.05
+
+DominanceOverride = float | Mapping[str, float]
+
+
+@dataclass(frozen=True)
+class BuildSettings:
+    """How a track becomes a solver problem. All times in seconds.
+
+    fps: frame rate of the solve grid.
+    constraint: global scale of the physical limits (see the module docstring); >= 0, 0 = unlimited.
+    range_sigmas: |S(t_i) - mean_i| <= range_sigmas * sigma_i (the seed's 3 sigma); None: no range limits.
+    sigma_scale: multiplies every sigma (> 0; larger = looser visemes).
+    target_time: "centre" (the phone's centre) or "onset" (start + onset_offset, kept inside the phone).
+    dominance_overrides: {track index: scale} multiplies that phone's dominance on every parameter;
+        {track index: {parameter: value}} sets that phone's dominance on the named parameters
+        (values in [0, 1]). Results are clipped to [0, 1]. For the editor's dominance sliders.
+    rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame.
+    tail: seconds of clip after the last phone (or the audio end) for the mouth to return to rest.
+    bilabial_closure: lips closed at bilabials and parting at their release.
+    closure_max: lip_aperture bound at a bilabial's target time.
+    release_velocity: minimum opening speed of lip_aperture at a bilabial's release, units/s (> 0).
+    smoothing: the solver's tie-break weight (None: solver.DEFAULT_SMOOTHING).
+    """
+
+    fps: float = 30.0
+    constraint: float = 1.0
+    range_sigmas: float | None = DEFAULT_RANGE_SIGMAS
+    sigma_scale: float = 1.0
+    target_time: str = CENTRE
+    onset_offset: float = 0.0
+    dominance_overrides: Mapping[int, DominanceOverride] = field(default_factory=dict)
+    rest_pose: bool = True
+    tail: float = 0.25
+    bilabial_closure: bool = True
+    closure_max: float = 0.02
+    release_velocity: float = 0.5
+    smoothing: float | None = None
+
+    def __post_init__(self) -> None:
+        def bad(name: str, problem: str) -> InputError:
+            return InputError("settings", f"{name}: {problem}")
+
+        def num(name: str, lo: float | None = None, lo_open: bool = False, allow_none: bool = False) -> None:
+            value = getattr(self, name)
+            if value is None and allow_none:
+                return
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise bad(name, f"expected a finite number, got {value!r}")
+            if lo is not None and (value <= lo if lo_open else value < lo):
+                raise bad(name, f"must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
+
+        num("fps", 0.0, lo_open=True)
+        num("constraint", 0.0)
+        num("range_sigmas", 0.0, allow_none=True)
+        num("sigma_scale", 0.0, lo_open=True)
+        num("onset_offset", 0.0)
+        num("tail", 0.0)
+        num("closure_max", 0.0)
+        num("release_velocity", 0.0, lo_open=True)
+        num("smoothing", 0.0, lo_open=True, allow_none=True)
+        if self.target_time not in TARGET_TIMES:
+            raise bad("target_time", f"expected one of {', '.join(TARGET_TIMES)}, got {self.target_time!r}")
+        if not isinstance(self.dominance_overrides, Mapping):
+            raise bad("dominance_overrides", "expected a mapping from track index to a scale or {parameter: value}")
+        frozen: dict[int, DominanceOverride] = {}
+        for index, value in self.dominance_overrides.items():
+            where = f"dominance_overrides[{index!r}]"
+            if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+                raise bad(where, "track index must be an integer >= 0")
+            if isinstance(value, Mapping):
+                for p, d in value.items():
+                    if not isinstance(p, str):
+                        raise bad(where, f"parameter names must be strings, got {p!r}")
+                    if isinstance(d, bool) or not isinstance(d, (int, float)) or not 0.0 <= d <= 1.0:
+                        raise bad(f"{where}[{p!r}]", f"dominance must be a number in [0, 1], got {d!r}")
+                frozen[index] = MappingProxyType(dict(value))
+            elif isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise bad(where, f"scale must be a finite number >= 0, got {value!r}")
+            else:
+                frozen[index] = float(value)
+        object.__setattr__(self, "dominance_overrides", MappingProxyType(frozen))
+
+
+def target_time(phone: Phone, settings: BuildSettings) -> float:
+    """The instant the solver targets for a phone (before clipping into the clip)."""
+    if settings.target_time == ONSET:
+        return min(phone.start + settings.onset_offset, max(phone.start, phone.end))
+    return phone.centre
+
+
+def resolve_track(alignment: Alignment, viseme_set: VisemeSet) -> list[Viseme]:
+    """The viseme of every phone; InputError naming the label and its index when one cannot be resolved."""
+    out: list[Viseme] = []
+    source = alignment.source or "alignment"
+    for i, phone in enumerate(alignment.phones):
+        try:
+            out.append(viseme_set.viseme_for(phone.label, alignment.label_set))
+        except InputError as e:
+            raise InputError(source, f"phone {i} (label {phone.label!r} at {phone.start:.3f} s): "
+                                     f"{e.problem} [viseme set {viseme_set.name!r}]") from None
+    return out
+
+
+def clip_frames(alignment: Alignment, settings: BuildSettings, audio_duration: float | None = None) -> int:
+    end = max(alignment.duration, audio_duration or 0.0, 0.0) + settings.tail
+    return max(3, int(math.ceil(end * settings.fps - 1e-9)) + 1)
+
+
+def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSettings | None = None, *,
+                  audio_duration: float | None = None) -> Problem:
+    """Turn a timed track into the solver problem (see the module docstring for every term)."""
+    settings = BuildSettings() if settings is None else settings
+    if audio_duration is not None and (not isinstance(audio_duration, (int, float)) or not math.isfinite(audio_duration)
+                                       or audio_duration < 0):
+        raise InputError("settings", f"audio_duration: must be a finite number >= 0, got {audio_duration!r}")
+    source = alignment.source or "alignment"
+    phones = alignment.phones
+    for i, ph in enumerate(phones):
+        for key in ("start", "end"):
+            t = getattr(ph, key)
+            if not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+                raise InputError(source, f"phone {i} (label {ph.label!r}): {key} must be a finite time >= 0, got {t!r}")
+        if ph.end < ph.start:
+            raise InputError(source, f"phone {i} (label {ph.label!r}): ends ({ph.end:g} s) before it starts ({ph.start:g} s)")
+    visemes = resolve_track(alignment, viseme_set)
+    names = viseme_set.parameter_names
+    for index, value in settings.dominance_overrides.items():
+        if index >= len(phones):
+            raise InputError("settings", f"dominance_overrides[{index}]: no such track index (the track has {len(phones)} phones)")
+        if isinstance(value, Mapping):
+            for p in value:
+                if p not in names:
+                    raise InputError("settings", f"dominance_overrides[{index}]: unknown parameter {p!r} "
+                                                 f"(known: {', '.join(names)})")
+
+    fps = float(settings.fps)
+    n_frames = clip_frames(alignment, settings, audio_duration)
+    duration = (n_frames - 1) / fps
+    times = [min(max(target_time(ph, settings), 0.0), duration) for ph in phones]
+
+    c = float(settings.constraint)
+    accel_scale = None if c == 0 else 1.0 / c
+    vel_scale = None if c == 0 else 1.0 / math.sqrt(c)
+
+    closures, releases = _bilabial_events(phones, visemes, times, duration) if settings.bilabial_closure else ([], [])
+
+    parameters: list[Parameter] = []
+    for spec in viseme_set.parameters:
+        p = spec.name
+        targets = tuple(
+            Target(time=times[i], mean=v.mean[p], sigma=v.sigma[p] * settings.sigma_scale,
+                   weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
+            for i, v in enumerate(visemes)
+        )
+        bounds: tuple[ValueBound, ...] = ()
+        velocities: tuple[VelocityConstraint, ...] = ()
+        if p == LIP_APERTURE:
+            bounds = tuple(ValueBound(time=t, max=settings.closure_max) for t in closures)
+            velocities = tuple(VelocityConstraint(time=t, min=settings.release_velocity) for t in releases)
+        parameters.append(Parameter(
+            name=p,
+            targets=targets,
+            accel_limit=None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale,
+            range_sigmas=settings.range_sigmas,
+            rise_limit=None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale,
+            fall_limit=None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale,
+            rest_start=spec.rest if settings.rest_pose else None,
+            rest_end=spec.rest if settings.rest_pose else None,
+            velocity_constraints=velocities,
+            value_bounds=bounds,
+        ))
+    return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
+                   smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
+
+
+def _dominance(viseme: Viseme, parameter: str, override: DominanceOverride | None) -> float:
+    d = viseme.dominance[parameter]
+    if override is None:
+        return d
+    if isinstance(override, Mapping):
+        d = override.get(parameter, d)
+    else:
+        d = d * override
+    return min(1.0, max(0.0, float(d)))
+
+
+def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: Sequence[float],
+                     duration: float) -> tuple[list[float], list[float]]:
+    """Closure instants (the bilabials' target times) and release instants (their ends, when a
+    non-bilabial speech sound follows at once)."""
+    closures: list[float] = []
+    releases: list[float] = []
+    for i, v in enumerate(visemes):
+        if not v.bilabial:
+            continue
+        closures.append(times[i])
+        if i + 1 < len(phones):
+            nxt, nv = phones[i + 1], visemes[i + 1]
+            if not nv.bilabial and not nv.is_silence and nxt.start - phones[i].end <= RELEASE_GAP:
+                t = min(phones[i].end, duration)
+                if t > times[i]:
+                    releases.append(t)
+    return closures, releases
+
+
+__all__ = ["BuildSettings", "CENTRE", "ONSET", "build_problem", "clip_frames", "resolve_track", "target_time"]
