@@ -166,6 +166,8 @@ class _Lines:
     def __init__(self, path: PathLike, text: str) -> None:
         self.path = path
         self.lines = text.split("\n")
+        while self.lines and not self.lines[-1].strip():
+            self.lines.pop()  # trailing blank lines are not content
         self.i = 0
 
     def next(self, what: str) -> tuple[str, int]:
