@@ -1,7 +1,7 @@
 """A simple table: ``start,end,phoneme`` in seconds, optionally a 4th column ``word``.
 
 Comma- or tab-separated (told by the first line), quoting as in RFC 4180 (Python's csv module).
-An optional header row is recognised when its time columns are not numbers; with a header, the
+An optional header row is recognised when its first cell is not a number; with a header, the
 columns may come in any order and are found by name (start/begin/xmin/tmin, end/stop/xmax/tmax,
 phoneme/phone/label/viseme/shape/value, word/text). Lines starting with ``#`` are comments.
 The label set is the first of ARPAbet, Oculus, Preston Blair, Rhubarb that holds every label.
@@ -61,7 +61,7 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
         raise InputError(path, f"is not a readable CSV table ({exc})") from None
     cols = {"start": 0, "end": 1, "label": 2, "word": 3}
     n0, head = rows[0]
-    if len(head) >= 2 and not (_is_number(head[0]) and _is_number(head[1])):
+    if head and not _is_number(head[0]):
         names = [h.strip().lower().lstrip("\ufeff") for h in head]
         found = {}
         for key, options in _NAMES.items():
