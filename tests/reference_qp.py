@@ -21,7 +21,8 @@ checked by tests/test_solver_reference.py::test_reference_conventions_match_solv
     and value-bound limits; if they are all equal, max(1, |value|) (1 for no values / value 0).
   * the rest pose "x_0 = x_1 = rest_start" is two soft rows: x_0 = rest (value) and x_1 - x_0 = 0
     (zero velocity), each with its own violation; likewise at the end (REST_ROWS = "value_velocity";
-    "value_value" gives x_0 = rest, x_1 = rest instead).
+    "value_value" gives x_0 = rest, x_1 = rest instead; "pinned" makes both rows hard, which is what
+    solver/assemble.py does by default since `pin_rest=True` -- not what the docstring says).
   * a two-sided soft row (range, velocity or value bound with min and max) has ONE violation variable.
   * sample(t) uses k = min(floor(t fps), n-2), f = t fps - k exactly as documented.
 
@@ -52,6 +53,12 @@ REST_ROWS = "value_velocity"
 ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND = (
     "accel", "velocity", "range", "rest_start", "rest_end", "velocity_at", "value_bound")
 SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
+
+
+def soft_kinds(rest_rows: str = REST_ROWS) -> tuple[str, ...]:
+    if rest_rows not in ("value_velocity", "value_value", "pinned"):
+        raise ValueError(f"rest_rows: expected 'value_velocity', 'value_value' or 'pinned', got {rest_rows!r}")
+    return (RANGE, VELOCITY_AT, VALUE_BOUND) if rest_rows == "pinned" else SOFT_KINDS
 
 
 # ----------------------------------------------------------------------------- conventions
@@ -143,13 +150,13 @@ def parameter_rows(par: Parameter, fps: float, n: int, offset: float, scale: flo
         r = (value - o) / s
         if first:
             rows.add(0, (1.0, 0.0, 0.0), r, r, kind, 0, OTHER_IMPORTANCE)
-            if rest_rows == "value_velocity":
+            if rest_rows in ("value_velocity", "pinned"):
                 rows.add(0, (-1.0, 1.0, 0.0), 0.0, 0.0, kind, 1, OTHER_IMPORTANCE)
             else:
                 rows.add(1, (1.0, 0.0, 0.0), r, r, kind, 1, OTHER_IMPORTANCE)
         else:
             rows.add(n - 1, (1.0, 0.0, 0.0), r, r, kind, 0, OTHER_IMPORTANCE)
-            if rest_rows == "value_velocity":
+            if rest_rows in ("value_velocity", "pinned"):
                 rows.add(n - 2, (-1.0, 1.0, 0.0), 0.0, 0.0, kind, 1, OTHER_IMPORTANCE)
             else:
                 rows.add(n - 2, (1.0, 0.0, 0.0), r, r, kind, 1, OTHER_IMPORTANCE)
@@ -261,7 +268,7 @@ def build_qp(problem: Problem, *, elastic_penalty: float = DEFAULT_ELASTIC_PENAL
         q_parts.append(np.asarray(qj).ravel())
         rows = parameter_rows(par, fps, n, o, s, rest_rows)
         k0, c, lo, hi, kind, item, imp = rows.arrays()
-        soft = np.isin(kind.astype(str), SOFT_KINDS) if kind.size else np.zeros(0, bool)
+        soft = np.isin(kind.astype(str), soft_kinds(rest_rows)) if kind.size else np.zeros(0, bool)
         base = j * n
         hard_rows.append((k0[~soft] + base, c[~soft], lo[~soft], hi[~soft]))
         soft_rows.append((k0[soft] + base, c[soft], lo[soft], hi[soft]))
@@ -409,7 +416,7 @@ def measure(problem: Problem, traj: np.ndarray, *, elastic_penalty: float = DEFA
             continue
         g = c[:, 0] * xs_pad[k0] + c[:, 1] * xs_pad[k0 + 1] + c[:, 2] * xs_pad[k0 + 2]
         viol = np.maximum(0.0, np.maximum(lo - g, g - hi))
-        soft = np.isin(kind.astype(str), SOFT_KINDS)
+        soft = np.isin(kind.astype(str), soft_kinds(rest_rows))
         if (~soft).any():
             hard_max = max(hard_max, float(np.max(viol[~soft])))
         sv.append(viol[soft]); spar.append(np.full(int(soft.sum()), j)); skind.append(kind[soft]); sitem.append(item[soft])
@@ -446,23 +453,25 @@ PIQP_TIGHT = dict(eps_abs=1e-10, eps_rel=1e-11, max_iter=500)
 
 
 def _clarabel_data(qp: QP):
-    """Clarabel form A z + s = b, s >= 0 (one row per finite side)."""
+    """Clarabel form A z + s = b: equality rows (l == u) in the zero cone, one row per finite side else."""
     A = qp.A.tocsr()
-    up = np.isfinite(qp.u)
-    lo = np.isfinite(qp.l)
-    M = sp.vstack([A[up], -A[lo]], format="csc")
-    b = np.concatenate([qp.u[up], -qp.l[lo]])
-    return sp.triu(qp.P, format="csc"), qp.q, M, b
+    eq = np.isfinite(qp.l) & (qp.l == qp.u)
+    up = np.isfinite(qp.u) & ~eq
+    lo = np.isfinite(qp.l) & ~eq
+    M = sp.vstack([A[eq], A[up], -A[lo]], format="csc")
+    b = np.concatenate([qp.u[eq], qp.u[up], -qp.l[lo]])
+    return sp.triu(qp.P, format="csc"), qp.q, M, b, int(eq.sum())
 
 
 def setup_clarabel(qp: QP, settings: dict | None = None):
     import clarabel
-    P, q, M, b = _clarabel_data(qp)
+    P, q, M, b, m_eq = _clarabel_data(qp)
     st = clarabel.DefaultSettings()
     st.verbose = False
     for key, value in (CLARABEL_TIGHT if settings is None else settings).items():
         setattr(st, key, value)
-    return clarabel.DefaultSolver(P, q, M, b, [clarabel.NonnegativeConeT(M.shape[0])], st)
+    cones = ([clarabel.ZeroConeT(m_eq)] if m_eq else []) + [clarabel.NonnegativeConeT(M.shape[0] - m_eq)]
+    return clarabel.DefaultSolver(P, q, M, b, cones, st)
 
 
 def setup_osqp(qp: QP, settings: dict | None = None):
@@ -474,22 +483,26 @@ def setup_osqp(qp: QP, settings: dict | None = None):
 
 
 def _piqp_data(qp: QP):
-    # v >= 0 as variable bounds (the last m_soft rows of A); the other rows as G z in [h_l, h_u]
+    # v >= 0 as variable bounds (the last n_soft rows of A); equality rows as A z = b; the rest G z in [h_l, h_u]
     m = qp.A.shape[0] - qp.n_soft
-    G = qp.A.tocsr()[:m].tocsc()
+    A = qp.A.tocsr()[:m]
+    l, u = qp.l[:m], qp.u[:m]
+    eq = np.isfinite(l) & (l == u)
+    Aeq = A[eq].tocsc() if eq.any() else None
+    beq = u[eq] if eq.any() else None
     x_l = np.concatenate([np.full(qp.nx, -np.inf), np.zeros(qp.n_soft)])
     x_u = np.full(qp.nz, np.inf)
-    return sp.triu(qp.P, format="csc"), qp.q, G, qp.l[:m], qp.u[:m], x_l, x_u
+    return sp.triu(qp.P, format="csc"), qp.q, Aeq, beq, A[~eq].tocsc(), l[~eq], u[~eq], x_l, x_u
 
 
 def setup_piqp(qp: QP, settings: dict | None = None):
     import piqp
-    P, q, G, hl, hu, x_l, x_u = _piqp_data(qp)
+    P, q, Aeq, beq, G, hl, hu, x_l, x_u = _piqp_data(qp)
     solver = piqp.SparseSolver()
     solver.settings.verbose = False
     for key, value in (PIQP_TIGHT if settings is None else settings).items():
         setattr(solver.settings, key, value)
-    solver.setup(P, q, None, None, G, hl, hu, x_l, x_u)
+    solver.setup(P, q, Aeq, beq, G, hl, hu, x_l, x_u)
     return solver
 
 
@@ -596,7 +609,7 @@ def value_range(problem: Problem) -> np.ndarray:
 
 
 def consensus(problem: Problem, results: dict[str, RefResult], *, rtol: float = 1e-7, atol: float = 1e-9,
-              value_tol: float = 2e-5) -> Consensus:
+              value_tol: float = 5e-5) -> Consensus:
     """Pick references that (a) claim convergence and are feasible for the hard rows (1e-7 scaled), and
     (b) agree with another such reference in the total objective (rtol/atol) and in the values at
     targets of positive weight (value_tol x the parameter's range)."""

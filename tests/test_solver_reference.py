@@ -88,8 +88,11 @@ def test_reference_conventions_match_solver():
             problem = random_problem(seed, **case(limit, seed))
             for par in problem.parameters:
                 assert ref.parameter_scale(par) == pytest.approx(asm.parameter_scale(par), rel=1e-15, abs=1e-15)
-            # the same soft rows with the same penalties (scaled units)
-            st = asm.assemble(problem)
+            # the same soft rows with the same penalties (scaled units). The solver pins rest poses by
+            # default (hard rows, pin_rest=True), the documented math has them soft: compare the soft form.
+            import inspect
+            kw = {"pin_rest": False} if "pin_rest" in inspect.signature(asm.assemble).parameters else {}
+            st = asm.assemble(problem, **kw)
             qp = ref.build_qp(problem)
             assert sorted(np.round(st.rho[st.soft], 9)) == sorted(np.round(qp.soft_rho, 9))
     degenerate = solver.Parameter(name="flat", targets=(solver.Target(time=0.1, mean=2.0),))
@@ -168,8 +171,12 @@ def test_relaxed_minimises_violation(seed):
     assert np.all(np.isfinite(result.trajectory))
     m = ref.measure(problem, result.trajectory)
     assert m.hard_violation_scaled <= HARD_TOL, f"hard violation {m.hard_violation_scaled:.3e}; {where}"
-    assert m.weighted_violation == pytest.approx(minimum, rel=RELAXED_RTOL), \
-        f"weighted violation {m.weighted_violation:.9g} vs phase-1 minimum {minimum:.9g}; {where}"
+    if m.weighted_violation != pytest.approx(minimum, rel=RELAXED_RTOL):
+        pinned, _ = ref.phase1(problem, rest_rows="pinned")
+        pinned_wv = ref.measure(problem, result.trajectory, rest_rows="pinned").weighted_violation
+        pytest.fail(f"weighted violation {m.weighted_violation:.9g} vs phase-1 minimum {minimum:.9g} (rest poses soft, "
+                    f"as documented); with rest poses pinned (hard) the phase-1 minimum is {pinned:.9g} and the "
+                    f"result's {pinned_wv:.9g}; {where}")
     # the per-target violations reported are the ones measured on the returned trajectory
     measured = ref.target_violations(problem, result.trajectory)
     rng = ref.value_range(problem)
@@ -254,65 +261,72 @@ def test_cancel_after_some_iterations():
 # ----------------------------------------------------------------------------- windowed solves
 
 
-def _documented_window(problem, start, end, margin_targets, margin_seconds):
-    """Frames lo..hi the window may touch, from solve_window's documented rule (plus pins, + slack)."""
-    times = np.sort(np.concatenate([[t.time for t in p.targets] for p in problem.parameters]))
+def _documented_window(problem, params, start, end, margin_targets, margin_seconds):
+    """Frames lo..hi of solve_window's documented window: `margin_targets` targets (counted over the
+    targets of the re-solved parameters, as solver/api.py does) and at least `margin_seconds` each side."""
+    times = np.sort(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params]))
     before, after = times[times < start], times[times > end]
     t_lo = min(start - margin_seconds, before[-margin_targets]) if before.size >= margin_targets else 0.0
     t_hi = max(end + margin_seconds, after[margin_targets - 1]) if after.size >= margin_targets else problem.duration
-    slack = 4
-    lo = max(0, int(math.floor(t_lo * problem.fps)) - slack)
-    hi = min(problem.n_frames - 1, int(math.ceil(t_hi * problem.fps)) + slack)
+    lo = max(0, int(math.floor(t_lo * problem.fps)) - 2)
+    hi = min(problem.n_frames - 1, int(math.ceil(t_hi * problem.fps)) + 2)
     return lo, hi
 
 
-@pytest.mark.parametrize("limit", LIMIT_CLASSES)
-def test_solve_window_agrees_with_full_solve(limit):
+def _window_case(limit, n_params, edit_params):
     fps = 60.0
-    problem = random_problem(21, n_frames=int(30 * fps) + 1, n_params=2, limit=limit)
+    problem = random_problem(21, n_frames=int(30 * fps) + 1, n_params=n_params, limit=limit)
     previous = solver.solve(problem)
-    assert previous.status == solver.OPTIMAL
+    assert previous.status == solver.OPTIMAL, previous.message
     index = len(problem.parameters[0].targets) // 2
     t_old = problem.parameters[0].targets[index].time
-    edited = move_target(problem, None, index, 1.0 / fps)
-    t_new = edited.parameters[0].targets[index].time
-    start, end = min(t_old, t_new), max(t_old, t_new)
+    edited = problem
+    for j in edit_params:
+        edited = move_target(edited, j, index, 1.0 / fps)
+    t_new = edited.parameters[edit_params[0]].targets[index].time
+    return problem, edited, previous, min(t_old, t_new), max(t_old, t_new)
+
+
+@pytest.mark.parametrize("n_params", [1, 3])
+@pytest.mark.parametrize("limit", LIMIT_CLASSES)
+def test_solve_window_agrees_with_full_solve(limit, n_params):
+    """Move one viseme (all parameters) by one frame in a 30 s clip; window-solve around it."""
+    params = list(range(n_params))
+    problem, edited, previous, start, end = _window_case(limit, n_params, params)
     full = solver.solve(edited)
     win = solver.solve_window(edited, previous, start, end)
     assert win.status == solver.OPTIMAL, win.message
-    lo, hi = _documented_window(edited, start, end, 8, 0.3)
+    lo, hi = _documented_window(edited, params, start, end, 8, 0.3)
+    where = f"random_problem(21, n_frames=1801, n_params={n_params}, limit={limit!r}), edit {start:.4f}->{end:.4f} s"
     # outside the window: exactly the previous result
     outside = np.ones(problem.n_frames, bool)
     outside[lo:hi + 1] = False
-    assert np.array_equal(win.trajectory[outside], previous.trajectory[outside])
-    # inside, away from the edges (between the 4th target before and after the edit): the full solve
-    times = np.sort([t.time for t in edited.parameters[0].targets])
-    i0 = np.searchsorted(times, start)
-    a = int(math.floor(times[max(i0 - 4, 0)] * fps))
-    b = int(math.ceil(times[min(i0 + 4, times.size - 1)] * fps))
+    assert np.array_equal(win.trajectory[outside], previous.trajectory[outside]), where
+    changed = np.nonzero(np.any(win.trajectory != previous.trajectory, axis=1))[0]
+    assert changed.size, "the window solve changed nothing"
+    # inside, away from the edges (the middle half of the window): the full solve of the edited problem
+    q = (hi - lo) // 4
+    a, b = lo + q, hi - q
     rng = ref.value_range(edited)
     diff = np.max(np.abs(win.trajectory[a:b + 1] - full.trajectory[a:b + 1]) / rng)
-    assert diff <= 1e-3, f"window interior differs from the full solve by {diff:.3e} of the range"
-    # the edit made a difference there (the test is not vacuous) unless the move changes nothing
-    assert not np.array_equal(win.trajectory[a:b + 1], previous.trajectory[a:b + 1])
+    frame = a + int(np.argmax(np.max(np.abs(win.trajectory[a:b + 1] - full.trajectory[a:b + 1]) / rng, axis=1)))
+    assert diff <= 1e-3, (f"window interior (frames {a}..{b} of window {lo}..{hi}) differs from the full solve by "
+                          f"{diff:.3e} of the range at frame {frame}; {where}")
 
 
 def test_solve_window_one_parameter():
-    fps = 60.0
-    problem = random_problem(22, n_frames=int(30 * fps) + 1, n_params=3, limit="active")
-    previous = solver.solve(problem)
-    index = len(problem.parameters[1].targets) // 3
-    edited = move_target(problem, 1, index, -1.0 / fps)
-    t_old = problem.parameters[1].targets[index].time
-    t_new = edited.parameters[1].targets[index].time
+    """Only the named parameter is re-solved; the others are the previous result, bit for bit."""
+    problem, edited, previous, start, end = _window_case("active", 3, [1])
     full = solver.solve(edited)
-    win = solver.solve_window(edited, previous, min(t_old, t_new), max(t_old, t_new), parameters=["p1"])
+    win = solver.solve_window(edited, previous, start, end, parameters=["p1"])
     assert win.status == solver.OPTIMAL
-    # other parameters untouched
     assert np.array_equal(win.trajectory[:, [0, 2]], previous.trajectory[:, [0, 2]])
-    times = np.sort([t.time for t in edited.parameters[1].targets])
-    i0 = np.searchsorted(times, min(t_old, t_new))
-    a = int(math.floor(times[max(i0 - 4, 0)] * fps))
-    b = int(math.ceil(times[min(i0 + 4, times.size - 1)] * fps))
+    lo, hi = _documented_window(edited, [1], start, end, 8, 0.3)
+    outside = np.ones(problem.n_frames, bool)
+    outside[lo:hi + 1] = False
+    assert np.array_equal(win.trajectory[outside, 1], previous.trajectory[outside, 1])
+    q = (hi - lo) // 4
+    a, b = lo + q, hi - q
     rng = ref.value_range(edited)[1]
-    assert np.max(np.abs(win.trajectory[a:b + 1, 1] - full.trajectory[a:b + 1, 1])) / rng <= 1e-3
+    diff = np.max(np.abs(win.trajectory[a:b + 1, 1] - full.trajectory[a:b + 1, 1])) / rng
+    assert diff <= 1e-3, f"window interior (frames {a}..{b} of {lo}..{hi}) differs by {diff:.3e} of the range"
