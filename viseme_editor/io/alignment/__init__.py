@@ -167,22 +167,32 @@ def detect_format(path: PathLike, text: str) -> str | None:
         if '"w"' in text:
             return "pocketsphinx"
         return _BY_EXTENSION.get(ext)
-    first = next((ln.strip() for ln in s.split("\n") if ln.strip() and not ln.lstrip().startswith("#")), "")
-    if "\t" in first:
-        fields = [f for f in first.split("\t") if f.strip()]
-        if len(fields) == 2 and _is_number(fields[0]):
+    lines = [ln.strip() for ln in s.split("\n") if ln.strip() and not ln.lstrip().startswith("#")]
+    first = lines[0] if lines else ""
+    if "\t" in first or "," in first:
+        delim = "\t" if "\t" in first else ","
+        fields = [f.strip() for f in first.split(delim)]
+        if delim == "\t" and len([f for f in fields if f]) == 2 and _is_number(fields[0]):
             return "rhubarb_tsv"
-        if ext in _HTK_EXTENSIONS and len(fields) >= 3 and _is_number(fields[0]) and _is_number(fields[1]):
+        numeric = len(fields) >= 3 and _is_number(fields[0]) and _is_number(fields[1])
+        if numeric and ext in _HTK_EXTENSIONS:
             return "htk"
-        return "csv"
-    if "," in first:
-        return "csv"
+        if numeric or _looks_like_csv_header(fields):
+            return "csv"
+        return _BY_EXTENSION.get(ext)
     fields = first.split()
     if len(fields) == 2 and _is_number(fields[0]) and not _is_number(fields[1]):
         return "rhubarb_tsv"
     if len(fields) >= 3 and _is_number(fields[0]) and _is_number(fields[1]):
         return "htk"
     return _BY_EXTENSION.get(ext)
+
+
+def _looks_like_csv_header(fields: list[str]) -> bool:
+    from .simple_csv import _NAMES
+
+    names = {f.strip().strip('"').lower().lstrip("\ufeff") for f in fields}
+    return bool(names & set(_NAMES["start"])) and bool(names & set(_NAMES["end"]))
 
 
 def read_alignment(path: PathLike) -> Alignment:
