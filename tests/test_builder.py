@@ -1,0 +1,350 @@
+"""The builder: track + viseme set + settings -> solver.Problem; then solved on real utterances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import solver
+from solver import Problem
+from viseme_editor.errors import InputError
+from viseme_editor.model.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, Alignment, Phone
+from viseme_editor.visemes import load_viseme_set
+from viseme_editor.visemes.builder import BuildSettings, build_problem, clip_frames, target_time
+
+BILABIALS = {"P", "B", "M"}
+
+# "my name is not baldy", the seed's Figure 1 utterance: hand-made phone timings (seconds) at a
+# conversational rate (~12 phones/s), with leading and trailing silence as an aligner gives them.
+BALDY = [
+    ("sil", 0.00, 0.12, ""),
+    ("M", 0.12, 0.20, "my"), ("AY1", 0.20, 0.36, "my"),
+    ("N", 0.36, 0.43, "name"), ("EY1", 0.43, 0.58, "name"), ("M", 0.58, 0.66, "name"),
+    ("IH1", 0.66, 0.73, "is"), ("Z", 0.73, 0.81, "is"),
+    ("N", 0.81, 0.87, "not"), ("AA1", 0.87, 1.02, "not"), ("T", 1.02, 1.08, "not"),
+    ("B", 1.08, 1.15, "baldy"), ("AO1", 1.15, 1.30, "baldy"), ("L", 1.30, 1.37, "baldy"),
+    ("D", 1.37, 1.42, "baldy"), ("IY0", 1.42, 1.58, "baldy"),
+    ("sil", 1.58, 1.80, ""),
+]
+# Rounded and spread vowels and labiodentals: "you have a fine boat", "we move people to see food".
+BOAT = [
+    ("sil", 0.00, 0.10, ""),
+    ("Y", 0.10, 0.17, "you"), ("UW1", 0.17, 0.32, "you"),
+    ("HH", 0.32, 0.38, "have"), ("AE1", 0.38, 0.52, "have"), ("V", 0.52, 0.60, "have"),
+    ("AH0", 0.60, 0.65, "a"),
+    ("F", 0.65, 0.74, "fine"), ("AY1", 0.74, 0.90, "fine"), ("N", 0.90, 0.97, "fine"),
+    ("B", 0.97, 1.04, "boat"), ("OW1", 1.04, 1.22, "boat"), ("T", 1.22, 1.29, "boat"),
+    ("sil", 1.29, 1.50, ""),
+]
+MOVE = [
+    ("sil", 0.00, 0.10, ""),
+    ("W", 0.10, 0.17, "we"), ("IY1", 0.17, 0.30, "we"),
+    ("M", 0.30, 0.37, "move"), ("UW1", 0.37, 0.52, "move"), ("V", 0.52, 0.60, "move"),
+    ("P", 0.60, 0.67, "people"), ("IY1", 0.67, 0.80, "people"), ("P", 0.80, 0.87, "people"),
+    ("AH0", 0.87, 0.92, "people"), ("L", 0.92, 0.99, "people"),
+    ("T", 0.99, 1.05, "to"), ("UW1", 1.05, 1.18, "to"),
+    ("S", 1.18, 1.27, "see"), ("IY1", 1.27, 1.42, "see"),
+    ("F", 1.42, 1.51, "food"), ("UW1", 1.51, 1.68, "food"), ("D", 1.68, 1.74, "food"),
+    ("sil", 1.74, 1.95, ""),
+]
+
+
+def alignment(rows, label_set=ARPABET, source="hand-made") -> Alignment:
+    return Alignment(phones=tuple(Phone(s, e, lab, w) for lab, s, e, w in rows), label_set=label_set,
+                     source=source)
+
+
+@pytest.fixture(scope="module")
+def vs():
+    return load_viseme_set()
+
+
+@pytest.fixture(scope="module")
+def baldy():
+    return alignment(BALDY)
+
+
+def base(label: str) -> str:
+    return label.rstrip("012")
+
+
+# ----------------------------------------------------------------------------- structure
+
+
+def test_problem_structure_one_target_per_phone_per_parameter(vs, baldy):
+    problem = build_problem(baldy, vs)
+    assert isinstance(problem, Problem)
+    assert problem.parameter_names == list(vs.parameter_names)
+    assert problem.fps == 30.0
+    for par in problem.parameters:
+        assert len(par.targets) == len(baldy.phones)
+        for phone, tg in zip(baldy.phones, par.targets):
+            v = vs.viseme_for(phone.label)
+            assert tg.time == pytest.approx(phone.centre)
+            assert tg.mean == v.mean[par.name]
+            assert tg.sigma == v.sigma[par.name]
+            assert tg.weight == v.dominance[par.name]
+            assert tg.label == phone.label
+        assert par.range_sigmas == 3.0
+    # a JSON round trip gives the same problem (the dict form the solver CLI reads)
+    assert Problem.from_dict(problem.to_dict()) == problem
+
+
+def test_stress_digits_stay_on_the_track_and_scale_the_mean(vs):
+    al = alignment([("AA1", 0.1, 0.3, ""), ("AA0", 0.3, 0.5, ""), ("AA", 0.5, 0.7, "")])
+    jaw = build_problem(al, vs).parameter("jaw_open").targets
+    assert [t.label for t in jaw] == ["AA1", "AA0", "AA"]
+    assert jaw[0].mean > jaw[2].mean > jaw[1].mean
+
+
+def test_clip_covers_the_track_the_audio_and_a_tail(vs, baldy):
+    p = build_problem(baldy, vs, BuildSettings(fps=24, tail=0.25))
+    assert p.n_frames == clip_frames(baldy, BuildSettings(fps=24, tail=0.25))
+    assert p.duration >= 1.80 + 0.25 - 1e-9 and p.duration < 1.80 + 0.25 + 1 / 24
+    longer = build_problem(baldy, vs, BuildSettings(fps=24), audio_duration=3.0)
+    assert longer.duration >= 3.25 - 1e-9
+    shorter_audio = build_problem(baldy, vs, BuildSettings(fps=24), audio_duration=1.0)
+    assert shorter_audio.n_frames == p.n_frames
+    for par in p.parameters:
+        assert all(0.0 <= t.time <= p.duration for t in par.targets)
+
+
+def test_rest_pose_at_both_ends(vs, baldy):
+    p = build_problem(baldy, vs)
+    for par in p.parameters:
+        rest = vs.parameter(par.name).rest
+        assert par.rest_start == rest and par.rest_end == rest
+    off = build_problem(baldy, vs, BuildSettings(rest_pose=False))
+    assert all(par.rest_start is None and par.rest_end is None for par in off.parameters)
+
+
+def test_bilabial_closure_and_release_constraints(vs, baldy):
+    p = build_problem(baldy, vs)
+    lip = p.parameter("lip_aperture")
+    bilabials = [ph for ph in baldy.phones if ph.label in BILABIALS]
+    assert [b.time for b in lip.value_bounds] == pytest.approx([ph.centre for ph in bilabials])
+    assert all(b.max == 0.02 and b.min is None for b in lip.value_bounds)
+    # every bilabial here is followed at once by a vowel: the lips part at its end
+    assert [v.time for v in lip.velocity_constraints] == pytest.approx([ph.end for ph in bilabials])
+    assert all(v.min is not None and v.min > 0 and v.max is None for v in lip.velocity_constraints)
+    for par in p.parameters:
+        if par.name != "lip_aperture":
+            assert not par.value_bounds and not par.velocity_constraints
+    off = build_problem(baldy, vs, BuildSettings(bilabial_closure=False))
+    assert not off.parameter("lip_aperture").value_bounds
+    assert not off.parameter("lip_aperture").velocity_constraints
+
+
+def test_no_release_inside_a_cluster_or_before_silence(vs):
+    # "some bob": M then B (a cluster: one release, after B), and a final B before silence (none)
+    al = alignment([("S", 0.1, 0.2, ""), ("AH1", 0.2, 0.3, ""), ("M", 0.3, 0.38, ""), ("B", 0.38, 0.45, ""),
+                    ("AA1", 0.45, 0.6, ""), ("B", 0.6, 0.7, ""), ("sil", 0.7, 0.9, ""),
+                    ("P", 1.2, 1.3, ""), ("AA1", 1.5, 1.6, "")])  # a pause after P: no release either
+    lip = build_problem(al, vs).parameter("lip_aperture")
+    assert len(lip.value_bounds) == 4
+    assert [v.time for v in lip.velocity_constraints] == pytest.approx([0.45])
+
+
+@pytest.mark.parametrize("constraint", [0.5, 1.0, 2.0, 4.0])
+def test_constraint_scales_every_limit(vs, baldy, constraint):
+    p = build_problem(baldy, vs, BuildSettings(constraint=constraint))
+    for par in p.parameters:
+        spec = vs.parameter(par.name)
+        assert par.accel_limit == pytest.approx(spec.accel_limit / constraint)
+        assert par.rise_limit == pytest.approx(spec.rise_limit / math.sqrt(constraint))
+        assert par.fall_limit == pytest.approx(spec.fall_limit / math.sqrt(constraint))
+
+
+def test_constraint_zero_removes_the_limits(vs, baldy):
+    p = build_problem(baldy, vs, BuildSettings(constraint=0))
+    assert all(par.accel_limit is None and par.rise_limit is None and par.fall_limit is None
+               for par in p.parameters)
+
+
+def test_sigma_scale_range_sigmas_fps_and_smoothing(vs, baldy):
+    p = build_problem(baldy, vs, BuildSettings(sigma_scale=2.0, range_sigmas=None, fps=60, smoothing=1e-6))
+    assert p.fps == 60 and p.smoothing == 1e-6
+    for par in p.parameters:
+        assert par.range_sigmas is None
+        for phone, tg in zip(baldy.phones, par.targets):
+            assert tg.sigma == pytest.approx(2.0 * vs.viseme_for(phone.label).sigma[par.name])
+
+
+def test_onset_target_times(vs, baldy):
+    s = BuildSettings(target_time="onset", onset_offset=0.03)
+    p = build_problem(baldy, vs, s)
+    for phone, tg in zip(baldy.phones, p.parameter("jaw_open").targets):
+        assert tg.time == pytest.approx(min(phone.start + 0.03, phone.end))
+        assert tg.time == pytest.approx(target_time(phone, s))
+    # closure bounds follow the target times
+    lip = p.parameter("lip_aperture")
+    assert [b.time for b in lip.value_bounds] == pytest.approx(
+        [ph.start + 0.03 for ph in baldy.phones if ph.label in BILABIALS])
+
+
+def test_dominance_overrides_scale_or_set(vs, baldy):
+    aa = next(i for i, ph in enumerate(baldy.phones) if ph.label == "AA1")
+    m = next(i for i, ph in enumerate(baldy.phones) if ph.label == "M")
+    s = BuildSettings(dominance_overrides={aa: 0.5, m: {"jaw_open": 0.9, "lip_width": 0.0}, 2: 10.0})
+    p = build_problem(baldy, vs, s)
+    ref = build_problem(baldy, vs)
+    for par, rpar in zip(p.parameters, ref.parameters):
+        assert par.targets[aa].weight == pytest.approx(0.5 * rpar.targets[aa].weight)
+        assert par.targets[2].weight == pytest.approx(min(1.0, 10 * rpar.targets[2].weight))
+        expect_m = {"jaw_open": 0.9, "lip_width": 0.0}.get(par.name, rpar.targets[m].weight)
+        assert par.targets[m].weight == expect_m
+        others = [i for i in range(len(baldy.phones)) if i not in (aa, m, 2)]
+        assert [par.targets[i].weight for i in others] == [rpar.targets[i].weight for i in others]
+
+
+@pytest.mark.parametrize("overrides,words", [
+    ({99: 0.5}, ["dominance_overrides[99]", "no such track index"]),
+    ({1: {"jaw": 0.5}}, ["dominance_overrides[1]", "unknown parameter 'jaw'"]),
+])
+def test_bad_dominance_overrides_for_this_track(vs, baldy, overrides, words):
+    with pytest.raises(InputError) as info:
+        build_problem(baldy, vs, BuildSettings(dominance_overrides=overrides))
+    for w in words:
+        assert w in str(info.value)
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    ({"fps": 0}, "fps"), ({"fps": float("nan")}, "fps"), ({"constraint": -1}, "constraint"),
+    ({"sigma_scale": 0}, "sigma_scale"), ({"target_time": "middle"}, "target_time"),
+    ({"range_sigmas": -1.0}, "range_sigmas"), ({"release_velocity": 0}, "release_velocity"),
+    ({"dominance_overrides": {-1: 0.5}}, "dominance_overrides"),
+    ({"dominance_overrides": {0: -0.5}}, "dominance_overrides"),
+    ({"dominance_overrides": {0: {"jaw_open": 1.5}}}, "dominance_overrides"),
+    ({"tail": -0.1}, "tail"),
+])
+def test_bad_settings(kwargs, field):
+    with pytest.raises(InputError) as info:
+        BuildSettings(**kwargs)
+    assert field in str(info.value)
+
+
+def test_settings_are_frozen():
+    s = BuildSettings(dominance_overrides={1: 0.5})
+    with pytest.raises(Exception):
+        s.fps = 24  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        s.dominance_overrides[2] = 0.1  # type: ignore[index]
+
+
+def test_unknown_label_names_the_label_and_index(vs):
+    al = alignment([("M", 0.1, 0.2, ""), ("AY1", 0.2, 0.3, ""), ("QX", 0.3, 0.4, "")], source="take1.csv")
+    with pytest.raises(InputError) as info:
+        build_problem(al, vs)
+    message = str(info.value)
+    assert message.startswith("take1.csv: ") and "phone 2" in message and "'QX'" in message
+
+
+def test_bad_phone_times(vs):
+    al = alignment([("M", 0.3, 0.2, "")])
+    with pytest.raises(InputError, match="phone 0"):
+        build_problem(al, vs)
+
+
+@pytest.mark.parametrize("label_set,rows,bilabial_labels", [
+    (RHUBARB, [("X", 0, .1, ""), ("A", .1, .2, ""), ("D", .2, .4, ""), ("F", .4, .55, ""), ("X", .55, .8, "")], {"A"}),
+    (PRESTON_BLAIR, [("rest", 0, .1, ""), ("MBP", .1, .2, ""), ("AI", .2, .4, ""), ("FV", .4, .5, ""),
+                     ("rest", .5, .8, "")], {"MBP"}),
+    (OCULUS, [("sil", 0, .1, ""), ("PP", .1, .2, ""), ("aa", .2, .4, ""), ("ou", .4, .55, ""),
+              ("sil", .55, .8, "")], {"PP"}),
+])
+def test_other_label_sets_build(vs, label_set, rows, bilabial_labels):
+    al = alignment(rows, label_set=label_set)
+    p = build_problem(al, vs)
+    lip = p.parameter("lip_aperture")
+    assert [b.time for b in lip.value_bounds] == pytest.approx([ph.centre for ph in al.phones
+                                                                if ph.label in bilabial_labels])
+    assert len(lip.velocity_constraints) == 1
+    assert p.parameter("jaw_open").targets[2].mean == vs.viseme_for("AA").mean["jaw_open"]
+
+
+def test_empty_track_builds_a_rest_problem(vs):
+    p = build_problem(Alignment(phones=()), vs, audio_duration=0.5)
+    assert p.duration >= 0.75 - 1e-9
+    assert all(not par.targets for par in p.parameters)
+
+
+# ----------------------------------------------------------------------------- solved
+
+
+def at(result, name: str, t: float) -> float:
+    return float(np.interp(t, result.times, result.curve(name)))
+
+
+def solve_rows(vs, rows, **kw):
+    al = alignment(rows)
+    problem = build_problem(al, vs, BuildSettings(**kw))
+    result = solver.solve(problem)
+    assert result.success, (result.status, result.message)
+    return al, problem, result
+
+
+@pytest.mark.parametrize("fps", [24.0, 30.0, 60.0])
+def test_baldy_solved(vs, fps):
+    al, problem, r = solve_rows(vs, BALDY, fps=fps)
+    assert r.status == solver.OPTIMAL, r.message
+    times = [t.time for t in problem.parameter("jaw_open").targets]
+    for ph, t in zip(al.phones, times):
+        if ph.label in BILABIALS:
+            assert at(r, "lip_aperture", t) <= 0.05, (ph, t)
+    jaw = {base(ph.label): at(r, "jaw_open", t) for ph, t in zip(al.phones, times) if base(ph.label) in ("AA", "IY")}
+    assert jaw["AA"] > jaw["IY"] + 0.3
+    # the lips part at each release
+    lip = r.curve("lip_aperture")
+    for v in problem.parameter("lip_aperture").velocity_constraints:
+        k = min(int(v.time * fps), problem.n_frames - 2)
+        assert (lip[k + 1] - lip[k]) * fps >= v.min - 1e-6
+    # rest pose at both ends
+    for j, par in enumerate(problem.parameters):
+        assert r.trajectory[0, j] == pytest.approx(par.rest_start, abs=1e-6)
+        assert r.trajectory[-1, j] == pytest.approx(par.rest_end, abs=1e-6)
+
+
+@pytest.mark.parametrize("rows", [BOAT, MOVE], ids=["boat", "move"])
+def test_rounding_spreading_and_labiodentals_solved(vs, rows):
+    al, problem, r = solve_rows(vs, rows)
+    times = [t.time for t in problem.parameter("jaw_open").targets]
+    prot = {}
+    for ph, t in zip(al.phones, times):
+        prot.setdefault(base(ph.label), []).append(at(r, "lip_protrusion", t))
+        if ph.label in BILABIALS:
+            assert at(r, "lip_aperture", t) <= 0.05, ph
+        if ph.label in ("F", "V"):
+            assert at(r, "lower_lip_tuck", t) >= 0.7, ph
+        else:
+            assert at(r, "lower_lip_tuck", t) <= 0.35, ph
+    rounded = prot.get("UW", []) + prot.get("OW", [])
+    assert rounded
+    spread = prot.get("IY", []) + prot.get("AY", []) + prot.get("AE", [])
+    assert min(rounded) > max(spread) + 0.3
+    if "IY" in prot:
+        assert min(rounded) > max(prot["IY"]) + 0.3
+
+
+def test_tighter_constraint_damps_the_jaw(vs):
+    peaks = []
+    for c in (0.0, 1.0, 3.0):
+        al, problem, r = solve_rows(vs, BALDY, constraint=c)
+        t = next(t.time for t, ph in zip(problem.parameter("jaw_open").targets, al.phones) if ph.label == "AA1")
+        peaks.append(at(r, "jaw_open", t))
+    aa_mean = vs.viseme_for("AA1").mean["jaw_open"]
+    assert peaks[0] == pytest.approx(aa_mean, abs=1e-3)  # no limits: the target is met
+    assert peaks[0] > peaks[1] > peaks[2]
+
+
+def test_dominance_slider_changes_the_curve_under_a_tight_constraint(vs):
+    al = alignment(BALDY)
+    aa = next(i for i, ph in enumerate(al.phones) if ph.label == "AA1")
+    jaw = []
+    for scale in (0.1, 1.0):
+        p = build_problem(al, vs, BuildSettings(constraint=3.0, dominance_overrides={aa: scale}))
+        r = solver.solve(p)
+        assert r.success
+        jaw.append(at(r, "jaw_open", p.parameter("jaw_open").targets[aa].time))
+    assert jaw[1] > jaw[0] + 0.02
