@@ -516,7 +516,7 @@ def run(qp: QP, name: str, solver_obj) -> tuple[np.ndarray, str, bool, float, in
         return np.asarray(sol.x), status, status.endswith("Solved") and "Almost" not in status, dt, int(sol.iterations)
     if name == "osqp":
         t0 = time.perf_counter()
-        res = solver_obj.solve()
+        res = solver_obj.solve(raise_error=False)
         dt = time.perf_counter() - t0
         status = str(res.info.status)
         return np.asarray(res.x), status, status == "solved", dt, int(res.info.iter)
@@ -533,12 +533,95 @@ def run(qp: QP, name: str, solver_obj) -> tuple[np.ndarray, str, bool, float, in
 SETUP = {"clarabel": setup_clarabel, "osqp": setup_osqp, "piqp": setup_piqp}
 
 
+def qp_objective(qp: QP, z: np.ndarray) -> float:
+    return float(0.5 * z @ (qp.P @ z) + qp.q @ z + qp.const)
+
+
+def qp_infeasibility(qp: QP, z: np.ndarray) -> float:
+    g = qp.A @ z
+    return float(max(np.max(np.maximum(qp.l - g, 0.0), initial=0.0), np.max(np.maximum(g - qp.u, 0.0), initial=0.0)))
+
+
+def polish(qp: QP, z: np.ndarray, *, act_tol: float = 1e-7, rounds: int = 6) -> tuple[np.ndarray, bool]:
+    """Active-set refinement of an interior-point answer (like OSQP's polishing, done here independently).
+
+    Rows within act_tol of a bound are taken as equalities; the equality-constrained QP is solved by a
+    regularised sparse KKT factorisation with iterative refinement; rows whose multiplier has the wrong
+    sign are released and rows violated are added, for a few rounds. The polished point is accepted
+    only if it is feasible (1e-11) and its objective is not above the original's (1e-13 relative):
+    then it is the exact optimum of the same QP to rounding, also between targets and at targets of
+    tiny weight, where interior-point answers are weakly determined.
+    """
+    import scipy.sparse.linalg as sla
+    if z is None or not np.all(np.isfinite(z)):
+        return z, False
+    A = qp.A.tocsr()
+    g = A @ z
+    scale_l = np.maximum(1.0, np.abs(np.where(np.isfinite(qp.l), qp.l, 0.0)))
+    scale_u = np.maximum(1.0, np.abs(np.where(np.isfinite(qp.u), qp.u, 0.0)))
+    low = np.isfinite(qp.l) & (g - qp.l <= act_tol * scale_l)
+    up = np.isfinite(qp.u) & (qp.u - g <= act_tol * scale_u) & ~(low & (qp.l == qp.u))
+    f0 = qp_objective(qp, z)
+    best, best_f = None, f0
+    nz = qp.nz
+    delta = 1e-11
+    for _ in range(rounds):
+        rows = np.concatenate([np.nonzero(low)[0], np.nonzero(up)[0]])
+        rhs_b = np.concatenate([qp.l[low], qp.u[up]])
+        Aact = A[rows]
+        m = rows.size
+        K = sp.bmat([[qp.P, Aact.T], [Aact, None]], format="csc")
+        Kreg = (K + sp.diags(np.concatenate([np.full(nz, delta), np.full(m, -delta)]))).tocsc()
+        try:
+            lu = sla.splu(Kreg)
+        except RuntimeError:
+            return z, False
+        rhs = np.concatenate([-qp.q, rhs_b])
+        sol = lu.solve(rhs)
+        for _ in range(20):  # iterative refinement against the unregularised KKT
+            r = rhs - K @ sol
+            if np.max(np.abs(r)) < 1e-14 * max(1.0, np.max(np.abs(rhs))):
+                break
+            sol = sol + lu.solve(r)
+        zz, lam = sol[:nz], sol[nz:]
+        n_low = int(low.sum())
+        lam_low, lam_up = lam[:n_low], lam[n_low:]
+        # sign: P z + q + A' lam = 0; upper rows need lam >= 0, lower rows lam <= 0
+        bad_low = np.nonzero(low)[0][lam_low > 1e-9]
+        bad_up = np.nonzero(up)[0][lam_up < -1e-9]
+        eq_rows = np.isfinite(qp.l) & (qp.l == qp.u)
+        bad_low = bad_low[~eq_rows[bad_low]]
+        gz = A @ zz
+        viol_low = np.isfinite(qp.l) & (qp.l - gz > 1e-11 * scale_l) & ~low
+        viol_up = np.isfinite(qp.u) & (gz - qp.u > 1e-11 * scale_u) & ~up
+        if bad_low.size == 0 and bad_up.size == 0 and not viol_low.any() and not viol_up.any():
+            f1 = qp_objective(qp, zz)
+            if qp_infeasibility(qp, zz) <= 1e-11 * max(1.0, np.max(np.abs(qp.l[np.isfinite(qp.l)]), initial=1.0)) \
+                    and f1 <= best_f + 1e-13 * max(1.0, abs(best_f)):
+                best, best_f = zz, f1
+            break
+        low[bad_low] = False
+        up[bad_up] = False
+        low |= viol_low
+        up |= viol_up & ~low
+    if best is None:
+        return z, False
+    return best, True
+
+
 def solve_reference(problem: Problem, solver: str = "clarabel", *, qp: QP | None = None, settings: dict | None = None,
-                    elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, rest_rows: str = REST_ROWS) -> RefResult:
-    """Solve the elastic QP of `problem` with one peer solver (tight settings unless given)."""
+                    elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, rest_rows: str = REST_ROWS,
+                    polished: bool = False) -> RefResult:
+    """Solve the elastic QP of `problem` with one peer solver (tight settings unless given).
+
+    polished=True refines the answer by `polish` (status gets " +polished" when it was accepted)."""
     qp = build_qp(problem, elastic_penalty=elastic_penalty, rest_rows=rest_rows) if qp is None else qp
     obj = SETUP[solver](qp, settings)
     z, status, ok, dt, it = run(qp, solver, obj)
+    if polished and ok:
+        z, accepted = polish(qp, z)
+        if accepted:
+            status += " +polished"
     return make_result(problem, qp, solver, z, status, ok, dt, it, elastic_penalty=elastic_penalty, rest_rows=rest_rows)
 
 

@@ -2,8 +2,9 @@
 
 What is compared (DESIGN.md, "Solver notes"): only what is unique -- the paper objective, feasibility
 of the hard limits, and the values at targets of positive weight -- against references that two
-independent solvers agree on (Clarabel and PIQP at tight tolerances; OSQP at tight tolerances breaks
-a disagreement).
+independent solvers agree on (Clarabel and PIQP at tight tolerances, each refined by an active-set
+polish that is accepted only when the KKT conditions check; OSQP at tight tolerances breaks a
+disagreement).
 """
 
 from __future__ import annotations
@@ -50,11 +51,11 @@ def feasible(limit: str, seed: int):
 
 @functools.lru_cache(maxsize=None)
 def references(problem) -> ref.Consensus:
-    results = ref.solve_all(problem, solvers=("clarabel", "piqp"))
+    results = ref.solve_all(problem, solvers=("clarabel", "piqp"), polished=True)
     c = ref.consensus(problem, results)
     if not c.ok:  # a tie-break by a third, independent solver
         results = dict(results)
-        results["osqp"] = ref.solve_reference(problem, "osqp")
+        results["osqp"] = ref.solve_reference(problem, "osqp", polished=True)
         c = ref.consensus(problem, results)
     return c
 
@@ -210,19 +211,24 @@ def test_relaxed_matches_elastic_references(seed):
 
 @pytest.mark.parametrize("limit", LIMIT_CLASSES)
 def test_warm_start_gives_cold_answer(limit):
+    """Move one viseme by one frame; solve warm from the old result and cold: both are the answer."""
     problem = random_problem(11, n_frames=600, n_params=3, limit=limit, extras=True)
     first = solver.solve(problem)
     edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
     cold = solver.solve(edited)
     warm = solver.solve(edited, warm_start=first)
-    assert cold.status == warm.status == solver.OPTIMAL, (cold.status, warm.status, warm.message)
-    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=OBJ_ATOL)
-    values = ref.target_values(edited, cold.trajectory)
-    assert max_value_error(edited, warm.trajectory, values) <= 1e-5
-    # warm from its own solution: still the same answer
-    again = solver.solve(edited, warm_start=cold)
-    assert again.status == solver.OPTIMAL
-    assert max_value_error(edited, again.trajectory, values) <= 1e-5
+    again = solver.solve(edited, warm_start=cold)  # warm from its own solution
+    c = references(edited)
+    assert c.ok, c.note
+    where = f"random_problem(11, n_frames=600, n_params=3, limit={limit!r}, extras=True), middle viseme +1 frame"
+    for name, res in (("cold", cold), ("warm", warm), ("warm from own solution", again)):
+        assert res.status == solver.OPTIMAL, f"{name}: {res.status} {res.message}; {where}"
+        assert res.objective == pytest.approx(c.objective, rel=OBJ_RTOL, abs=OBJ_ATOL), \
+            f"{name}: objective {res.objective:.12g} vs reference {c.objective:.12g}; {where}"
+        err = max_value_error(edited, res.trajectory, c.target_values)
+        assert err <= VALUE_TOL, f"{name}: target values off by {err:.3e} of the range; {where}"
+    err = max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory))
+    assert err <= VALUE_TOL, f"warm and cold differ by {err:.3e} of the range at targets; {where}"
 
 
 def test_warm_start_relaxed():
@@ -231,8 +237,8 @@ def test_warm_start_relaxed():
     edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
     cold = solver.solve(edited)
     warm = solver.solve(edited, warm_start=first)
-    assert cold.status == warm.status == solver.RELAXED
-    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= 1e-5
+    assert cold.status == warm.status == solver.RELAXED, (cold.status, warm.status)
+    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= VALUE_TOL
 
 
 def test_cancel_immediately():
