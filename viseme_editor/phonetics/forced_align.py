@@ -1,0 +1,441 @@
+"""Automatic timing: forced alignment of a transcript to a recording with pocketsphinx 5.
+
+    alignment = force_align(load_audio("line.wav"), "my name is not baldy")
+
+How
+---
+The audio is mixed to mono, resampled to 16 kHz at the exact ratio and converted to int16, as the
+pocketsphinx US English model wants. One decoder (``lm=None``, wide beams: ``bestpath=False,
+beam=1e-100, pbeam=1e-100, wbeam=1e-80``; the default beams fail on synthetic speech) is loaded on
+first use and kept; a lock serialises its use. Words it does not know (and words whose pronunciation
+the user chose) are added with ``add_word`` under an alias, so the aligner always says what the
+transcript says. Pass 1 (``set_align_text``) finds the words with optional silences, pass 2
+(``set_alignment``) the phones in 10 ms frames.
+
+Phone labels are mapped back to the CMU dictionary's stressed labels: pocketsphinx may choose a
+dictionary variant (the(2) = DH IY), the variant whose phonemes match supplies the stress digits.
+Silence is "sil"; the alignment covers the audio from 0 to its end without gaps.
+
+What is checked, and what happens when it fails
+-----------------------------------------------
+pocketsphinx can fail outright ("Final result does not match the grammar"), and it can silently
+push the end of the transcript into silence (fast speech, or words that were never spoken). So the
+aligned words must equal the transcript, and each of the last aligned words must lie on speech (the
+energy detector of :mod:`viseme_editor.phonetics.voiced`). The words up to the first failure are
+kept; then, in this order:
+
+1. the rest of the transcript is aligned again, alone, on the rest of the audio (pocketsphinx often
+   recovers when it starts fresh after the point where it lost track) - at most a few rounds;
+2. if nothing could be aligned at all and the audio has as many pauses as the transcript has
+   phrases (punctuation), each phrase is aligned to its stretch of audio separately;
+3. what is still left is spread over the speech regions after the last aligned word by typical
+   phoneme durations (:func:`viseme_editor.phonetics.voiced.spread_words`); if there is no speech
+   left (words not spoken, or the recording cut short) they are squeezed into the time that is left,
+   shortening the last aligned word if there is none.
+
+Every step taken is said in ``Alignment.notes`` (source "pocketsphinx", or "pocketsphinx+fallback").
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import re
+import threading
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from viseme_editor.errors import InputError
+from viseme_editor.io.audio import Audio, load_audio
+from viseme_editor.model.alignment import ARPABET, Alignment, Phone, Word
+from viseme_editor.phonetics import cmu
+from viseme_editor.phonetics.arpabet import SILENCE, base, is_vowel
+from viseme_editor.phonetics.g2p import DICTIONARY, Transcription, TranscribedWord, text_to_phonemes
+from viseme_editor.phonetics.voiced import (
+    Region,
+    detect_voiced_regions,
+    fill_silence,
+    no_speech_error,
+    spread_words,
+)
+
+__all__ = ["force_align", "get_decoder", "decoder_load_seconds", "SAMPLE_RATE"]
+
+log = logging.getLogger(__name__)
+
+SAMPLE_RATE = 16000
+FRAME = 0.01  # pocketsphinx frame period (s)
+_DECODER_OPTIONS = dict(lm=None, samprate=SAMPLE_RATE, bestpath=False, beam=1e-100, pbeam=1e-100, wbeam=1e-80,
+                        loglevel="FATAL")
+_MAX_ROUNDS = 3
+_MIN_SPEECH_OVERLAP = 0.25  # fraction of a word's span that must lie on speech to trust it
+_PHRASE_PAUSE = 0.2  # s: a gap between speech regions this long separates phrases
+
+_lock = threading.RLock()
+_decoder = None
+_decoder_load_seconds: float | None = None
+_added: set[str] = set()
+
+
+def get_decoder():
+    """The shared pocketsphinx decoder (loaded on first call, ~0.2-0.5 s). Use it under ``decoder_lock()``."""
+    global _decoder, _decoder_load_seconds
+    with _lock:
+        if _decoder is None:
+            import pocketsphinx
+
+            t0 = time.perf_counter()
+            _decoder = pocketsphinx.Decoder(**_DECODER_OPTIONS)
+            _decoder_load_seconds = time.perf_counter() - t0
+            log.info("pocketsphinx decoder loaded in %.2f s", _decoder_load_seconds)
+        return _decoder
+
+
+def decoder_load_seconds() -> float | None:
+    """How long loading the decoder took (None if not loaded yet)."""
+    return _decoder_load_seconds
+
+
+def decoder_lock() -> threading.RLock:
+    return _lock
+
+
+@dataclass
+class _Aligned:
+    index: int  # word index in the transcription
+    start: float
+    end: float
+    phones: list[Phone]
+
+
+def _pcm16(audio: Audio) -> np.ndarray:
+    x = audio.mono().resampled(SAMPLE_RATE).samples[:, 0].astype(np.float64)
+    peak = float(np.max(np.abs(x))) if x.size else 0.0
+    if peak > 0:
+        x = x * (0.8 / peak)  # level does not matter to the model (cepstral mean normalisation), clipping would
+    return np.round(x * 32767.0).astype(np.int16)
+
+
+def _decoder_name(decoder, word: TranscribedWord) -> str:
+    """The name pocketsphinx knows ``word`` by, adding it if needed."""
+    plain = [base(p) for p in word.phonemes]
+    if word.source == DICTIONARY and re.fullmatch(r"[a-z0-9'\-.]+", word.text):
+        if decoder.lookup_word(word.text) is not None:
+            return word.text
+    digest = hashlib.sha1(" ".join(plain).encode()).hexdigest()[:8]
+    safe = re.sub(r"[^a-z0-9']", "_", word.text.lower()) or "w"
+    name = f"{safe}__{digest}"
+    if name not in _added and decoder.lookup_word(name) is None:
+        decoder.add_word(name, " ".join(plain), False)
+    _added.add(name)
+    return name
+
+
+def _strip_alt(name: str) -> str:
+    return re.sub(r"\(\d+\)$", "", name)
+
+
+def _is_filler(name: str) -> bool:
+    return name in ("<s>", "</s>", "<sil>", "[NOISE]", "SIL") or name.startswith("+") or name.startswith("[")
+
+
+def _stressed_labels(word: TranscribedWord, ps_phones: Sequence[str]) -> list[str]:
+    """Our stressed labels for the phones pocketsphinx aligned to ``word``."""
+    ps = [p.upper() for p in ps_phones]
+    candidates = [word.phonemes, *word.alternatives]
+    if word.source == DICTIONARY:
+        candidates += list(cmu.pronunciations(word.text))
+    for cand in candidates:
+        if [base(p) for p in cand] == ps:
+            return list(cand)
+    # Map by edit-distance alignment to our pronunciation; unmatched vowels stay without a digit.
+    ours = list(word.phonemes)
+    m, n = len(ps), len(ours)
+    cost = np.zeros((m + 1, n + 1))
+    cost[:, 0] = np.arange(m + 1)
+    cost[0, :] = np.arange(n + 1)
+    for i in range(1, m + 1):
+        for j in range(1, n + 1):
+            sub = 0.0 if ps[i - 1] == base(ours[j - 1]) else (0.5 if is_vowel(ps[i - 1]) == is_vowel(ours[j - 1]) else 1.0)
+            cost[i, j] = min(cost[i - 1, j] + 1, cost[i, j - 1] + 1, cost[i - 1, j - 1] + sub)
+    out = list(ps)
+    i, j = m, n
+    while i > 0 and j > 0:
+        if cost[i, j] == cost[i - 1, j - 1] + (0.0 if ps[i - 1] == base(ours[j - 1]) else (0.5 if is_vowel(ps[i - 1]) == is_vowel(ours[j - 1]) else 1.0)):
+            if is_vowel(ps[i - 1]) and is_vowel(ours[j - 1]) and ours[j - 1][-1].isdigit():
+                out[i - 1] = ps[i - 1] + ours[j - 1][-1]
+            i, j = i - 1, j - 1
+        elif cost[i, j] == cost[i - 1, j] + 1:
+            i -= 1
+        else:
+            j -= 1
+    return out
+
+
+def _run_pocketsphinx(decoder, pcm: np.ndarray, names: Sequence[str]):
+    """Two passes over ``pcm``; returns [(name, start_frame, n_frames, [(phone, start, n)])] or raises RuntimeError."""
+    decoder.set_align_text(" ".join(names))
+    raw = pcm.tobytes()
+    decoder.start_utt()
+    decoder.process_raw(raw, full_utt=True)
+    decoder.end_utt()
+    if decoder.hyp() is None:
+        raise RuntimeError("no alignment was found")
+    decoder.set_alignment()
+    decoder.start_utt()
+    decoder.process_raw(raw, full_utt=True)
+    decoder.end_utt()
+    al = decoder.get_alignment()
+    if al is None:
+        raise RuntimeError("no phone alignment was found")
+    out = []
+    for w in al:
+        phones = [(p.name, p.start, p.duration) for p in w]
+        out.append((w.name, w.start, w.duration, phones))
+    return out
+
+
+def _overlap(a0: float, a1: float, regions: Sequence[Region]) -> float:
+    return sum(max(0.0, min(a1, r.end) - max(a0, r.start)) for r in regions)
+
+
+def _align_span(
+    decoder,
+    pcm: np.ndarray,
+    words: Sequence[TranscribedWord],
+    first: int,
+    last: int,
+    t0: float,
+    t1: float,
+    regions: Sequence[Region],
+) -> tuple[list[_Aligned], str | None]:
+    """Align words[first:last] to the audio between t0 and t1. Returns the trusted aligned words
+    (a prefix, possibly empty) and a reason when not all were aligned."""
+    s0, s1 = int(round(t0 * SAMPLE_RATE)), int(round(t1 * SAMPLE_RATE))
+    seg = pcm[s0:s1]
+    if len(seg) < int(0.05 * SAMPLE_RATE):
+        return [], "no audio is left"
+    names = [_decoder_name(decoder, w) for w in words[first:last]]
+    try:
+        raw = _run_pocketsphinx(decoder, seg, names)
+    except RuntimeError as exc:
+        return [], f"pocketsphinx found no alignment ({str(exc).strip() or 'failed'})"
+    aligned: list[_Aligned] = []
+    k = first
+    reason = None
+    for name, sf, nf, phones in raw:
+        if _is_filler(name):
+            continue
+        if k >= last or _strip_alt(name) != names[k - first]:
+            reason = f"pocketsphinx returned {_strip_alt(name)!r} where the transcript has {words[k].text!r}" if k < last else "pocketsphinx returned extra words"
+            break
+        w = words[k]
+        ps_labels = [p for p, _, _ in phones]
+        labels = _stressed_labels(w, ps_labels)
+        ph = []
+        for lab, (_p, ps_start, ps_n) in zip(labels, phones):
+            a = float(t0 + ps_start * FRAME)
+            b = float(min(t1, t0 + (ps_start + ps_n) * FRAME))
+            ph.append(Phone(a, b, lab, w.text))
+        start = float(t0 + sf * FRAME)
+        end = float(min(t1, t0 + (sf + nf) * FRAME))
+        aligned.append(_Aligned(k, start, end, ph))
+        k += 1
+    if reason is None and k < last:
+        reason = f"pocketsphinx stopped after {k - first} of {last - first} words"
+    # Trust check: the last aligned words must lie on speech; pocketsphinx parks words it cannot
+    # place in the trailing silence.
+    while aligned:
+        a = aligned[-1]
+        span = max(a.end - a.start, 1e-9)
+        if _overlap(a.start, a.end, regions) / span >= _MIN_SPEECH_OVERLAP:
+            break
+        reason = (f"pocketsphinx placed {words[a.index].text!r} at {a.start:.2f}-{a.end:.2f} s, where there is no speech")
+        aligned.pop()
+    return aligned, reason
+
+
+def _phrase_groups(words: Sequence[TranscribedWord], first: int, last: int) -> list[tuple[int, int]]:
+    groups, start = [], first
+    for i in range(first, last):
+        if words[i].pause_after or i == last - 1:
+            groups.append((start, i + 1))
+            start = i + 1
+    return groups
+
+
+def _chunks(regions: Sequence[Region], t0: float, t1: float) -> list[tuple[float, float]]:
+    """Speech between t0 and t1 cut at pauses of at least _PHRASE_PAUSE (each chunk padded into its pauses)."""
+    rs = [r for r in regions if r.end > t0 and r.start < t1]
+    chunks: list[list[float]] = []
+    for r in rs:
+        if chunks and r.start - chunks[-1][1] < _PHRASE_PAUSE:
+            chunks[-1][1] = r.end
+        else:
+            chunks.append([r.start, r.end])
+    # give each chunk half of the pause on either side, so pocketsphinx sees silence around it
+    out = []
+    for i, (s, e) in enumerate(chunks):
+        lo = t0 if i == 0 else 0.5 * (chunks[i - 1][1] + s)
+        hi = t1 if i == len(chunks) - 1 else 0.5 * (e + chunks[i + 1][0])
+        out.append((float(lo), float(hi)))
+    return out
+
+
+def _words_text(words: Sequence[TranscribedWord], a: int, b: int, limit: int = 6) -> str:
+    ws = [w.text for w in words[a:b]]
+    return " ".join(ws if len(ws) <= limit else ws[:limit] + ["..."])
+
+
+def force_align(
+    audio: Audio | str | os.PathLike[str],
+    transcript: Transcription | str,
+    *,
+    fallback: bool = True,
+) -> Alignment:
+    """Phones and words of ``transcript`` timed on ``audio`` (an :class:`Audio` or a path).
+
+    Raises :class:`InputError` when the audio cannot be read, holds no speech, or the transcript has
+    no words; with ``fallback=False`` also when pocketsphinx cannot align every word.
+    """
+    if not isinstance(audio, Audio):
+        audio = load_audio(audio)
+    transcription = text_to_phonemes(transcript) if isinstance(transcript, str) else transcript
+    words = transcription.words
+    if not words:
+        raise InputError(None, "the transcript has no words to align")
+    if audio.n_frames == 0:
+        raise InputError(audio.path, "contains no audio samples (zero length)")
+    regions = detect_voiced_regions(audio)
+    if not regions:
+        raise no_speech_error(audio)
+    duration = audio.duration
+    pcm = _pcm16(audio)
+    notes: list[str] = []
+    aligned: list[_Aligned] = []
+    fell_back = False
+
+    with _lock:
+        decoder = get_decoder()
+        first, t = 0, 0.0
+        for _round in range(_MAX_ROUNDS):
+            start_first, start_t = first, t
+            got, reason = _align_span(decoder, pcm, words, first, len(words), t, duration, regions)
+            aligned += got
+            if got:
+                first = got[-1].index + 1
+                t = got[-1].end
+            if reason is None:
+                break
+            fell_back = True
+            if not fallback:
+                raise InputError(audio.path, f"forced alignment failed: {reason}")
+            where = f"from {start_t:.2f} s" if start_first else "from the start"
+            notes.append(f"pocketsphinx could not align {_words_text(words, start_first, len(words))!r} {where}: {reason}")
+            if not got or first >= len(words):
+                break
+            notes.append(f"aligning the remaining {len(words) - first} words again from {t:.2f} s")
+        if first < len(words) and first == 0:
+            # Nothing aligned: try phrase by phrase when pauses and punctuation agree.
+            groups = _phrase_groups(words, 0, len(words))
+            chunks = _chunks(regions, 0.0, duration)
+            if len(groups) > 1 and len(groups) == len(chunks):
+                notes.append(f"split into {len(groups)} phrases at pauses and aligned each separately")
+                placed: list[_Aligned] = []
+                leftovers: list[tuple[int, int, float, float]] = []
+                for (a, b), (c0, c1) in zip(groups, chunks):
+                    got, reason = _align_span(decoder, pcm, words, a, b, c0, c1, regions)
+                    placed += got
+                    done = got[-1].index + 1 if got else a
+                    if done < b:
+                        leftovers.append((done, b, got[-1].end if got else c0, c1))
+                        notes.append(f"phrase {_words_text(words, a, b)!r}: {reason}")
+                aligned = placed
+                for a, b, c0, c1 in leftovers:
+                    aligned += _spread(words, a, b, c0, c1, regions, aligned, notes)
+                first = len(words)
+    if first < len(words):
+        aligned += _spread(words, first, len(words), t, duration, regions, aligned, notes)
+    aligned.sort(key=lambda a: a.index)
+    phones = [p for a in aligned for p in a.phones]
+    phones = _clean_phones(phones, duration)
+    out_words = tuple(Word(a.start, a.end, words[a.index].text) for a in aligned)
+    notes += list(transcription.warnings)
+    return Alignment(
+        phones=tuple(fill_silence(phones, 0.0, duration)),
+        words=out_words,
+        label_set=ARPABET,
+        source="pocketsphinx+fallback" if fell_back else "pocketsphinx",
+        notes=tuple(notes),
+    )
+
+
+def _spread(
+    words: Sequence[TranscribedWord],
+    a: int,
+    b: int,
+    t0: float,
+    t1: float,
+    regions: Sequence[Region],
+    aligned: list[_Aligned],
+    notes: list[str],
+) -> list[_Aligned]:
+    """words[a:b] spread over the speech between t0 and t1 (or squeezed into that time)."""
+    span_regions = [Region(max(r.start, t0), min(r.end, t1)) for r in regions if r.end > t0 + 0.01 and r.start < t1 - 0.01]
+    span_regions = [r for r in span_regions if r.duration >= 0.02]
+    text = _words_text(words, a, b)
+    n_phones = sum(len(w.phonemes) for w in words[a:b])
+    if span_regions:
+        notes.append(f"{text!r}: spread over the speech from {t0:.2f} to {t1:.2f} s by typical phoneme durations")
+    else:
+        need = 0.01 * n_phones
+        if t1 - t0 < need:
+            # No room: take time from the end of the aligned word before (keeping 70% of it).
+            prev = max((x for x in aligned if x.index < a), key=lambda x: x.index, default=None)
+            if prev is not None:
+                new_end = max(prev.start + 0.7 * (prev.end - prev.start), t1 - need)
+                if new_end < prev.end:
+                    prev.phones = _compress(prev.phones, prev.start, new_end)
+                    prev.end = new_end
+                    t0 = new_end
+        notes.append(
+            f"{text!r}: no speech found for these words (not spoken, or the recording ends early); "
+            f"placed in the remaining {max(t1 - t0, 0):.2f} s so the track is complete - check the transcript"
+        )
+        span_regions = [Region(t0, t1)] if t1 > t0 else []
+    if not span_regions:
+        return []
+    phones, ws = spread_words(words[a:b], span_regions)
+    out = []
+    k = 0
+    for i, w in zip(range(a, b), ws):
+        ph = phones[k:k + len(words[i].phonemes)]
+        k += len(words[i].phonemes)
+        out.append(_Aligned(i, w.start, w.end, list(ph)))
+    return out
+
+
+def _compress(phones: Sequence[Phone], start: float, end: float) -> list[Phone]:
+    if not phones:
+        return []
+    a0, a1 = phones[0].start, phones[-1].end
+    scale = (end - start) / max(a1 - a0, 1e-9)
+    return [Phone(start + (p.start - a0) * scale, start + (p.end - a0) * scale, p.label, p.word) for p in phones]
+
+
+def _clean_phones(phones: Sequence[Phone], duration: float) -> list[Phone]:
+    """Clip to the audio, keep time order, drop zero-length phones."""
+    out: list[Phone] = []
+    t = 0.0
+    for p in phones:
+        s = min(max(p.start, t), duration)
+        e = min(max(p.end, s), duration)
+        if e - s <= 1e-6:
+            continue
+        out.append(Phone(s, e, p.label, p.word))
+        t = e
+    return out
