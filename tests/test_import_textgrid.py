@@ -224,3 +224,25 @@ def test_no_interval_tier(tmp_path):
 
 def test_a_folder_is_not_a_file(tmp_path):
     _assert_error(tmp_path, "folder")
+
+
+def _multi(tiers: list[tuple[str, list[tuple[float, float, str]]]]) -> str:
+    lines = ['File type = "ooTextFile"', 'Object class = "TextGrid"', "", "xmin = 0", "xmax = 1",
+             "tiers? <exists>", f"size = {len(tiers)}", "item []:"]
+    for k, (name, items) in enumerate(tiers, 1):
+        lines += [f"    item [{k}]:", '        class = "IntervalTier"', f'        name = "{name}"', "        xmin = 0",
+                  "        xmax = 1", f"        intervals: size = {len(items)}"]
+        for i, (a, b, t) in enumerate(items, 1):
+            lines += [f"        intervals [{i}]:", f"            xmin = {a}", f"            xmax = {b}",
+                      f'            text = "{t}"']
+    return "\n".join(lines) + "\n"
+
+
+def test_the_speaker_tier_with_speech_wins_over_an_empty_one(tmp_path):
+    text = _multi([("ben - words", [(0, 1, "")]), ("ben - phones", [(0, 1, "")]),
+                   ("anna - words", [(0, 0.2, ""), (0.2, 1, "hi")]),
+                   ("anna - phones", [(0, 0.2, ""), (0.2, 0.5, "HH"), (0.5, 1, "AY1")])])
+    a = read_textgrid(_write(tmp_path, "swap.TextGrid", text))
+    assert [(p.label, p.word) for p in a.phones] == [("sil", ""), ("HH", "hi"), ("AY1", "hi")]
+    assert [w.text for w in a.words] == ["hi"]
+    assert any("read 'anna - phones'" in n and "'ben - phones'" in n for n in a.notes)

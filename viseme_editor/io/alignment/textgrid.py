@@ -182,10 +182,12 @@ def _speaker_and_kind(name: str) -> tuple[str, str]:
 def _pick_phone_tier(path: PathLike, interval_tiers: list[_Tier], notes: list[str]) -> _Tier:
     named = [t for t in interval_tiers if _speaker_and_kind(t.name)[1] in PHONE_TIER_NAMES]
     if named:
+        # several speakers: the first tier with the most speech (empty tiers lose)
+        best = max(named, key=lambda t: sum(1 for item in t.items if item[2].strip().lower() not in L.ARPABET_SILENCE))
         if len(named) > 1:
-            notes.append(f"the file has {len(named)} phone tiers; read {named[0].name!r} and skipped "
-                         + ", ".join(repr(t.name) for t in named[1:]))
-        return named[0]
+            notes.append(f"the file has {len(named)} phone tiers; read {best.name!r} and skipped "
+                         + ", ".join(repr(t.name) for t in named if t is not best))
+        return best
     others = [t for t in interval_tiers if _speaker_and_kind(t.name)[1] not in WORD_TIER_NAMES]
     if len(others) == 1:
         if len(interval_tiers) > 1:
