@@ -44,7 +44,8 @@ class Region:
 
 
 def frame_levels_db(audio: Audio, *, hop: float = HOP, window: float = WINDOW) -> np.ndarray:
-    """RMS level in dBFS of each frame (frame k covers [k*hop, k*hop + window)); -120 for digital silence."""
+    """RMS level (about the frame's mean) in dBFS of each frame; frame k covers [k*hop, k*hop + window).
+    Digital silence is -120."""
     x = audio.mono().samples[:, 0].astype(np.float64)
     sr = audio.sample_rate
     h = max(1, int(round(hop * sr)))
@@ -52,11 +53,12 @@ def frame_levels_db(audio: Audio, *, hop: float = HOP, window: float = WINDOW) -
     n = max(0, int(np.ceil(len(x) / h)))
     if n == 0:
         return np.zeros(0)
-    x = x - x.mean()
     pad = np.concatenate([x, np.zeros(w + h)])
-    c = np.concatenate([[0.0], np.cumsum(pad * pad)])
+    c2 = np.concatenate([[0.0], np.cumsum(pad * pad)])
+    c1 = np.concatenate([[0.0], np.cumsum(pad)])
     starts = np.arange(n) * h
-    energy = (c[starts + w] - c[starts]) / w
+    mean = (c1[starts + w] - c1[starts]) / w
+    energy = (c2[starts + w] - c2[starts]) / w - mean * mean  # per-frame variance: DC offset is not speech
     return 10.0 * np.log10(np.maximum(energy, 1e-12))
 
 
@@ -83,7 +85,10 @@ def detect_voiced_regions(
     active = levels > threshold_db
     # frames to (start, end) runs
     edges = np.flatnonzero(np.diff(np.concatenate([[0], active.astype(np.int8), [0]])))
-    runs = [(edges[i] * HOP, edges[i + 1] * HOP + (WINDOW - HOP)) for i in range(0, len(edges), 2)]
+    # a run of active frames k0..k1-1 spans their window centres, +-half a hop
+    centre = 0.5 * WINDOW
+    runs = [(edges[i] * HOP + centre - 0.5 * HOP, (edges[i + 1] - 1) * HOP + centre + 0.5 * HOP)
+            for i in range(0, len(edges), 2)]
     merged: list[list[float]] = []
     for s, e in runs:
         if merged and s - merged[-1][1] < min_gap:
