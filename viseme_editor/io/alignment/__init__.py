@@ -46,12 +46,13 @@ What an Alignment from here guarantees (the note for whoever turns it into a tra
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 from viseme_editor.errors import InputError
 from viseme_editor.model.alignment import Alignment
 
-from ._common import PathLike, decode, load_json, read_bytes
+from ._common import _NUMBER_RE, PathLike, decode, load_json, read_bytes
 from .htk import read_htk, read_htk_text, read_lab
 from .papagayo import read_pg2, read_pg2_text, read_pgo, read_pgo_text
 from .pocketsphinx import read_pocketsphinx, read_pocketsphinx_json, read_pocketsphinx_text
@@ -64,7 +65,7 @@ from .rhubarb import (
     read_rhubarb_xml,
     read_rhubarb_xml_text,
 )
-from .simple_csv import read_csv, read_csv_text
+from .simple_csv import _NAMES, read_csv, read_csv_text
 from .textgrid import read_textgrid, read_textgrid_text
 
 __all__ = [
@@ -111,11 +112,10 @@ _BY_EXTENSION = {
     ".csv": "csv",
 }
 _HTK_EXTENSIONS = {".lab", ".mlf", ".rec", ".htk"}
+_PRAAT_RE = re.compile(r'(?:File\s+type\s*=\s*)?"?oo(?:Text|Binary)File')
 
 
 def _is_number(tok: str) -> bool:
-    from ._common import _NUMBER_RE
-
     return bool(_NUMBER_RE.match(tok.strip()))
 
 
@@ -139,7 +139,7 @@ def detect_format(path: PathLike, text: str) -> str | None:
     ext = Path(os.fspath(path)).suffix.lower()
     s = text.lstrip()
     head = s[:300]
-    if "ooTextFile" in head and "TextGrid" in head:
+    if _PRAAT_RE.match(head):
         return "textgrid"
     if head.lower().startswith("lipsync version"):
         return "pgo"
@@ -189,8 +189,6 @@ def detect_format(path: PathLike, text: str) -> str | None:
 
 
 def _looks_like_csv_header(fields: list[str]) -> bool:
-    from .simple_csv import _NAMES
-
     names = {f.strip().strip('"').lower().lstrip("\ufeff") for f in fields}
     return bool(names & set(_NAMES["start"])) and bool(names & set(_NAMES["end"]))
 

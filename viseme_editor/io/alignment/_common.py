@@ -40,6 +40,8 @@ def read_bytes(path: PathLike) -> bytes:
         raise InputError(path, f"cannot open the file ({_oserror(exc)})") from None
     if p.is_dir():
         raise InputError(path, "is a folder, not an alignment file")
+    if not p.is_file():
+        raise InputError(path, "is not a regular file (a device or a pipe?)")
     if size > MAX_BYTES:
         raise InputError(path, f"file is {size / 1e6:.0f} MB; alignment files larger than "
                                f"{MAX_BYTES // (1024 * 1024)} MB are not supported")
