@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +13,15 @@ from solver import Problem
 from viseme_editor.errors import InputError
 from viseme_editor.model.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, Alignment, Phone
 from viseme_editor.visemes import load_viseme_set
-from viseme_editor.visemes.builder import BuildSettings, build_problem, clip_frames, target_time
+from viseme_editor.visemes.builder import (
+    GAP_LABEL,
+    BuildSettings,
+    build_problem,
+    clip_frames,
+    gap_times,
+    target_time,
+    target_times,
+)
 
 BILABIALS = {"P", "B", "M"}
 
@@ -94,7 +103,7 @@ def test_problem_structure_one_target_per_phone_per_parameter(vs, baldy):
 
 def test_stress_digits_stay_on_the_track_and_scale_the_mean(vs):
     al = alignment([("AA1", 0.1, 0.3, ""), ("AA0", 0.3, 0.5, ""), ("AA", 0.5, 0.7, "")])
-    jaw = build_problem(al, vs).parameter("jaw_open").targets
+    jaw = build_problem(al, vs, BuildSettings(gap_rest=None)).parameter("jaw_open").targets
     assert [t.label for t in jaw] == ["AA1", "AA0", "AA"]
     assert jaw[0].mean > jaw[2].mean > jaw[1].mean
 
@@ -217,7 +226,7 @@ def test_bad_dominance_overrides_for_this_track(vs, baldy, overrides, words):
     ({"dominance_overrides": {-1: 0.5}}, "dominance_overrides"),
     ({"dominance_overrides": {0: -0.5}}, "dominance_overrides"),
     ({"dominance_overrides": {0: {"jaw_open": 1.5}}}, "dominance_overrides"),
-    ({"tail": -0.1}, "tail"),
+    ({"tail": -0.1}, "tail"), ({"shape_target_time": "start"}, "shape_target_time"), ({"gap_rest": 0}, "gap_rest"),
 ])
 def test_bad_settings(kwargs, field):
     with pytest.raises(InputError) as info:
@@ -258,16 +267,50 @@ def test_other_label_sets_build(vs, label_set, rows, bilabial_labels):
     al = alignment(rows, label_set=label_set)
     p = build_problem(al, vs)
     lip = p.parameter("lip_aperture")
-    assert [b.time for b in lip.value_bounds] == pytest.approx([ph.centre for ph in al.phones
+    # mouth-shape sets (Rhubarb, Preston Blair) key a shape at its start; phone sets at the centre
+    key = (lambda ph: ph.start) if label_set in (RHUBARB, PRESTON_BLAIR) else (lambda ph: ph.centre)
+    assert [t.time for t in p.parameter("jaw_open").targets] == pytest.approx([key(ph) for ph in al.phones])
+    assert target_times(al) == pytest.approx([key(ph) for ph in al.phones])
+    assert [b.time for b in lip.value_bounds] == pytest.approx([key(ph) for ph in al.phones
                                                                 if ph.label in bilabial_labels])
     assert len(lip.velocity_constraints) == 1
     assert p.parameter("jaw_open").targets[2].mean == vs.viseme_for("AA").mean["jaw_open"]
+
+
+def test_shape_sets_can_be_targeted_at_the_centre(vs):
+    al = alignment([("X", 0, .1, ""), ("A", .1, .2, ""), ("D", .2, .4, "")], label_set=RHUBARB)
+    p = build_problem(al, vs, BuildSettings(shape_target_time="centre"))
+    assert [t.time for t in p.parameter("jaw_open").targets] == pytest.approx([.05, .15, .3])
+
+
+def test_gaps_without_phones_get_rest_targets_after_the_phone_targets(vs):
+    # a CSV/HTK-style track: starts late, has a pause, and the audio runs on after the last phone
+    rows = [("M", 0.50, 0.58, ""), ("AA1", 0.58, 0.75, ""), ("P", 1.20, 1.28, ""), ("AA1", 1.28, 1.40, ""),
+            ("N", 1.40, 1.45, "")]  # gaps: 0-0.5, 0.75-1.2 (and 1.45-2.0 with the audio); 1.40-1.40 none
+    al = alignment(rows)
+    assert gap_times(al, BuildSettings()) == pytest.approx([0.25, 0.975])
+    assert gap_times(al, BuildSettings(), audio_duration=2.0) == pytest.approx([0.25, 0.975, 1.725])
+    p = build_problem(al, vs, audio_duration=2.0)
+    sil = vs.viseme_for("sil")
+    for par in p.parameters:
+        assert len(par.targets) == len(rows) + 3
+        assert [t.label for t in par.targets[:len(rows)]] == [r[0] for r in rows]  # phone i is target i
+        for t in par.targets[len(rows):]:
+            assert t.label == GAP_LABEL and t.mean == sil.mean[par.name] and t.weight == sil.dominance[par.name]
+    # no release where a pause follows the bilabial... here P is followed at once by AA1
+    assert [v.time for v in p.parameter("lip_aperture").velocity_constraints] == pytest.approx([0.58, 1.28])
+    assert all(len(par.targets) == len(rows) for par in build_problem(al, vs, BuildSettings(gap_rest=None)).parameters)
+    assert gap_times(al, BuildSettings(gap_rest=0.6)) == []
+    # a gap-free track gets none
+    assert gap_times(alignment(BALDY), BuildSettings()) == []
 
 
 def test_empty_track_builds_a_rest_problem(vs):
     p = build_problem(Alignment(phones=()), vs, audio_duration=0.5)
     assert p.duration >= 0.75 - 1e-9
     assert all(not par.targets for par in p.parameters)
+    r = solver.solve(p)
+    assert r.success and np.allclose(r.trajectory, [list(vs.rest_pose.values())], atol=1e-6)
 
 
 # ----------------------------------------------------------------------------- solved
@@ -348,3 +391,61 @@ def test_dominance_slider_changes_the_curve_under_a_tight_constraint(vs):
         assert r.success
         jaw.append(at(r, "jaw_open", p.parameter("jaw_open").targets[aa].time))
     assert jaw[1] > jaw[0] + 0.02
+
+
+def test_rounding_is_anticipated_during_the_preceding_consonants(vs):
+    # "let's go, it's strewn, the school, e twelve": consonant clusters before OW UW UW W
+    rows = [("sil", 0.00, 0.10, ""),
+            ("L", 0.10, 0.17, ""), ("EH1", 0.17, 0.32, ""), ("T", 0.32, 0.38, ""), ("S", 0.38, 0.47, ""),
+            ("G", 0.47, 0.54, ""), ("OW1", 0.54, 0.74, ""),
+            ("IH1", 0.74, 0.84, ""), ("T", 0.84, 0.90, ""), ("S", 0.90, 0.98, ""), ("S", 0.98, 1.06, ""),
+            ("T", 1.06, 1.12, ""), ("R", 1.12, 1.18, ""), ("UW1", 1.18, 1.36, ""), ("N", 1.36, 1.44, ""),
+            ("DH", 1.44, 1.50, ""), ("AH0", 1.50, 1.56, ""), ("S", 1.56, 1.65, ""), ("K", 1.65, 1.72, ""),
+            ("UW1", 1.72, 1.90, ""), ("L", 1.90, 1.98, ""),
+            ("IY1", 1.98, 2.10, ""), ("T", 2.10, 2.16, ""), ("W", 2.16, 2.23, ""), ("EH1", 2.23, 2.36, ""),
+            ("L", 2.36, 2.42, ""), ("V", 2.42, 2.50, ""), ("sil", 2.50, 2.70, "")]
+    al, problem, r = solve_rows(vs, rows)
+    checked = 0
+    for i, ph in enumerate(al.phones):
+        if base(ph.label) not in ("UW", "OW", "W") or base(al.phones[i - 1].label) in ("EH", "IH", "AH"):
+            continue
+        # the last vowel before the cluster
+        j = max(k for k in range(i) if vs.viseme_for(al.phones[k].label).category == "vowel"
+                or al.phones[k].label == "sil")
+        t_prev = problem.parameter("lip_protrusion").targets[j].time
+        t_goal = problem.parameter("lip_protrusion").targets[i].time
+        low = at(r, "lip_protrusion", t_prev)
+        goal = at(r, "lip_protrusion", t_goal)
+        reached = at(r, "lip_protrusion", ph.start)
+        # by the time the rounded sound starts, at least 40% of the rounding is already there
+        assert reached - low >= 0.4 * (goal - low), (ph, low, reached, goal)
+        assert goal - low >= 0.4
+        checked += 1
+    assert checked == 4
+
+
+def _read_alignment():
+    io = pytest.importorskip("viseme_editor.io.alignment")
+    return io.read_alignment
+
+
+DATA = sorted((Path(__file__).parent / "data" / "alignments").glob("*my_name_is_not_baldy*"))
+
+
+@pytest.mark.parametrize("path", DATA, ids=[p.name for p in DATA])
+def test_imported_alignments_of_baldy_build_and_solve(vs, path):
+    al = _read_alignment()(path)
+    problem = build_problem(al, vs)
+    r = solver.solve(problem)
+    assert r.success, (r.status, r.message)
+    closures = problem.parameter("lip_aperture").value_bounds
+    assert len(closures) == 3  # m(y), (na)me, b(aldy)
+    for b in closures:
+        assert at(r, "lip_aperture", b.time) <= 0.05
+    jaw = r.curve("jaw_open")
+    times = [t.time for t in problem.parameter("jaw_open").targets]
+    aa = [at(r, "jaw_open", t) for ph, t in zip(al.phones, times) if vs.viseme_for(ph.label, al.label_set).name == "AA"]
+    iy = [at(r, "jaw_open", t) for ph, t in zip(al.phones, times) if vs.viseme_for(ph.label, al.label_set).name == "IY"]
+    if aa and iy:
+        assert min(aa) > max(iy)
+    assert np.all(np.isfinite(jaw))

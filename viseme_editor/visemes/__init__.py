@@ -24,7 +24,8 @@ from .viseme_set import (
     parse_viseme_set,
 )
 
-_BUILDER_NAMES = ("BuildSettings", "build_problem", "resolve_track", "target_time", "clip_frames")
+_BUILDER_NAMES = ("BuildSettings", "build_problem", "resolve_track", "target_time", "target_times", "gap_times",
+                  "clip_frames")
 
 
 def __getattr__(name: str) -> Any:

@@ -3,9 +3,13 @@
 What the builder produces, per mouth parameter of the set:
 
 * one Target per phone, in track order (so `parameter.targets[i]` belongs to `alignment.phones[i]`
-  and the solver's `target_violations[j][i]` marks phone i): time = the phone's target time (its
-  centre, or start + onset_offset), mean = the viseme's mean (stress rule applied), sigma = the
-  viseme's sigma * sigma_scale, weight = the viseme's dominance (after dominance_overrides);
+  and the solver's `target_violations[j][i]` marks phone i): time = the phone's target time (see
+  `target_time`), mean = the viseme's mean (stress rule applied), sigma = the viseme's sigma *
+  sigma_scale, weight = the viseme's dominance (after dominance_overrides);
+* after those, one rest target (the set's silence viseme) at the centre of every stretch of at
+  least `gap_rest` seconds that no phone covers (before the first phone, between phones, and up
+  to the audio end): importers such as HTK and CSV leave gaps where there is silence. So indices
+  >= len(alignment.phones) are gap rests (their label is GAP_LABEL), never phones;
 * accel_limit = base / constraint and rise/fall limits = base / sqrt(constraint), where base is the
   parameter space's limit. constraint 1.0 = the set's physical limits; 2.0 = half the acceleration
   (tighter: targets are damped more, Figures 3a/4a of the seed); 0.5 = twice; 0 = no limits at all
@@ -32,13 +36,17 @@ from typing import Mapping, Sequence
 
 from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
 from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import Alignment, Phone
+from viseme_editor.model.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone
 
-from .viseme_set import Viseme, VisemeSet
+from .viseme_set import SILENCE, Viseme, VisemeSet
 
 CENTRE = "centre"
 ONSET = "onset"
 TARGET_TIMES = (CENTRE, ONSET)
+# Mouth-shape label sets key a shape at the start of its interval (Rhubarb, Papagayo): they use
+# settings.shape_target_time; phone label sets (ARPAbet, Oculus) use settings.target_time.
+SHAPE_LABEL_SETS = (RHUBARB, PRESTON_BLAIR)
+GAP_LABEL = "(gap)"
 LIP_APERTURE = "lip_aperture"
 # The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
 # phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
@@ -55,11 +63,16 @@ class BuildSettings:
     constraint: global scale of the physical limits (see the module docstring); >= 0, 0 = unlimited.
     range_sigmas: |S(t_i) - mean_i| <= range_sigmas * sigma_i (the seed's 3 sigma); None: no range limits.
     sigma_scale: multiplies every sigma (> 0; larger = looser visemes).
-    target_time: "centre" (the phone's centre) or "onset" (start + onset_offset, kept inside the phone).
+    target_time: for phone label sets (ARPAbet, Oculus): "centre" (the phone's centre) or "onset"
+        (start + onset_offset, kept inside the phone).
+    shape_target_time: the same for mouth-shape label sets (Rhubarb, Preston Blair), whose tools key
+        a shape at the start of its interval: "onset" by default.
     dominance_overrides: {track index: scale} multiplies that phone's dominance on every parameter;
         {track index: {parameter: value}} sets that phone's dominance on the named parameters
         (values in [0, 1]). Results are clipped to [0, 1]. For the editor's dominance sliders.
     rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame.
+    gap_rest: stretches of at least this many seconds without a phone get a rest target (the
+        set's silence viseme) at their centre; None: no gap targets.
     tail: seconds of clip after the last phone (or the audio end) for the mouth to return to rest.
     bilabial_closure: lips closed at bilabials and parting at their release.
     closure_max: lip_aperture bound at a bilabial's target time.
@@ -72,9 +85,11 @@ class BuildSettings:
     range_sigmas: float | None = DEFAULT_RANGE_SIGMAS
     sigma_scale: float = 1.0
     target_time: str = CENTRE
+    shape_target_time: str = ONSET
     onset_offset: float = 0.0
     dominance_overrides: Mapping[int, DominanceOverride] = field(default_factory=dict)
     rest_pose: bool = True
+    gap_rest: float | None = 0.1
     tail: float = 0.25
     bilabial_closure: bool = True
     closure_max: float = 0.02
@@ -100,11 +115,13 @@ class BuildSettings:
         num("sigma_scale", 0.0, lo_open=True)
         num("onset_offset", 0.0)
         num("tail", 0.0)
+        num("gap_rest", 0.0, lo_open=True, allow_none=True)
         num("closure_max", 0.0)
         num("release_velocity", 0.0, lo_open=True)
         num("smoothing", 0.0, lo_open=True, allow_none=True)
-        if self.target_time not in TARGET_TIMES:
-            raise bad("target_time", f"expected one of {', '.join(TARGET_TIMES)}, got {self.target_time!r}")
+        for name in ("target_time", "shape_target_time"):
+            if getattr(self, name) not in TARGET_TIMES:
+                raise bad(name, f"expected one of {', '.join(TARGET_TIMES)}, got {getattr(self, name)!r}")
         if not isinstance(self.dominance_overrides, Mapping):
             raise bad("dominance_overrides", "expected a mapping from track index to a scale or {parameter: value}")
         frozen: dict[int, DominanceOverride] = {}
@@ -126,11 +143,36 @@ class BuildSettings:
         object.__setattr__(self, "dominance_overrides", MappingProxyType(frozen))
 
 
-def target_time(phone: Phone, settings: BuildSettings) -> float:
-    """The instant the solver targets for a phone (before clipping into the clip)."""
-    if settings.target_time == ONSET:
+def target_time(phone: Phone, settings: BuildSettings, label_set: str = ARPABET) -> float:
+    """The instant the solver targets for a phone of `label_set` (before clipping into the clip)."""
+    mode = settings.shape_target_time if label_set in SHAPE_LABEL_SETS else settings.target_time
+    if mode == ONSET:
         return min(phone.start + settings.onset_offset, max(phone.start, phone.end))
     return phone.centre
+
+
+def target_times(alignment: Alignment, settings: BuildSettings | None = None,
+                 audio_duration: float | None = None) -> list[float]:
+    """The target time of every phone exactly as build_problem uses it (clipped into the clip)."""
+    settings = BuildSettings() if settings is None else settings
+    duration = (clip_frames(alignment, settings, audio_duration) - 1) / settings.fps
+    return [min(max(target_time(ph, settings, alignment.label_set), 0.0), duration) for ph in alignment.phones]
+
+
+def gap_times(alignment: Alignment, settings: BuildSettings, audio_duration: float | None = None) -> list[float]:
+    """Centres of the stretches of >= settings.gap_rest seconds that no phone covers (sorted)."""
+    if settings.gap_rest is None:
+        return []
+    out: list[float] = []
+    cursor = 0.0
+    for ph in sorted(alignment.phones, key=lambda p: p.start):
+        if ph.start - cursor >= settings.gap_rest:
+            out.append(0.5 * (cursor + ph.start))
+        cursor = max(cursor, ph.end)
+    end = max(audio_duration or 0.0, cursor)
+    if alignment.phones and end - cursor >= settings.gap_rest:
+        out.append(0.5 * (cursor + end))
+    return out
 
 
 def resolve_track(alignment: Alignment, viseme_set: VisemeSet) -> list[Viseme]:
@@ -181,7 +223,9 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     fps = float(settings.fps)
     n_frames = clip_frames(alignment, settings, audio_duration)
     duration = (n_frames - 1) / fps
-    times = [min(max(target_time(ph, settings), 0.0), duration) for ph in phones]
+    times = [min(max(target_time(ph, settings, alignment.label_set), 0.0), duration) for ph in phones]
+    gaps = [min(t, duration) for t in gap_times(alignment, settings, audio_duration)]
+    rest_viseme = _silence_viseme(viseme_set)
 
     c = float(settings.constraint)
     accel_scale = None if c == 0 else 1.0 / c
@@ -196,6 +240,10 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
             Target(time=times[i], mean=v.mean[p], sigma=v.sigma[p] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
             for i, v in enumerate(visemes)
+        ) + tuple(
+            Target(time=t, mean=rest_viseme.mean[p], sigma=rest_viseme.sigma[p] * settings.sigma_scale,
+                   weight=rest_viseme.dominance[p], label=GAP_LABEL)
+            for t in gaps
         )
         bounds: tuple[ValueBound, ...] = ()
         velocities: tuple[VelocityConstraint, ...] = ()
@@ -216,6 +264,19 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         ))
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
                    smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
+
+
+def _silence_viseme(viseme_set: VisemeSet) -> Viseme:
+    """The set's silence viseme ("sil", else the first of category silence, else the rest pose with
+    the default set's silence distribution: sigma 0.3, dominance 0.3)."""
+    if SILENCE in viseme_set.visemes:
+        return viseme_set.visemes[SILENCE]
+    for v in viseme_set.visemes.values():
+        if v.is_silence:
+            return v
+    rest = viseme_set.rest_pose
+    return Viseme(name=SILENCE, category="silence", mean=rest, sigma={p: 0.3 for p in rest},
+                  dominance={p: 0.3 for p in rest})
 
 
 def _dominance(viseme: Viseme, parameter: str, override: DominanceOverride | None) -> float:
@@ -248,4 +309,5 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "ONSET", "build_problem", "clip_frames", "resolve_track", "target_time"]
+__all__ = ["BuildSettings", "CENTRE", "GAP_LABEL", "ONSET", "SHAPE_LABEL_SETS", "build_problem", "clip_frames",
+           "gap_times", "resolve_track", "target_time", "target_times"]
