@@ -173,8 +173,12 @@ class RawPhone:
     where: str = ""  # e.g. "interval 4 of tier 'phones'"; empty when the line says enough
 
     def describe(self) -> str:
-        span = f"{self.label!r}, {self.start:g} to {self.end:g} s"
-        return f"{self.where} ({span})" if self.where else f"phone {span}"
+        span = f"{self.start:g} to {self.end:g} s"
+        return f"{self.where} ({self.label!r}, {span})" if self.where else f"phone {self.label!r} ({span})"
+
+    def place(self) -> str:
+        """Where the phone is, without its label: the interval/cue name, else its times."""
+        return self.where or f"{self.start:g} to {self.end:g} s"
 
 
 def label_set_for(
@@ -185,7 +189,7 @@ def label_set_for(
     if label_set is not None:
         return label_set
     first = next(p for p in raw if p.label == bad)
-    raise InputError(path, f"unknown phone label {bad!r} ({first.describe()}): expected "
+    raise InputError(path, f"unknown phone label {bad!r} ({first.place()}): expected "
                            f"{_labels.DESCRIPTION[order[0]]}{hint}", line=first.line)
 
 
@@ -194,7 +198,7 @@ def canonical_labels(path: PathLike, raw: list[RawPhone], label_set: str) -> Non
     for p in raw:
         canon = _labels.canonical(p.label, label_set)
         if canon is None:
-            raise InputError(path, f"unknown label {p.label!r} ({p.describe()}): expected "
+            raise InputError(path, f"unknown label {p.label!r} ({p.place()}): expected "
                                    f"{_labels.DESCRIPTION[label_set]}", line=p.line)
         p.label = canon
 
@@ -246,11 +250,11 @@ def finish(
                         phones.pop()
                         dropped += 1
                 elif start < last.start:
-                    raise InputError(path, f"{p.describe()} starts before the previous phone "
-                                           f"({prev.describe()}): phones are out of time order", line=p.line)
+                    raise InputError(path, f"{p.describe()} starts before {prev.describe()}, which comes "
+                                           "before it: phones are out of time order", line=p.line)
                 else:
-                    raise InputError(path, f"{p.describe()} overlaps the previous phone "
-                                           f"({prev.describe()}) by {1000 * (last.end - start):.0f} ms",
+                    raise InputError(path, f"{p.describe()} overlaps {prev.describe()} before it "
+                                           f"by {1000 * (last.end - start):.0f} ms",
                                      line=p.line)
         prev = p
         if end <= start:

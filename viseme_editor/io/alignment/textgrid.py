@@ -127,6 +127,8 @@ def _parse(path: PathLike, text: str) -> list[_Tier]:
     head = text.lstrip()[:200]
     if "ooBinaryFile" in head:
         raise InputError(path, "is a binary Praat file; save the TextGrid as a text file in Praat")
+    if not re.match(r'\s*(?:File\s+type\s*=\s*)?"ooTextFile', text):
+        raise InputError(path, 'is not a Praat TextGrid: it does not start with File type = "ooTextFile"')
     tok = _Tokens(path, text)
     file_type, line = tok.string("the file type")
     if file_type not in ("ooTextFile", "ooTextFile short"):
