@@ -449,3 +449,10 @@ def test_imported_alignments_of_baldy_build_and_solve(vs, path):
     if aa and iy:
         assert min(aa) > max(iy)
     assert np.all(np.isfinite(jaw))
+
+
+def test_settings_hash_and_builds_are_deterministic(vs, baldy):
+    a = BuildSettings(dominance_overrides={1: {"jaw_open": 0.5}, 0: 0.2})
+    b = BuildSettings(dominance_overrides={0: 0.2, 1: {"jaw_open": 0.5}})
+    assert a == b and hash(a) == hash(b)
+    assert build_problem(baldy, vs, a) == build_problem(baldy, vs, b)

@@ -402,3 +402,11 @@ def test_copy_of_the_whole_folder_loads(tmp_path):
     s = load_viseme_set(tmp_path / "default.json")
     assert s.space.source == str(tmp_path / "parameters.json")
     assert s.viseme_for("MBP", PRESTON_BLAIR).name == "M"
+
+
+def test_sets_and_visemes_are_hashable(vs):
+    assert {vs: 1}[vs] == 1
+    assert hash(vs.viseme_for("AA1")) == hash(vs.viseme_for("AA1"))
+    assert vs.viseme_for("AA1") == vs.viseme_for("aa1".upper())
+    with pytest.raises(TypeError):
+        vs.visemes["AA"].mean["jaw_open"] = 0.1  # type: ignore[index]

@@ -142,6 +142,12 @@ class BuildSettings:
                 frozen[index] = float(value)
         object.__setattr__(self, "dominance_overrides", MappingProxyType(frozen))
 
+    def __hash__(self) -> int:  # usable in frozen solve requests and caches
+        overrides = tuple(sorted(
+            (i, tuple(sorted(v.items())) if isinstance(v, Mapping) else v) for i, v in self.dominance_overrides.items()))
+        return hash(tuple(overrides if f == "dominance_overrides" else getattr(self, f)
+                          for f in self.__dataclass_fields__))
+
 
 def target_time(phone: Phone, settings: BuildSettings, label_set: str = ARPABET) -> float:
     """The instant the solver targets for a phone of `label_set` (before clipping into the clip)."""

@@ -117,14 +117,20 @@ class Viseme:
         for key in ("mean", "sigma", "dominance"):
             object.__setattr__(self, key, MappingProxyType(dict(getattr(self, key))))
 
+    def __hash__(self) -> int:  # equal visemes have equal names, labels and stress
+        return hash((self.name, self.label, self.stress))
+
     @property
     def is_silence(self) -> bool:
         return self.category == "silence"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VisemeSet:
-    """A parameter space, its visemes and the label maps that resolve track labels to them."""
+    """A parameter space, its visemes and the label maps that resolve track labels to them.
+
+    Compared and hashed by identity (a loaded set is one object; reload to see edits).
+    """
 
     name: str
     space: ParameterSpace
