@@ -21,8 +21,10 @@ What is checked, and what happens when it fails
 pocketsphinx can fail outright ("Final result does not match the grammar"), and it can silently
 push the end of the transcript into silence (fast speech, or words that were never spoken). So the
 aligned words must equal the transcript, and each of the last aligned words must lie on speech (the
-energy detector of :mod:`viseme_editor.phonetics.voiced`). The words up to the first failure are
-kept; then, in this order:
+energy detector of :mod:`viseme_editor.phonetics.voiced`). pocketsphinx also hides a transcript
+word that was not spoken by putting a long pause on speech and squeezing the words beside it to its
+minimum of 3 frames per phone: such words are spread over that stretch by typical durations instead,
+with a note. The words up to the first failure are kept; then, in this order:
 
 1. the rest of the transcript is aligned again, alone, on the rest of the audio (pocketsphinx often
    recovers when it starts fresh after the point where it lost track) - at most a few rounds;
@@ -212,23 +214,25 @@ def _align_span(
     t0: float,
     t1: float,
     regions: Sequence[Region],
-) -> tuple[list[_Aligned], str | None]:
+) -> tuple[list[_Aligned], str | None, list[str]]:
     """Align words[first:last] to the audio between t0 and t1. Returns the trusted aligned words
-    (a prefix, possibly empty) and a reason when not all were aligned."""
+    (a prefix, possibly empty), a reason when not all were aligned, and notes on local repairs."""
     s0, s1 = int(round(t0 * SAMPLE_RATE)), int(round(t1 * SAMPLE_RATE))
     seg = pcm[s0:s1]
     if len(seg) < int(0.05 * SAMPLE_RATE):
-        return [], "no audio is left"
+        return [], "no audio is left", []
     names = [_decoder_name(decoder, w) for w in words[first:last]]
     try:
         raw = _run_pocketsphinx(decoder, seg, names)
     except RuntimeError as exc:
-        return [], f"pocketsphinx found no alignment ({str(exc).strip() or 'failed'})"
+        return [], f"pocketsphinx found no alignment ({str(exc).strip() or 'failed'})", []
     aligned: list[_Aligned] = []
+    silences: list[tuple[float, float, int]] = []  # (start, end, number of words aligned before it)
     k = first
     reason = None
     for name, sf, nf, phones in raw:
         if _is_filler(name):
+            silences.append((float(t0 + sf * FRAME), float(min(t1, t0 + (sf + nf) * FRAME)), len(aligned)))
             continue
         if k >= last or _strip_alt(name) != names[k - first]:
             reason = f"pocketsphinx returned {_strip_alt(name)!r} where the transcript has {words[k].text!r}" if k < last else "pocketsphinx returned extra words"
@@ -256,7 +260,52 @@ def _align_span(
             break
         reason = (f"pocketsphinx placed {words[a.index].text!r} at {a.start:.2f}-{a.end:.2f} s, where there is no speech")
         aligned.pop()
-    return aligned, reason
+    repairs = _repair_squeezes(aligned, silences, words, regions)
+    return aligned, reason, repairs
+
+
+def _squeezed(a: _Aligned) -> bool:
+    """Every phone at (or near) pocketsphinx's minimum of 3 frames: the word was pressed into too little time."""
+    d = [p.end - p.start for p in a.phones]
+    return bool(d) and max(d) <= 0.045 + 1e-9 and sum(d) / len(d) <= 0.04 + 1e-9
+
+
+def _repair_squeezes(
+    aligned: list[_Aligned], silences: Sequence[tuple[float, float, int]], words: Sequence[TranscribedWord],
+    regions: Sequence[Region],
+) -> list[str]:
+    """Where pocketsphinx put a long silence on speech and squeezed the words next to it to minimum
+    length (a transcript word that was not spoken, or a word said differently), spread those words over
+    the speech from the silence's start to the end of the squeezed run instead. Returns notes."""
+    notes: list[str] = []
+    for s0, s1, pos in silences:
+        if s1 - s0 < 0.15 or _overlap(s0, s1, regions) < 0.8 * (s1 - s0):
+            continue
+        after = pos
+        while after < len(aligned) and _squeezed(aligned[after]):
+            after += 1
+        before = pos
+        while before > 0 and _squeezed(aligned[before - 1]):
+            before -= 1
+        if after == pos and before == pos:
+            continue  # a pause inside a bridged gap (a long closure, a breath): nothing was squeezed
+        lo = aligned[before].start if before < pos else s0
+        hi = aligned[after - 1].end if after > pos else s1
+        idx = list(range(before, after))
+        span = [Region(max(r.start, lo), min(r.end, hi)) for r in regions if r.end > lo and r.start < hi]
+        span = [r for r in span if r.duration > 0.01] or [Region(lo, hi)]
+        phones, ws = spread_words([words[aligned[i].index] for i in idx], span)
+        k = 0
+        for i, w in zip(idx, ws):
+            n = len(words[aligned[i].index].phonemes)
+            aligned[i] = _Aligned(aligned[i].index, w.start, w.end, list(phones[k:k + n]))
+            k += n
+        text = " ".join(words[aligned[i].index].text for i in idx)
+        notes.append(
+            f"pocketsphinx put a pause on speech at {s0:.2f}-{s1:.2f} s and squeezed {text!r} to minimum length "
+            f"(a word not spoken, or said differently?); spread {text!r} over {lo:.2f}-{hi:.2f} s instead - check the transcript"
+        )
+    return notes
 
 
 def _phrase_groups(words: Sequence[TranscribedWord], first: int, last: int) -> list[tuple[int, int]]:
@@ -324,8 +373,10 @@ def force_align(
         first, t = 0, 0.0
         for _round in range(_MAX_ROUNDS):
             start_first, start_t = first, t
-            got, reason = _align_span(decoder, pcm, words, first, len(words), t, duration, regions)
+            got, reason, repairs = _align_span(decoder, pcm, words, first, len(words), t, duration, regions)
             aligned += got
+            notes += repairs
+            fell_back = fell_back or bool(repairs)
             if got:
                 first = got[-1].index + 1
                 t = got[-1].end
@@ -348,8 +399,9 @@ def force_align(
                 placed: list[_Aligned] = []
                 leftovers: list[tuple[int, int, float, float]] = []
                 for (a, b), (c0, c1) in zip(groups, chunks):
-                    got, reason = _align_span(decoder, pcm, words, a, b, c0, c1, regions)
+                    got, reason, repairs = _align_span(decoder, pcm, words, a, b, c0, c1, regions)
                     placed += got
+                    notes += repairs
                     done = got[-1].index + 1 if got else a
                     if done < b:
                         leftovers.append((done, b, got[-1].end if got else c0, c1))
