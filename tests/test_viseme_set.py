@@ -410,3 +410,18 @@ def test_sets_and_visemes_are_hashable(vs):
     assert vs.viseme_for("AA1") == vs.viseme_for("aa1".upper())
     with pytest.raises(TypeError):
         vs.visemes["AA"].mean["jaw_open"] = 0.1  # type: ignore[index]
+
+
+def test_readme_parameter_table_matches_parameters_json():
+    text = (VISEME_DIR / "README.md").read_text(encoding="utf-8")
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 6 and cells[0].startswith("`") and cells[0].endswith("`"):
+            rows[cells[0].strip("`")] = cells
+    space = load_parameter_space()
+    assert set(rows) == set(space.names)
+    for p in space.parameters:
+        _, _, _, rest, accel, rise_fall = rows[p.name]
+        rise, fall = (float(x) for x in rise_fall.split("/"))
+        assert (float(rest), float(accel), rise, fall) == (p.rest, p.accel_limit, p.rise_limit, p.fall_limit), p.name
