@@ -425,3 +425,13 @@ def test_readme_parameter_table_matches_parameters_json():
         _, _, _, rest, accel, rise_fall = rows[p.name]
         rise, fall = (float(x) for x in rise_fall.split("/"))
         assert (float(rest), float(accel), rise, fall) == (p.rest, p.accel_limit, p.rise_limit, p.fall_limit), p.name
+
+
+def test_loading_sets_needs_neither_qt_nor_the_solver():
+    import subprocess
+    import sys
+
+    code = ("import sys; from viseme_editor.visemes import load_viseme_set; load_viseme_set(); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('PySide6', 'solver', 'pyqtgraph')))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
