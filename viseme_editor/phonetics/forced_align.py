@@ -74,6 +74,7 @@ FRAME = 0.01  # pocketsphinx frame period (s)
 _DECODER_OPTIONS = dict(lm=None, samprate=SAMPLE_RATE, bestpath=False, beam=1e-100, pbeam=1e-100, wbeam=1e-80,
                         loglevel="FATAL")
 _MAX_ROUNDS = 3
+_CMN_INIT = "40,3,-1"  # pocketsphinx's initial cepstral mean for the en-us model
 _MIN_SPEECH_OVERLAP = 0.25  # fraction of a word's span that must lie on speech to trust it
 _PHRASE_PAUSE = 0.2  # s: a gap between speech regions this long separates phrases
 
@@ -182,12 +183,16 @@ def _run_pocketsphinx(decoder, pcm: np.ndarray, names: Sequence[str]):
     """Two passes over ``pcm``; returns [(name, start_frame, n_frames, [(phone, start, n)])] or raises RuntimeError."""
     decoder.set_align_text(" ".join(names))
     raw = pcm.tobytes()
+    # The cepstral mean carries over between utterances; start each from the same value so that a
+    # result does not depend on what was aligned before.
+    decoder.set_cmn(_CMN_INIT)
     decoder.start_utt()
     decoder.process_raw(raw, full_utt=True)
     decoder.end_utt()
     if decoder.hyp() is None:
         raise RuntimeError("no alignment was found")
     decoder.set_alignment()
+    decoder.set_cmn(_CMN_INIT)
     decoder.start_utt()
     decoder.process_raw(raw, full_utt=True)
     decoder.end_utt()
