@@ -9,7 +9,7 @@ import numpy as np
 
 from . import assemble as asm
 from .assemble import Stacked, assemble, sample_position
-from .ipm import IpmOutcome, initial_state, interior_point, objective_value, unconstrained_start, _Rows
+from .ipm import IpmOutcome, Rows, initial_state, interior_point, unconstrained_start
 from .problem import Problem
 from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
 
@@ -82,7 +82,7 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
                 pins[(pi, frame)] = float(previous.trajectory[frame, pi])
     st = assemble(problem, params=params, frame_lo=lo, frame_hi=hi, pins=pins, elastic_penalty=elastic_penalty)
     x0 = ((previous.trajectory[lo:hi + 1, params] - st.offset) / st.scale).T.reshape(-1)
-    state = initial_state(st, _Rows(st), x0)
+    state = initial_state(st, Rows(st), x0)
     outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = _unscale(st, outcome.state.x)
@@ -150,7 +150,9 @@ def _check_previous(problem: Problem, previous: SolveResult) -> None:
 
 def _window_frames(problem: Problem, params: list[int], start: float, end: float, margin_targets: int,
                    margin_seconds: float) -> tuple[int, int]:
-    times = np.sort(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params] + [[]]))
+    # distinct viseme times: parameters share them, so count each instant once
+    times = np.unique(np.round(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params] + [[]]),
+                               9))
     before = times[times < start]
     after = times[times > end]
     t_lo = start - margin_seconds
@@ -172,7 +174,7 @@ def _window_frames(problem: Problem, params: list[int], start: float, end: float
 
 def _run(st: Stacked, problem: Problem, warm_start: SolveResult | None, cancel, tol: float,
          max_iter: int) -> IpmOutcome:
-    rows = _Rows(st)
+    rows = Rows(st)
     warm = None
     if warm_start is not None:
         _check_previous(problem, warm_start)
@@ -206,7 +208,7 @@ def _match_duals(st: Stacked, warm: dict | None) -> dict | None:
         return None
     hit = sorted_keys[pos] == keys
     out = {}
-    for name in ("z_l", "z_u", "z_e"):
+    for name in ("z_l", "z_u"):
         values = warm[name][order][pos]
         out[name] = np.where(hit, values, 1e-2)
     return out
@@ -282,7 +284,7 @@ def _make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, 
                    "the physical limits were kept and the total violation minimised")
     warm = None
     if st is not None and status != CANCELLED:
-        warm = {"keys": _row_keys(st), "z_l": outcome.state.z_l, "z_u": outcome.state.z_u, "z_e": outcome.state.z_e}
+        warm = {"keys": _row_keys(st), "z_l": outcome.state.z_lower, "z_u": outcome.state.z_upper}
     return SolveResult(
         trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
         status=status, message=message, iterations=outcome.iterations, objective=float(objective),

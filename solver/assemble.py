@@ -55,7 +55,10 @@ class Stacked:
     const: float
     # smoothing part of Q's bands, kept separately to report the term
     s_diag_coef: float  # 2 * lambda * fps^3 per parameter (same for all)
-    # constraint rows
+    # constraint rows: first n_d2 regular second-difference rows laid out (n_params, n - 2), then
+    # n_d1 first-difference rows laid out (n_params, n - 1), then the irregular rows
+    n_d2: int
+    n_d1: int
     idx0: np.ndarray
     c: np.ndarray  # (R, 3)
     lo: np.ndarray
@@ -72,22 +75,18 @@ class Stacked:
 
 def parameter_scale(par: Parameter) -> tuple[float, float]:
     """Offset and scale that map the parameter's values to about -1..1."""
-    values: list[float] = []
-    for t in par.targets:
-        values.append(t.mean)
-    for v in (par.rest_start, par.rest_end):
-        if v is not None:
-            values.append(v)
+    _, means, _, _ = target_arrays(par)
+    extra = [v for v in (par.rest_start, par.rest_end) if v is not None]
     for b in par.value_bounds:
-        values.extend(x for x in (b.min, b.max) if x is not None)
-    if not values:
+        extra.extend(x for x in (b.min, b.max) if x is not None)
+    values = np.concatenate([means, np.asarray(extra, float)])
+    if values.size == 0:
         return 0.0, 1.0
-    lo, hi = min(values), max(values)
+    lo, hi = float(values.min()), float(values.max())
     offset = 0.5 * (lo + hi)
-    scale = max(0.5 * (hi - lo), 1e-6 * max(1.0, abs(lo), abs(hi)))
     if hi == lo:
-        scale = max(1.0, abs(lo)) if lo != 0 else 1.0
-    return offset, scale
+        return offset, (max(1.0, abs(lo)) if lo != 0 else 1.0)
+    return offset, max(0.5 * (hi - lo), 1e-6 * max(1.0, abs(lo), abs(hi)))
 
 
 def sample_position(time: float, fps: float, n: int) -> tuple[int, float]:
@@ -105,13 +104,31 @@ def sample_positions(times: np.ndarray, fps: float, n: int) -> tuple[np.ndarray,
     return k, f
 
 
+_TARGET_CACHE: dict[int, tuple[Parameter, tuple]] = {}
+_TARGET_CACHE_SIZE = 256
+
+
 def target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """times, means, weights and sigmas (NaN: no sigma) of a parameter's targets."""
+    """times, means, weights and sigmas (NaN: no sigma) of a parameter's targets (cached per object:
+    an edit changes one parameter, and each solve reads the others again). Do not modify them."""
+    hit = _TARGET_CACHE.get(id(par))
+    if hit is not None and hit[0] is par:
+        return hit[1]
+    arrays = _target_arrays(par)
+    if len(_TARGET_CACHE) >= _TARGET_CACHE_SIZE:
+        _TARGET_CACHE.pop(next(iter(_TARGET_CACHE)))
+    _TARGET_CACHE[id(par)] = (par, arrays)
+    return arrays
+
+
+def _target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     ts = par.targets
     times = np.fromiter((t.time for t in ts), float, len(ts))
     means = np.fromiter((t.mean for t in ts), float, len(ts))
     weights = np.fromiter((t.weight for t in ts), float, len(ts))
     sigmas = np.fromiter((np.nan if t.sigma is None else t.sigma for t in ts), float, len(ts))
+    for a in (times, means, weights, sigmas):
+        a.flags.writeable = False
     return times, means, weights, sigmas
 
 
@@ -125,6 +142,17 @@ class _RowBuffer:
         m = len(np.atleast_1d(arrays["idx0"]))
         for key, value in arrays.items():
             self.cols[key].append(np.broadcast_to(np.asarray(value), (m,)).copy())
+
+    def count(self) -> int:
+        return int(sum(len(a) for a in self.cols["idx0"]))
+
+    @staticmethod
+    def concatenate(buffers: list["_RowBuffer"]) -> dict[str, np.ndarray]:
+        merged = _RowBuffer()
+        for b in buffers:
+            for key, parts in b.cols.items():
+                merged.cols[key].extend(parts)
+        return merged.build()
 
     def build(self) -> dict[str, np.ndarray]:
         dtypes = {"idx0": np.int64, "kind": np.int64, "param": np.int64, "item": np.int64, "soft": bool}
@@ -141,7 +169,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     """Build the stacked system for frames frame_lo..frame_hi of the selected parameters.
 
     pins maps (parameter index, global frame) to a fixed value; rows whose frames are all pinned
-    are dropped (nothing can change them). pin_rest holds rest poses exactly (the two end frames of
+    are switched off (nothing can change them). pin_rest holds rest poses exactly (the two end frames of
     each side are pinned); otherwise they become elastic rows, for when they conflict with the
     physical limits.
     """
@@ -163,7 +191,9 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     q_off2 = np.zeros(N + 2)
     q = np.zeros(N + 2)
     const = 0.0
-    rows = _RowBuffer()
+    d2_rows, d1_rows, rows = _RowBuffer(), _RowBuffer(), _RowBuffer()
+    with_d1 = any(problem.parameters[pi].rise_limit is not None or problem.parameters[pi].fall_limit is not None
+                  for pi in params)
     fixed = np.zeros(N, bool)
     fixed_values = np.zeros(N)
 
@@ -177,27 +207,35 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
         _add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
         q_diag[base:base + n] += RIDGE
         const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, q_diag, q_off1, q, rows, elastic_penalty)
+        _add_difference_rows(par, j, base, frame_lo, n, fps, s, d2_rows, d1_rows if with_d1 else None)
         _add_limits(par, j, base, frame_lo, n, n_total, fps, o, s, rows, elastic_penalty, not pin_rest)
         for (pp, frame), value in pins.items():
             if pp == pi and frame_lo <= frame <= frame_hi:
                 fixed[base + frame - frame_lo] = True
                 fixed_values[base + frame - frame_lo] = (value - o) / s
 
-    r = rows.build()
+    n_d2 = d2_rows.count()
+    n_d1 = d1_rows.count()
+    r = _RowBuffer.concatenate([d2_rows, d1_rows, rows])
     c = np.stack([r["c0"], r["c1"], r["c2"]], axis=1) if len(r["idx0"]) else np.zeros((0, 3))
-    keep = _rows_with_free_variables(r["idx0"], c, fixed)
+    # rows over pinned frames only cannot change: keep their place (regular layout) but switch them off
+    dead = ~_rows_with_free_variables(r["idx0"], c, fixed)
+    r["lo"][dead] = -np.inf
+    r["hi"][dead] = np.inf
+    r["soft"][dead] = False
+    r["rho"][dead] = 0.0
     # an interior must exist for hard rows
-    width = r["hi"] - r["lo"]
-    narrow = ~r["soft"] & (width < MIN_HARD_WIDTH)
-    mid = 0.5 * (r["hi"] + r["lo"])
-    r["lo"] = np.where(narrow, mid - 0.5 * MIN_HARD_WIDTH, r["lo"])
-    r["hi"] = np.where(narrow, mid + 0.5 * MIN_HARD_WIDTH, r["hi"])
+    bounded = np.isfinite(r["lo"]) & np.isfinite(r["hi"])
+    narrow = np.flatnonzero(bounded & ~r["soft"] & (np.where(bounded, r["hi"] - r["lo"], np.inf) < MIN_HARD_WIDTH))
+    mid = 0.5 * (r["hi"][narrow] + r["lo"][narrow])
+    r["lo"][narrow] = mid - 0.5 * MIN_HARD_WIDTH
+    r["hi"][narrow] = mid + 0.5 * MIN_HARD_WIDTH
     return Stacked(
         n=n, params=params, frame_lo=frame_lo, offset=offset, scale=scale,
         q_diag=q_diag[:N], q_off1=q_off1[:N], q_off2=q_off2[:N], q=q[:N], const=const, s_diag_coef=smooth,
-        idx0=r["idx0"][keep], c=c[keep], lo=r["lo"][keep], hi=r["hi"][keep], soft=r["soft"][keep],
-        rho=r["rho"][keep], kind=r["kind"][keep], param_row=r["param"][keep], item=r["item"][keep],
-        time=r["time"][keep], fixed=fixed, fixed_values=fixed_values,
+        n_d2=n_d2, n_d1=n_d1, idx0=r["idx0"], c=c, lo=r["lo"], hi=r["hi"], soft=r["soft"],
+        rho=r["rho"], kind=r["kind"], param_row=r["param"], item=r["item"],
+        time=r["time"], fixed=fixed, fixed_values=fixed_values,
     )
 
 
@@ -267,21 +305,27 @@ def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_tot
     return float(weights @ (m * m))
 
 
+def _add_difference_rows(par: Parameter, j: int, base: int, frame_lo: int, n: int, fps: float, s: float,
+                         d2_rows: _RowBuffer, d1_rows: _RowBuffer | None) -> None:
+    """The physical limits, one row per frame: present (unbounded) even without a limit, so that
+    every parameter has the same regular layout."""
+    a = np.inf if par.accel_limit is None else par.accel_limit / fps ** 2 / s
+    ks = np.arange(1, n - 1)
+    d2_rows.add(idx0=base + ks - 1, c0=1.0, c1=-2.0, c2=1.0, lo=-a, hi=a, soft=False, rho=0.0,
+                kind=ACCEL, param=j, item=0, time=(ks + frame_lo) / fps)
+    if d1_rows is None:
+        return
+    hi = np.inf if par.rise_limit is None else par.rise_limit / fps / s
+    lo = -np.inf if par.fall_limit is None else -par.fall_limit / fps / s
+    ks = np.arange(0, n - 1)
+    d1_rows.add(idx0=base + ks, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
+                kind=VELOCITY, param=j, item=0, time=(ks + frame_lo) / fps)
+
+
 def _add_limits(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_total: int, fps: float,
                 o: float, s: float, rows: _RowBuffer, elastic_penalty: float, soft_rest: bool) -> None:
     frame_hi = frame_lo + n - 1
     soft_rho = elastic_penalty * OTHER_IMPORTANCE
-    if par.accel_limit is not None and n >= 3:
-        a = par.accel_limit / fps ** 2 / s
-        ks = np.arange(1, n - 1)
-        rows.add(idx0=base + ks - 1, c0=1.0, c1=-2.0, c2=1.0, lo=-a, hi=a, soft=False, rho=0.0,
-                 kind=ACCEL, param=j, item=0, time=(ks + frame_lo) / fps)
-    if par.rise_limit is not None or par.fall_limit is not None:
-        hi = np.inf if par.rise_limit is None else par.rise_limit / fps / s
-        lo = -np.inf if par.fall_limit is None else -par.fall_limit / fps / s
-        ks = np.arange(0, n - 1)
-        rows.add(idx0=base + ks, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
-                 kind=VELOCITY, param=j, item=0, time=(ks + frame_lo) / fps)
     if soft_rest and par.rest_start is not None and frame_lo == 0:
         r = (par.rest_start - o) / s
         rows.add(idx0=base, c0=1.0, c1=0.0, c2=0.0, lo=r, hi=r, soft=True, rho=soft_rho,

@@ -6,9 +6,10 @@ Problem (scaled units), for rows j with c_j touching frames idx0_j .. idx0_j + 2
     s.t. lo_j - g_j e_j <= c_j^T x <= hi_j + g_j e_j,   e_j >= 0,   g_j = 1 / rho_j
     (e_j == 0 for hard rows). Writing the violation as g_j e_j keeps every dual O(1).
 
-Each inequality side gets a slack s and a dual z. The elastic variables e are eliminated from the
-Newton system row by row, so each iteration factors one pentadiagonal matrix Q + C^T D C (LAPACK
-pbtrf) and reuses the factor for predictor and corrector (pbtrs).
+Each row has three one-sided inequalities (lower side, upper side, e >= 0), each with a slack s and a
+dual z; they are stored stacked as (3, R) arrays so every vector operation runs once per iteration.
+The elastic variables are eliminated row by row, so each iteration factors one pentadiagonal matrix
+Q + C^T D C (LAPACK pbtrf) and reuses the factor for predictor and corrector (pbtrs).
 """
 
 from __future__ import annotations
@@ -23,21 +24,35 @@ from .assemble import Stacked
 
 # Cold start: slacks at least this far from their bounds (scaled units).
 COLD_SLACK_FLOOR = 1e-2
-TRACE = False
+WARM_SLACK_FLOOR = 1e-4
 # A stalled solve whose best iterate is this close counts as converged (reduced accuracy).
 ACCEPTABLE_RESIDUAL = 1e-6
+STEP_FRACTION = 0.995
+TRACE = False  # print per-iteration progress (debugging)
 
 
 @dataclass
 class IpmState:
+    """Iterate. Hard rows (the regular blocks) have a lower and an upper side: sh, zh are (2, H).
+    Soft rows have lower, upper and e >= 0: ss, zs are (3, S), with the elastic variables e (S,)."""
+
     x: np.ndarray
     e: np.ndarray
-    s_l: np.ndarray
-    s_u: np.ndarray
-    s_e: np.ndarray
-    z_l: np.ndarray
-    z_u: np.ndarray
-    z_e: np.ndarray
+    sh: np.ndarray
+    zh: np.ndarray
+    ss: np.ndarray
+    zs: np.ndarray
+
+    def copy(self) -> "IpmState":
+        return IpmState(self.x.copy(), self.e.copy(), self.sh.copy(), self.zh.copy(), self.ss.copy(), self.zs.copy())
+
+    @property
+    def z_lower(self) -> np.ndarray:
+        return np.concatenate([self.zh[0], self.zs[0]])
+
+    @property
+    def z_upper(self) -> np.ndarray:
+        return np.concatenate([self.zh[1], self.zs[1]])
 
 
 @dataclass
@@ -49,44 +64,87 @@ class IpmOutcome:
     message: str
 
 
-class _Rows:
-    """Precomputed index and coefficient arrays for C x, C^T v and C^T D C."""
+class Rows:
+    """C x, C^T v and the bands of C^T diag(d) C for the row layout of `Stacked`.
+
+    The regular second- and first-difference blocks use slicing on (n_params, n) views; only the
+    irregular rows (targets, bounds, ...) go through bincount.
+    """
 
     def __init__(self, st: Stacked) -> None:
-        N = st.n * len(st.params)
-        self.N = N
-        i0 = st.idx0
+        self.P = len(st.params)
+        self.n = st.n
+        self.N = self.P * self.n
+        self.R = len(st.idx0)
+        self.n_d2, self.n_d1 = st.n_d2, st.n_d1
+        g0 = self.n_d2 + self.n_d1
+        self.g0 = g0
+        i0 = st.idx0[g0:]
+        c = st.c[g0:]
         self.i0, self.i1, self.i2 = i0, i0 + 1, i0 + 2
-        c = st.c
         self.c0, self.c1, self.c2 = c[:, 0].copy(), c[:, 1].copy(), c[:, 2].copy()
         self.idx3 = np.concatenate([self.i0, self.i1, self.i2])
         self.idx2 = np.concatenate([self.i0, self.i1])
+        self.c3 = np.concatenate([self.c0, self.c1, self.c2])
         self.cc_diag = np.concatenate([self.c0 ** 2, self.c1 ** 2, self.c2 ** 2])
         self.cc_off1 = np.concatenate([self.c0 * self.c1, self.c1 * self.c2])
         self.cc_off2 = self.c0 * self.c2
-        self.c3 = np.concatenate([self.c0, self.c1, self.c2])
-        self.R = len(i0)
+        self.n_generic = len(i0)
 
     def mul(self, x: np.ndarray) -> np.ndarray:
-        xp = np.concatenate([x, [0.0, 0.0]])
-        return self.c0 * xp[self.i0] + self.c1 * xp[self.i1] + self.c2 * xp[self.i2]
+        out = np.empty(self.R)
+        X = x.reshape(self.P, self.n)
+        if self.n_d2:
+            out[:self.n_d2].reshape(self.P, self.n - 2)[:] = X[:, :-2] - 2.0 * X[:, 1:-1] + X[:, 2:]
+        if self.n_d1:
+            out[self.n_d2:self.g0].reshape(self.P, self.n - 1)[:] = X[:, 1:] - X[:, :-1]
+        if self.n_generic:
+            xp = np.concatenate([x, [0.0, 0.0]])
+            out[self.g0:] = self.c0 * xp[self.i0] + self.c1 * xp[self.i1] + self.c2 * xp[self.i2]
+        return out
 
     def tmul(self, v: np.ndarray) -> np.ndarray:
-        if self.R == 0:
-            return np.zeros(self.N)
-        return np.bincount(self.idx3, weights=self.c3 * np.tile(v, 3), minlength=self.N + 2)[:self.N]
+        Y = np.zeros((self.P, self.n))
+        if self.n_d2:
+            V = v[:self.n_d2].reshape(self.P, self.n - 2)
+            Y[:, :-2] += V
+            Y[:, 1:-1] -= 2.0 * V
+            Y[:, 2:] += V
+        if self.n_d1:
+            V = v[self.n_d2:self.g0].reshape(self.P, self.n - 1)
+            Y[:, 1:] += V
+            Y[:, :-1] -= V
+        y = Y.reshape(-1)
+        if self.n_generic:
+            y += np.bincount(self.idx3, weights=self.c3 * np.tile(v[self.g0:], 3), minlength=self.N + 2)[:self.N]
+        return y
 
     def gram_bands(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        N = self.N
-        if self.R == 0:
-            return np.zeros(N), np.zeros(N), np.zeros(N)
-        diag = np.bincount(self.idx3, weights=self.cc_diag * np.tile(d, 3), minlength=N + 2)[:N]
-        off1 = np.bincount(self.idx2, weights=self.cc_off1 * np.tile(d, 2), minlength=N + 2)[:N]
-        off2 = np.bincount(self.i0, weights=self.cc_off2 * d, minlength=N + 2)[:N]
+        P, n, N = self.P, self.n, self.N
+        diag, off1, off2 = np.zeros((P, n)), np.zeros((P, n)), np.zeros((P, n))
+        if self.n_d2:
+            D = d[:self.n_d2].reshape(P, n - 2)
+            diag[:, :-2] += D
+            diag[:, 1:-1] += 4.0 * D
+            diag[:, 2:] += D
+            off1[:, :-2] -= 2.0 * D
+            off1[:, 1:-1] -= 2.0 * D
+            off2[:, :-2] += D
+        if self.n_d1:
+            D = d[self.n_d2:self.g0].reshape(P, n - 1)
+            diag[:, :-1] += D
+            diag[:, 1:] += D
+            off1[:, :-1] -= D
+        diag, off1, off2 = diag.reshape(-1), off1.reshape(-1), off2.reshape(-1)
+        if self.n_generic:
+            dg = d[self.g0:]
+            diag += np.bincount(self.idx3, weights=self.cc_diag * np.tile(dg, 3), minlength=N + 2)[:N]
+            off1 += np.bincount(self.idx2, weights=self.cc_off1 * np.tile(dg, 2), minlength=N + 2)[:N]
+            off2 += np.bincount(self.i0, weights=self.cc_off2 * dg, minlength=N + 2)[:N]
         return diag, off1, off2
 
 
-def _q_mul(st: Stacked, x: np.ndarray) -> np.ndarray:
+def q_mul(st: Stacked, x: np.ndarray) -> np.ndarray:
     y = st.q_diag * x
     y[:-1] += st.q_off1[:-1] * x[1:]
     y[1:] += st.q_off1[:-1] * x[:-1]
@@ -95,29 +153,13 @@ def _q_mul(st: Stacked, x: np.ndarray) -> np.ndarray:
     return y
 
 
-def objective_value(st: Stacked, x: np.ndarray) -> float:
-    return float(0.5 * x @ _q_mul(st, x) + st.q @ x + st.const)
-
-
-def unconstrained_start(st: Stacked) -> np.ndarray:
-    """Minimiser of the quadratic alone (pinned variables held): a good cold start."""
-    ab = _band_matrix(st, np.zeros(st.n * len(st.params)), np.zeros(st.n * len(st.params)),
-                      np.zeros(st.n * len(st.params)))
-    rhs = np.where(st.fixed, 0.0, -st.q - _q_mul(st, np.where(st.fixed, st.fixed_values, 0.0)))
-    factor, info = lapack.dpbtrf(ab, lower=1)
-    if info != 0:
-        return np.where(st.fixed, st.fixed_values, 0.0)
-    x, _ = lapack.dpbtrs(factor, rhs[:, None], lower=1)
-    return np.where(st.fixed, st.fixed_values, x[:, 0])
-
-
-def _band_matrix(st: Stacked, d0: np.ndarray, d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
-    """Lower band storage of Q + extra bands, with pinned variables reduced to identity rows."""
-    N = len(d0)
-    ab = np.zeros((3, N))
-    ab[0] = st.q_diag + d0
-    ab[1] = st.q_off1 + d1
-    ab[2] = st.q_off2 + d2
+def band_matrix(st: Stacked, d0: np.ndarray | None = None, d1: np.ndarray | None = None,
+                d2: np.ndarray | None = None) -> np.ndarray:
+    """Lower band storage of Q (+ extra bands), with pinned variables reduced to identity rows."""
+    ab = np.empty((3, len(st.q_diag)))
+    np.add(st.q_diag, 0.0 if d0 is None else d0, out=ab[0])
+    np.add(st.q_off1, 0.0 if d1 is None else d1, out=ab[1])
+    np.add(st.q_off2, 0.0 if d2 is None else d2, out=ab[2])
     if st.fixed.any():
         f = st.fixed
         ab[0][f] = 1.0
@@ -130,146 +172,9 @@ def _band_matrix(st: Stacked, d0: np.ndarray, d1: np.ndarray, d2: np.ndarray) ->
     return ab
 
 
-def initial_state(st: Stacked, rows: _Rows, x0: np.ndarray, warm: dict | None = None) -> IpmState:
-    has_l, has_u = np.isfinite(st.lo), np.isfinite(st.hi)
-    x = np.where(st.fixed, st.fixed_values, x0)
-    cx = rows.mul(x)
-    lo = np.where(has_l, st.lo, 0.0)
-    hi = np.where(has_u, st.hi, 0.0)
-    viol = np.maximum(np.where(has_l, lo - cx, 0.0), np.where(has_u, cx - hi, 0.0))
-    viol = np.maximum(viol, 0.0)
-    floor = COLD_SLACK_FLOOR if warm is None else 1e-4
-    g = np.where(st.soft, 1.0 / np.where(st.soft, st.rho, 1.0), 0.0)
-    e = np.where(st.soft, viol / np.where(g > 0, g, 1.0) + floor, 0.0)
-    s_l = np.where(has_l, np.maximum(cx - lo + g * e, floor), 1.0)
-    s_u = np.where(has_u, np.maximum(hi - cx + g * e, floor), 1.0)
-    s_e = np.where(st.soft, e, 1.0)
-    if warm is None:
-        z_l = np.where(has_l, 1.0, 0.0)
-        z_u = np.where(has_u, 1.0, 0.0)
-    else:
-        z_l = np.where(has_l, np.maximum(warm["z_l"], floor), 0.0)
-        z_u = np.where(has_u, np.maximum(warm["z_u"], floor), 0.0)
-    # dual feasible for e: 1 - g (z_l + z_u) - z_e = 0 where that is positive
-    z_e = np.where(st.soft, np.maximum(1.0 - g * (z_l + z_u), 0.5), 0.0)
-    return IpmState(x=x, e=e, s_l=s_l, s_u=s_u, s_e=s_e, z_l=z_l, z_u=z_u, z_e=z_e)
-
-
-def _max_step(v: np.ndarray, dv: np.ndarray) -> float:
-    neg = dv < 0
-    if not neg.any():
-        return 1.0
-    return float(min(1.0, np.min(-v[neg] / dv[neg])))
-
-
-def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter: int = 100,
-                   cancel: Callable[[], bool] | None = None) -> IpmOutcome:
-    rows = _Rows(st)
-    has_l = np.isfinite(st.lo).astype(float)
-    has_u = np.isfinite(st.hi).astype(float)
-    soft = st.soft.astype(float)
-    lo = np.where(has_l > 0, st.lo, 0.0)
-    hi = np.where(has_u > 0, st.hi, 0.0)
-    free = (~st.fixed).astype(float)
-    n_comp = max(1.0, has_l.sum() + has_u.sum() + soft.sum())
-    q_scale = 1.0 + float(np.max(np.abs(st.q))) if st.q.size else 1.0
-    x, e = state.x.copy(), state.e.copy()
-    s_l, s_u, s_e = state.s_l.copy(), state.s_u.copy(), state.s_e.copy()
-    z_l, z_u, z_e = state.z_l.copy(), state.z_u.copy(), state.z_e.copy()
-    g = np.where(st.soft, 1.0 / np.where(st.soft, st.rho, 1.0), 0.0)
-    residual = np.inf
-    status, message = "max_iterations", f"no convergence in {max_iter} iterations"
-    it = 0
-    best: tuple = (np.inf, None, np.inf)
-    for it in range(1, max_iter + 1):
-        if cancel is not None and cancel():
-            status, message, it = "cancelled", "cancelled by the caller", it - 1
-            break
-        cx = rows.mul(x)
-        r_pl = has_l * (-cx - g * e + s_l + lo)
-        r_pu = has_u * (cx - g * e + s_u - hi)
-        r_pe = soft * (-e + s_e)
-        qx = _q_mul(st, x)
-        ctz = rows.tmul(has_u * z_u - has_l * z_l)
-        r_dx = free * (qx + st.q + ctz)
-        r_de = soft * (1.0 - g * (has_l * z_l + has_u * z_u) - z_e)
-        mu = float(has_l @ (s_l * z_l) + has_u @ (s_u * z_u) + soft @ (s_e * z_e)) / n_comp
-        r_primal = max(_inf_norm(r_pl), _inf_norm(r_pu), _inf_norm(r_pe))
-        # relative to the size of the terms that must cancel
-        r_dual = max(_inf_norm(r_dx) / (q_scale + max(_inf_norm(free * qx), _inf_norm(free * ctz))),
-                     _inf_norm(r_de))
-        residual = max(r_primal, r_dual)
-        if TRACE:
-            print(f"it {it:3d} mu {mu:.2e} rp {r_primal:.2e} rd {r_dual:.2e}")
-        if r_primal < tol and r_dual < tol and mu < tol:
-            status, message, it = "optimal", "converged", it - 1
-            break
-        score = max(r_primal, r_dual, mu)
-        if score < best[0]:
-            best = (score, (x, e, s_l, s_u, s_e, z_l, z_u, z_e), max(r_primal, r_dual))
-        w_l, w_u, w_e = has_l * z_l / s_l, has_u * z_u / s_u, soft * z_e / s_e
-        E = np.where(soft > 0, g * g * (w_l + w_u) + w_e, 1.0)
-        dw = w_l - w_u
-        # (w_l + w_u) - g^2 dw^2 / E, written without cancellation
-        d = np.where(soft > 0, (4.0 * g * g * w_l * w_u + w_e * (w_l + w_u)) / E, w_l + w_u)
-        ab = _band_matrix(st, *rows.gram_bands(d))
-        factor = _factor(ab)
-        if factor is None:
-            status, message = "inaccurate", "Newton matrix lost positive definiteness"
-            break
-
-        def newton(rc_l: np.ndarray, rc_u: np.ndarray, rc_e: np.ndarray):
-            t_l = has_l * (z_l * r_pl - rc_l) / s_l
-            t_u = has_u * (z_u * r_pu - rc_u) / s_u
-            t_e = soft * (z_e * r_pe - rc_e) / s_e
-            rhs_e = soft * (-r_de + g * (t_l + t_u) + t_e)
-            rhs_x = -r_dx - rows.tmul(t_u - t_l + g * dw * rhs_e / E)
-            dx, _ = lapack.dpbtrs(factor, (free * rhs_x)[:, None], lower=1)
-            dx = free * dx[:, 0]
-            cdx = rows.mul(dx)
-            de = soft * (rhs_e - g * dw * cdx) / E
-            a_l, a_u, a_e = -cdx - g * de, cdx - g * de, -de
-            ds_l, ds_u, ds_e = has_l * (-r_pl - a_l), has_u * (-r_pu - a_u), soft * (-r_pe - a_e)
-            dz_l, dz_u, dz_e = w_l * a_l + t_l, w_u * a_u + t_u, w_e * a_e + t_e
-            return dx, de, ds_l, ds_u, ds_e, dz_l, dz_u, dz_e
-
-        # predictor (affine scaling)
-        aff = newton(has_l * s_l * z_l, has_u * s_u * z_u, soft * s_e * z_e)
-        alpha = _step_length((s_l, s_u, s_e, z_l, z_u, z_e), aff[2:])
-        mu_aff = float(has_l @ ((s_l + alpha * aff[2]) * (z_l + alpha * aff[5]))
-                       + has_u @ ((s_u + alpha * aff[3]) * (z_u + alpha * aff[6]))
-                       + soft @ ((s_e + alpha * aff[4]) * (z_e + alpha * aff[7]))) / n_comp
-        sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
-        # corrector with centring
-        step = newton(has_l * (s_l * z_l + aff[2] * aff[5] - sigma * mu),
-                      has_u * (s_u * z_u + aff[3] * aff[6] - sigma * mu),
-                      soft * (s_e * z_e + aff[4] * aff[7] - sigma * mu))
-        alpha = min(1.0, 0.995 * _step_length((s_l, s_u, s_e, z_l, z_u, z_e), step[2:], scale=1.0))
-        if not all(np.all(np.isfinite(v)) for v in step):
-            status, message = "inaccurate", "non-finite Newton step"
-            break
-        dx, de, ds_l, ds_u, ds_e, dz_l, dz_u, dz_e = step
-        if TRACE:
-            print(f"     alpha {alpha:.3e} sigma {sigma:.2e}")
-        x = x + alpha * dx
-        e = e + alpha * de
-        s_l, s_u, s_e = _keep_positive(s_l + alpha * ds_l, has_l), _keep_positive(s_u + alpha * ds_u, has_u), \
-            _keep_positive(s_e + alpha * ds_e, soft)
-        z_l, z_u, z_e = _keep_positive(z_l + alpha * dz_l, has_l, 0.0), \
-            _keep_positive(z_u + alpha * dz_u, has_u, 0.0), _keep_positive(z_e + alpha * dz_e, soft, 0.0)
-    if status in ("max_iterations", "inaccurate") and best[1] is not None:
-        # round-off stalls the last digits: keep the best iterate, and call it converged when close
-        x, e, s_l, s_u, s_e, z_l, z_u, z_e = best[1]
-        residual = best[2]
-        if best[0] < ACCEPTABLE_RESIDUAL:
-            status, message = "optimal", f"converged to reduced accuracy ({best[0]:.1e}) after {message}"
-    state = IpmState(x=x, e=e, s_l=s_l, s_u=s_u, s_e=s_e, z_l=z_l, z_u=z_u, z_e=z_e)
-    return IpmOutcome(state=state, status=status, iterations=it, residual=float(residual), message=message)
-
-
-def _factor(ab: np.ndarray) -> np.ndarray | None:
+def factor_banded(ab: np.ndarray) -> np.ndarray | None:
     """Banded Cholesky; when round-off makes it fail (huge barrier weights on nearly dependent
-    acceleration rows), retry with a growing diagonal regularisation, relative to the diagonal."""
+    acceleration rows), retry with the diagonal scaled up slightly."""
     factor, info = lapack.dpbtrf(ab, lower=1)
     if info == 0:
         return factor
@@ -282,17 +187,171 @@ def _factor(ab: np.ndarray) -> np.ndarray | None:
     return None
 
 
-def _keep_positive(v: np.ndarray, mask: np.ndarray, unused: float = 1.0) -> np.ndarray:
-    """Entries of absent sides stay at a neutral value; present ones stay strictly positive."""
-    return np.where(mask > 0, np.maximum(v, 1e-300), unused)
+def unconstrained_start(st: Stacked) -> np.ndarray:
+    """Minimiser of the quadratic alone (pinned variables held): a good cold start."""
+    held = np.where(st.fixed, st.fixed_values, 0.0)
+    rhs = np.where(st.fixed, 0.0, -st.q - q_mul(st, held))
+    factor = factor_banded(band_matrix(st))
+    if factor is None:
+        return held
+    x, _ = lapack.dpbtrs(factor, rhs[:, None], lower=1)
+    return np.where(st.fixed, st.fixed_values, x[:, 0])
 
 
-def _step_length(values: tuple[np.ndarray, ...], steps: tuple[np.ndarray, ...], scale: float = 1.0) -> float:
-    alpha = 1.0
-    for v, dv in zip(values, steps):
-        alpha = min(alpha, _max_step(v, dv))
-    return alpha * scale
+class _Constants:
+    """Per-solve arrays that do not change between iterations."""
+
+    def __init__(self, st: Stacked) -> None:
+        H = st.n_d2 + st.n_d1
+        self.H = H
+        if st.soft[:H].any() or not st.soft[H:].all():
+            raise AssertionError("row layout: block rows must be hard and the others soft")
+        lo, hi = st.lo, st.hi
+        has_l, has_u = np.isfinite(lo), np.isfinite(hi)
+        self.mh = np.stack([has_l[:H], has_u[:H]]).astype(float)
+        self.ms = np.stack([has_l[H:], has_u[H:], np.ones(len(lo) - H, bool)]).astype(float)
+        self.loh, self.hih = np.where(has_l[:H], lo[:H], 0.0), np.where(has_u[:H], hi[:H], 0.0)
+        self.los, self.his = np.where(has_l[H:], lo[H:], 0.0), np.where(has_u[H:], hi[H:], 0.0)
+        self.g = 1.0 / st.rho[H:]
+        self.free = (~st.fixed).astype(float)
+        self.n_comp = max(1.0, float(self.mh.sum() + self.ms.sum()))
+        self.q_scale = 1.0 + (float(np.max(np.abs(st.q))) if st.q.size else 0.0)
 
 
-def _inf_norm(v: np.ndarray) -> float:
-    return float(np.max(np.abs(v))) if v.size else 0.0
+def initial_state(st: Stacked, rows: Rows, x0: np.ndarray, warm: dict | None = None) -> IpmState:
+    k = _Constants(st)
+    H = k.H
+    x = np.where(st.fixed, st.fixed_values, x0)
+    cx = rows.mul(x)
+    ch, cs = cx[:H], cx[H:]
+    floor = COLD_SLACK_FLOOR if warm is None else WARM_SLACK_FLOOR
+    sh = np.ones((2, H))
+    sh[0] = np.where(k.mh[0] > 0, np.maximum(ch - k.loh, floor), 1.0)
+    sh[1] = np.where(k.mh[1] > 0, np.maximum(k.hih - ch, floor), 1.0)
+    viol = np.maximum(0.0, np.maximum(k.ms[0] * (k.los - cs), k.ms[1] * (cs - k.his)))
+    e = viol / k.g + floor
+    ss = np.ones((3, len(cs)))
+    ss[0] = np.where(k.ms[0] > 0, np.maximum(cs - k.los + k.g * e, floor), 1.0)
+    ss[1] = np.where(k.ms[1] > 0, np.maximum(k.his - cs + k.g * e, floor), 1.0)
+    ss[2] = e
+    zh, zs = k.mh.copy(), k.ms.copy()
+    if warm is not None:
+        zl, zu = warm["z_l"], warm["z_u"]
+        zh[0], zh[1] = k.mh[0] * np.maximum(zl[:H], floor), k.mh[1] * np.maximum(zu[:H], floor)
+        zs[0], zs[1] = k.ms[0] * np.maximum(zl[H:], floor), k.ms[1] * np.maximum(zu[H:], floor)
+    # dual feasible for e: 1 - g (z_l + z_u) - z_e = 0 where that is positive
+    zs[2] = np.maximum(1.0 - k.g * (zs[0] + zs[1]), 0.5)
+    return IpmState(x=x, e=e, sh=sh, zh=zh, ss=ss, zs=zs)
+
+
+def _step_to_boundary(v: np.ndarray, dv: np.ndarray) -> float:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(dv < 0, -v / dv, np.inf)
+    return float(min(1.0, ratios.min(initial=np.inf)))
+
+
+def _max_abs(v: np.ndarray) -> float:
+    return float(np.abs(v).max(initial=0.0))
+
+
+def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter: int = 100,
+                   cancel: Callable[[], bool] | None = None) -> IpmOutcome:
+    rows = Rows(st)
+    k = _Constants(st)
+    H, mh, ms, g, free = k.H, k.mh, k.ms, k.g, k.free
+    cur = state.copy()
+    residual = np.inf
+    status, message = "max_iterations", f"no convergence in {max_iter} iterations"
+    best: tuple = (np.inf, None, np.inf)
+    it = 0
+    rph, rps = np.empty((2, H)), np.empty_like(cur.ss)
+    for it in range(1, max_iter + 1):
+        if cancel is not None and cancel():
+            status, message, it = "cancelled", "cancelled by the caller", it - 1
+            break
+        x, e, sh, zh, ss, zs = cur.x, cur.e, cur.sh, cur.zh, cur.ss, cur.zs
+        cx = rows.mul(x)
+        ch, cs = cx[:H], cx[H:]
+        ge = g * e
+        np.multiply(mh[0], sh[0] - ch + k.loh, out=rph[0])
+        np.multiply(mh[1], sh[1] + ch - k.hih, out=rph[1])
+        np.multiply(ms[0], ss[0] - cs - ge + k.los, out=rps[0])
+        np.multiply(ms[1], ss[1] + cs - ge - k.his, out=rps[1])
+        np.subtract(ss[2], e, out=rps[2])
+        qx = q_mul(st, x)
+        ctz = rows.tmul(np.concatenate([zh[1] - zh[0], zs[1] - zs[0]]))
+        r_dx = free * (qx + st.q + ctz)
+        r_de = 1.0 - g * (zs[0] + zs[1]) - zs[2]
+        szh, szs = sh * zh, ss * zs  # zero on absent sides (z = 0 there)
+        mu = float(szh.sum() + szs.sum()) / k.n_comp
+        r_primal = max(_max_abs(rph), _max_abs(rps))
+        # relative to the size of the terms that must cancel
+        r_dual = max(_max_abs(r_dx) / (k.q_scale + max(_max_abs(free * qx), _max_abs(free * ctz))), _max_abs(r_de))
+        residual = max(r_primal, r_dual)
+        if TRACE:
+            print(f"it {it:3d} mu {mu:.2e} rp {r_primal:.2e} rd {r_dual:.2e}")
+        if r_primal < tol and r_dual < tol and mu < tol:
+            status, message, it = "optimal", "converged", it - 1
+            break
+        score = max(residual, mu)
+        if score < best[0]:
+            best = (score, cur, residual)
+        Wh = zh / sh
+        Ws = zs / ss
+        E = g * g * (Ws[0] + Ws[1]) + Ws[2]
+        dw = Ws[0] - Ws[1]
+        # soft rows: (w_l + w_u) - g^2 dw^2 / E, written without cancellation
+        d = np.concatenate([Wh[0] + Wh[1], (4.0 * g * g * Ws[0] * Ws[1] + Ws[2] * (Ws[0] + Ws[1])) / E])
+        factor = factor_banded(band_matrix(st, *rows.gram_bands(d)))
+        if factor is None:
+            status, message = "inaccurate", "Newton matrix lost positive definiteness"
+            break
+
+        def newton(rch: np.ndarray, rcs: np.ndarray):
+            th = (zh * rph - rch) / sh
+            ts = ms * (zs * rps - rcs) / ss
+            rhs_e = -r_de + g * (ts[0] + ts[1]) + ts[2]
+            v = np.concatenate([th[1] - th[0], ts[1] - ts[0] + g * dw * rhs_e / E])
+            rhs_x = -r_dx - rows.tmul(v)
+            dx, _ = lapack.dpbtrs(factor, (free * rhs_x)[:, None], lower=1)
+            dx = free * dx[:, 0]
+            cdx = rows.mul(dx)
+            cdh, cds = cdx[:H], cdx[H:]
+            de = (rhs_e - g * dw * cds) / E
+            gde = g * de
+            ah = np.stack([-cdh, cdh])
+            as_ = np.stack([-cds - gde, cds - gde, -de])
+            dsh, dss = mh * (-rph - ah), ms * (-rps - as_)
+            dzh, dzs = Wh * ah + th, Ws * as_ + ts
+            return dx, de, dsh, dzh, dss, dzs
+
+        # predictor (affine scaling)
+        dx, de, dsh, dzh, dss, dzs = newton(szh, szs)
+        alpha = min(_step_to_boundary(sh, dsh), _step_to_boundary(zh, dzh),
+                    _step_to_boundary(ss, dss), _step_to_boundary(zs, dzs))
+        mu_aff = float(((sh + alpha * dsh) * (zh + alpha * dzh)).sum()
+                       + ((ss + alpha * dss) * (zs + alpha * dzs)).sum()) / k.n_comp
+        sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
+        # corrector with centring, same factor
+        sm = sigma * mu
+        dx, de, dsh, dzh, dss, dzs = newton(szh + dsh * dzh - mh * sm, szs + dss * dzs - ms * sm)
+        if not (np.isfinite(dx).all() and np.isfinite(dzh).all() and np.isfinite(dzs).all()):
+            status, message = "inaccurate", "non-finite Newton step"
+            break
+        alpha = STEP_FRACTION * min(_step_to_boundary(sh, dsh), _step_to_boundary(zh, dzh),
+                                    _step_to_boundary(ss, dss), _step_to_boundary(zs, dzs))
+        if TRACE:
+            print(f"      alpha {alpha:.2e} sigma {sigma:.2e}")
+        cur = IpmState(
+            x=x + alpha * dx, e=e + alpha * de,
+            sh=np.where(mh > 0, np.maximum(sh + alpha * dsh, 1e-300), 1.0),
+            zh=np.where(mh > 0, np.maximum(zh + alpha * dzh, 1e-300), 0.0),
+            ss=np.where(ms > 0, np.maximum(ss + alpha * dss, 1e-300), 1.0),
+            zs=np.where(ms > 0, np.maximum(zs + alpha * dzs, 1e-300), 0.0),
+        )
+    if status in ("max_iterations", "inaccurate") and best[1] is not None:
+        # round-off stalls the last digits: keep the best iterate, and call it converged when close
+        cur, residual = best[1], best[2]
+        if best[0] < ACCEPTABLE_RESIDUAL:
+            status, message = "optimal", f"converged to reduced accuracy ({best[0]:.1e}) after {message}"
+    return IpmOutcome(state=cur, status=status, iterations=it, residual=float(residual), message=message)

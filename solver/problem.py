@@ -16,7 +16,7 @@ import numpy as np
 # Tie-break weight lambda of lambda * integral(S''(t)^2 dt), in s^3 (per unit of target weight).
 # Small enough that values at targets of positive weight move < 1e-3 of a 0..1 range
 # (tests/test_solver_paper.py measures it); large enough to keep the Newton systems well conditioned.
-DEFAULT_SMOOTHING = 1e-7
+DEFAULT_SMOOTHING = 2e-8
 DEFAULT_RANGE_SIGMAS = 3.0
 
 _PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}
