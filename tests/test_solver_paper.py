@@ -22,16 +22,6 @@ FIG3 = ((25, -100.0, 1.0), (50, 100.0, 1.0), (75, -100.0, 1.0))  # (frame, mean,
 FIG4 = ((10, 20.0, 0.6), (30, 20.0, 0.1), (50, 20.0, 0.05), (70, 90.0, 1.0), (90, 20.0, 0.6))
 
 
-# Cases the solver fails today (reported to the lead; assertions unchanged). Not strict: the solver is
-# still being written, so a fix shows as XPASS in the -ra summary -- then delete the mark.
-SMOOTHING_TOO_BIG = pytest.mark.xfail(reason=(
-    "DEFAULT_SMOOTHING=1e-7 moves the weight-0.05 target of Fig. 4 by 1.6e-3..1.9e-3 of the range (> 1e-3); "
-    "near the activation edge of the bound, also weight-1 targets with rest poses by 1.05e-3"), strict=False)
-NO_CONVERGENCE = pytest.mark.xfail(reason=(
-    "solver returns 'inaccurate' (Newton matrix lost positive definiteness) or 'max_iterations' on Fig. 3 "
-    "with rest poses at some acceleration bounds"), strict=False)
-
-
 def make(targets, accel_limit=None, **par) -> Problem:
     tg = tuple(Target(time=f / FPS, mean=m, weight=w) for f, m, w in targets)
     return Problem(fps=FPS, n_frames=N_FRAMES, parameters=(Parameter("p", targets=tg, accel_limit=accel_limit, **par),))
@@ -95,9 +85,8 @@ def test_fig4_tightening_the_acceleration_bound_damps_the_peak():
     assert np.all(np.diff(objective) > 0), objective
 
 
-@pytest.mark.parametrize("figure, accel_limit", [
-    ("fig3", None), ("fig3", 1e5),
-    pytest.param("fig4", None, marks=SMOOTHING_TOO_BIG), pytest.param("fig4", 1e5, marks=SMOOTHING_TOO_BIG)])
+@pytest.mark.parametrize("figure", ["fig3", "fig4"])
+@pytest.mark.parametrize("accel_limit", [None, 1e5])
 def test_relaxing_the_bound_interpolates_every_target(figure, accel_limit):
     targets = FIG3 if figure == "fig3" else FIG4
     means = np.array([m for _, m, _ in targets])
@@ -209,11 +198,15 @@ TIE_BREAK_CASES = {
     "fig4-a10": (scaled(FIG4, 0, 100), 10.0, {}),
     "fig4-rest-a50": (scaled(FIG4, 0, 100), 50.0, {"rest_start": 0.0, "rest_end": 0.0}),
     "fig4-rest-a30": (scaled(FIG4, 0, 100), 30.0, {"rest_start": 0.0, "rest_end": 0.0}),
+    "fig4-w2=0.01-a50": (with_weight(scaled(FIG4, 0, 100), 2, 0.01), 50.0, {}),
 }
+# The tie-break shifts a target by roughly smoothing / weight, so no fixed smoothing meets 1e-3 for
+# every positive weight: at DEFAULT_SMOOTHING 2e-8 a weight-0.01 target moves 1.75e-3 (0.05: 3.5e-4).
+LOW_WEIGHT = pytest.mark.xfail(strict=True, reason="smoothing 2e-8 moves a weight-0.01 target by 1.75e-3 > 1e-3")
 
 
-@pytest.mark.parametrize("case", [
-    pytest.param(c, marks=SMOOTHING_TOO_BIG) if c in ("fig4-a50", "fig4-rest-a50") else c for c in sorted(TIE_BREAK_CASES)])
+@pytest.mark.parametrize("case", [pytest.param(c, marks=LOW_WEIGHT) if "w2=0.01" in c else c
+                                  for c in sorted(TIE_BREAK_CASES)])
 def test_default_smoothing_moves_target_values_less_than_1e3_of_the_range(case):
     targets, a, rest = TIE_BREAK_CASES[case]
     p = make(targets, a, **rest)
@@ -236,12 +229,8 @@ def test_tiny_smoothing_agrees_with_the_independent_reference(case):
 
 # Fig. 3 with the rest pose the design recommends (value 0, zero velocity at both ends), on the paper's
 # -100..100 scale and mapped to 0..1 (the same problem in other units: the bound scales by 1/200).
-REST_CASES = [
-    pytest.param("pm100", 1e4, marks=SMOOTHING_TOO_BIG), ("pm100", 3e3), ("pm100", 2e3),
-    pytest.param("pm100", 1e3, marks=NO_CONVERGENCE), pytest.param("pm100", 500.0, marks=NO_CONVERGENCE),
-    pytest.param("pm100", 300.0, marks=NO_CONVERGENCE), ("pm100", 100.0),
-    pytest.param("unit", 50.0, marks=SMOOTHING_TOO_BIG), ("unit", 10.0), ("unit", 8.5),
-    pytest.param("unit", 5.0, marks=NO_CONVERGENCE), ("unit", 1.0)]
+REST_CASES = [("pm100", a) for a in (1e4, 3e3, 2e3, 1e3, 500.0, 300.0, 100.0)] + \
+             [("unit", a) for a in (50.0, 10.0, 8.5, 5.0, 1.0)]
 
 
 @pytest.mark.parametrize("scale, accel_limit", REST_CASES)
@@ -258,7 +247,6 @@ def test_fig3_with_rest_poses_solves_and_matches_the_reference(scale, accel_limi
     assert err.max() <= 1e-3 * span, err
 
 
-@NO_CONVERGENCE
 def test_fig3_with_rest_poses_converges_across_a_sweep_of_bounds():
     failures = []
     for scale, rest, bounds in (("pm100", 0.0, np.geomspace(100.0, 2e4, 25)), ("unit", 0.5, np.geomspace(0.5, 100.0, 25))):
