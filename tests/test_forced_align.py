@@ -3,7 +3,9 @@ phoneme events (the synthesizer says when each phoneme starts)."""
 
 from __future__ import annotations
 
+import csv
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -212,7 +214,34 @@ def test_phrases_aligned_separately_when_one_phrase_is_wrong():
     # the phrases around the wrong one keep their acoustic timing
     fine = next(w for w in al.words if w.text == "fine")
     assert fine.end > fine.start + 0.2
+    # real pauses between the sentences stay silence (the mouth rests there)
+    labels = [p.label for p in al.phones]
+    assert "sil" in labels[1:-1]
 
 
 def test_decoder_is_loaded_once():
     assert get_decoder() is get_decoder()
+
+
+DEMO = Path(__file__).resolve().parents[1] / "resources" / "demo"
+
+
+def test_demo_files():
+    """The shipped demo: small 22050 Hz mono WAV, its transcript, and the CSV our aligner makes from it."""
+    wav = DEMO / "demo.wav"
+    assert wav.stat().st_size < 200_000
+    info = sf.info(wav)
+    assert info.samplerate == 22050 and info.channels == 1
+    text = (DEMO / "demo.txt").read_text().strip()
+    assert text == "my name is not baldy"
+    with open(DEMO / "demo_alignment.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["start", "end", "phoneme", "word"]
+    rows = rows[1:]
+    al = force_align(wav, text)
+    assert [(p.label, p.word) for p in al.phones] == [(r[2], r[3]) for r in rows]
+    for p, r in zip(al.phones, rows):
+        assert abs(p.start - float(r[0])) < 0.0015 and abs(p.end - float(r[1])) < 0.0015
+    # one phrase, no pause: silence only before and after it
+    labels = [p.label for p in al.phones]
+    assert labels[0] == labels[-1] == "sil" and "sil" not in labels[1:-1]

@@ -418,6 +418,7 @@ def force_align(
     if first < len(words):
         aligned += _spread(words, first, len(words), t, duration, regions, aligned, notes)
     aligned.sort(key=lambda a: a.index)
+    _absorb_pauses_on_speech(aligned, regions)
     phones = [p for a in aligned for p in a.phones]
     phones = _clean_phones(phones, duration)
     out_words = tuple(Word(a.start, a.end, words[a.index].text) for a in aligned)
@@ -429,6 +430,26 @@ def force_align(
         source="pocketsphinx+fallback" if fell_back else "pocketsphinx",
         notes=tuple(notes),
     )
+
+
+_MAX_ABSORBED_PAUSE = 0.25
+
+
+def _absorb_pauses_on_speech(aligned: list[_Aligned], regions: Sequence[Region]) -> None:
+    """Short pauses between words that lie on sound (on synthetic speech pocketsphinx labels stop
+    closures and the end of a nasal as silence) are given to the last phone of the word before, so the
+    mouth does not drop to rest inside a phrase; the next word keeps the start pocketsphinx found (it
+    measured closer to espeak-ng's phoneme starts than moving it). A real pause (quiet, or longer than
+    _MAX_ABSORBED_PAUSE) stays "sil", so the mouth can rest there."""
+    for a, b in zip(aligned, aligned[1:]):
+        gap = b.start - a.end
+        if not (1e-6 < gap < _MAX_ABSORBED_PAUSE) or not a.phones or not b.phones:
+            continue
+        if _overlap(a.end, b.start, regions) < 0.5 * gap:
+            continue
+        p = a.phones[-1]
+        a.phones[-1] = Phone(p.start, b.start, p.label, p.word)
+        a.end = b.start
 
 
 def _spread(
