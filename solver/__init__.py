@@ -7,14 +7,16 @@ x_k = S(k/fps), sample(t) = (1-f) x_k + f x_{k+1} with k = min(floor(t*fps), n-2
              (the second term is smoothing * integral S''(t)^2 dt, discretised; a tie-break, see DEFAULT_SMOOTHING)
   hard       |x_{k-1} - 2 x_k + x_{k+1}| <= accel_limit / fps^2                 k = 1..n-2
              -fall_limit / fps <= x_{k+1} - x_k <= rise_limit / fps             k = 0..n-2
+  pinned     x_0 = x_1 = rest_start;  x_{n-1} = x_{n-2} = rest_end              (value, zero velocity)
   soft       |sample(t_i) - mean_i| <= range_sigmas * sigma_i                   targets with a sigma
-             x_0 = x_1 = rest_start;  x_{n-1} = x_{n-2} = rest_end              (value, zero velocity)
              min/fps <= x_{k+1} - x_k <= max/fps, k = min(floor(t*fps), n-2)    velocity_constraints
              min <= sample(t) <= max                                          value_bounds
 
 Soft limits are elastic: each gets a violation v_j >= 0 with an exact L1 penalty
 rho_j = elastic_penalty * scale * importance_j (scale: half the spread of the parameter's values;
-importance 0.1 + w_i for a target's range, 1.1 for the others). When the soft limits can be met
+importance 0.1 + w_i for a target's range, 1.1 for the others). Rest poses are held exactly (their
+frames are pinned); only when they conflict with the physical limits (say, two different rest values
+too close for the acceleration bound) are they re-solved as soft rows too. When the soft limits can be met
 together with the hard ones, the penalty is exact and the result is the solution of the hard
 problem (status "optimal"); otherwise the result minimises the weighted violation, keeps the hard
 (physical) limits and reports status "relaxed" with the violations.
@@ -30,10 +32,10 @@ from .problem import (
     VelocityConstraint,
 )
 from .result import CANCELLED, INACCURATE, MAX_ITERATIONS, OPTIMAL, RELAXED, SolveResult, Violation
-from .api import solve, solve_window, changed_region
+from .api import changed_region, solve, solve_window, window_frames
 
 __all__ = [
     "DEFAULT_RANGE_SIGMAS", "DEFAULT_SMOOTHING", "Parameter", "Problem", "Target", "ValueBound",
     "VelocityConstraint", "SolveResult", "Violation", "OPTIMAL", "RELAXED", "CANCELLED",
-    "MAX_ITERATIONS", "INACCURATE", "solve", "solve_window", "changed_region",
+    "MAX_ITERATIONS", "INACCURATE", "solve", "solve_window", "changed_region", "window_frames",
 ]

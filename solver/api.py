@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 from typing import Callable, Sequence
 
@@ -71,7 +72,7 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     trajectory = previous.trajectory.copy()
     if not params:
         return _window_result(problem, previous, trajectory, 0, 0.0, _time.perf_counter() - t0)
-    lo, hi = _window_frames(problem, params, start, end, margin_targets, margin_seconds)
+    lo, hi = window_frames(problem, params, start, end, margin_targets, margin_seconds)
     pins = {}
     for pi in params:
         for frame in (lo, lo + 1):
@@ -87,7 +88,7 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = _unscale(st, outcome.state.x)
     result = _make_result(problem, trajectory, outcome, None, _time.perf_counter() - t0)
-    return result
+    return dataclasses.replace(result, window=(lo, hi))
 
 
 def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float] | None:
@@ -148,8 +149,12 @@ def _check_previous(problem: Problem, previous: SolveResult) -> None:
         raise ValueError("previous: result has other frames or parameters than the problem")
 
 
-def _window_frames(problem: Problem, params: list[int], start: float, end: float, margin_targets: int,
-                   margin_seconds: float) -> tuple[int, int]:
+def window_frames(problem: Problem, params: Sequence[int], start: float, end: float,
+                  margin_targets: int = DEFAULT_MARGIN_TARGETS,
+                  margin_seconds: float = DEFAULT_MARGIN_SECONDS) -> tuple[int, int]:
+    """First and last frame solve_window re-solves for an edit in [start, end] of parameters `params`
+    (indices): `margin_targets` distinct viseme times beyond each side and at least `margin_seconds`,
+    plus two frames; to the clip's end where fewer visemes remain."""
     # distinct viseme times: parameters share them, so count each instant once
     times = np.unique(np.round(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params] + [[]]),
                                9))

@@ -290,7 +290,8 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         residual = max(r_primal, r_dual)
         if TRACE:
             print(f"it {it:3d} mu {mu:.2e} rp {r_primal:.2e} rd {r_dual:.2e}")
-        if r_primal < tol and r_dual < tol and mu < tol:
+        # the duality gap (total complementarity) bounds the objective error: hold it to tol too
+        if r_primal < tol and r_dual < tol and mu * k.n_comp < tol:
             status, message, it = "optimal", "converged", it - 1
             break
         score = max(residual, mu)

@@ -52,6 +52,8 @@ class SolveResult:
     target_violations: tuple[np.ndarray, ...]
     violations: tuple[Violation, ...] = ()
     solve_time: float = 0.0
+    # solve_window only: the frames (first, last) that were re-solved; everything else is the previous result
+    window: tuple[int, int] | None = None
     # Internal state for warm starts (scaled slacks and duals per constraint row); not part of to_dict.
     warm: Any = field(default=None, repr=False, compare=False)
 
@@ -82,4 +84,5 @@ class SolveResult:
             "target_violations": {name: self.target_violations[j].tolist()
                                   for j, name in enumerate(self.parameter_names)},
             "violations": [v.to_dict() for v in self.violations],
+            **({"window": list(self.window)} if self.window is not None else {}),
         }
