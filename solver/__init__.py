@@ -33,9 +33,11 @@ from .problem import (
 )
 from .result import CANCELLED, INACCURATE, MAX_ITERATIONS, OPTIMAL, RELAXED, SolveResult, Violation
 from .api import changed_region, solve, solve_window, window_frames
+from .baselines import MODELS, cohen_massaro, cubic_spline, solve_model
 
 __all__ = [
     "DEFAULT_RANGE_SIGMAS", "DEFAULT_SMOOTHING", "Parameter", "Problem", "Target", "ValueBound",
     "VelocityConstraint", "SolveResult", "Violation", "OPTIMAL", "RELAXED", "CANCELLED",
     "MAX_ITERATIONS", "INACCURATE", "solve", "solve_window", "changed_region", "window_frames",
+    "MODELS", "cohen_massaro", "cubic_spline", "solve_model",
 ]

@@ -13,10 +13,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-# Tie-break weight lambda of lambda * integral(S''(t)^2 dt), in s^3 (per unit of target weight).
-# Small enough that values at targets of positive weight move < 1e-3 of a 0..1 range
-# (tests/test_solver_paper.py measures it); large enough to keep the Newton systems well conditioned.
-DEFAULT_SMOOTHING = 2e-8
+# Tie-break weight lambda of lambda * integral(S''(t)^2 dt), in s^3 (target weights are dimensionless).
+# It shifts a target's value by roughly lambda / weight: at 5e-9 s^3 values at targets of weight
+# >= 0.005 stay within 1e-3 of a 0..1 range of the exact problem (tests/test_solver_paper.py measures
+# it; a weight-0.01 target moves ~4e-4). Smaller values cost iterations and conditioning for nothing.
+DEFAULT_SMOOTHING = 5e-9
 DEFAULT_RANGE_SIGMAS = 3.0
 
 _PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}

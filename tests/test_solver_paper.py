@@ -201,12 +201,11 @@ TIE_BREAK_CASES = {
     "fig4-w2=0.01-a50": (with_weight(scaled(FIG4, 0, 100), 2, 0.01), 50.0, {}),
 }
 # The tie-break shifts a target by roughly smoothing / weight, so no fixed smoothing meets 1e-3 for
-# every positive weight: at DEFAULT_SMOOTHING 2e-8 a weight-0.01 target moves 1.75e-3 (0.05: 3.5e-4).
-LOW_WEIGHT = pytest.mark.xfail(strict=True, reason="smoothing 2e-8 moves a weight-0.01 target by 1.75e-3 > 1e-3")
+# every positive weight: DEFAULT_SMOOTHING 5e-9 keeps it for weights >= 0.005 (the weight-0.01 case
+# moves ~4.4e-4); see DEFAULT_SMOOTHING.
 
 
-@pytest.mark.parametrize("case", [pytest.param(c, marks=LOW_WEIGHT) if "w2=0.01" in c else c
-                                  for c in sorted(TIE_BREAK_CASES)])
+@pytest.mark.parametrize("case", sorted(TIE_BREAK_CASES))
 def test_default_smoothing_moves_target_values_less_than_1e3_of_the_range(case):
     targets, a, rest = TIE_BREAK_CASES[case]
     p = make(targets, a, **rest)
