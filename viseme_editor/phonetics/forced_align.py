@@ -71,7 +71,7 @@ log = logging.getLogger(__name__)
 
 SAMPLE_RATE = 16000
 FRAME = 0.01  # pocketsphinx frame period (s)
-_DECODER_OPTIONS = dict(lm=None, samprate=SAMPLE_RATE, bestpath=False, beam=1e-100, pbeam=1e-100, wbeam=1e-80,
+_DECODER_OPTIONS = dict(lm=None, samprate=SAMPLE_RATE, bestpath=False, beam=1e-200, pbeam=1e-200, wbeam=1e-150,
                         loglevel="FATAL")
 _MAX_ROUNDS = 3
 _CMN_INIT = "40,3,-1"  # pocketsphinx's initial cepstral mean for the en-us model
