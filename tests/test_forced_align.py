@@ -193,6 +193,17 @@ def test_extra_words_not_spoken_still_give_a_full_alignment():
         force_align(audio, text, fallback=False)
 
 
+def test_unspoken_first_word_is_reported():
+    """pocketsphinx may squeeze a word that is not in the recording into 30 ms a phone and report success;
+    the result must still say so."""
+    s = espeak.synthesize("my name is not baldy")
+    audio = Audio(s.samples, s.sample_rate)
+    text = "hello my name is not baldy"
+    al = force_align(audio, text)
+    check_well_formed(al, audio, ["hello", "my", "name", "is", "not", "baldy"])
+    assert al.source == "pocketsphinx+fallback" or any("'hello'" in n for n in al.notes), al.notes
+
+
 def test_truncated_speech_still_gives_a_full_alignment():
     s = espeak.synthesize("my name is not baldy")
     cut = Audio(s.samples[: int(0.62 * s.sample_rate)], s.sample_rate)

@@ -266,6 +266,12 @@ def _align_span(
         reason = (f"pocketsphinx placed {words[a.index].text!r} at {a.start:.2f}-{a.end:.2f} s, where there is no speech")
         aligned.pop()
     repairs = _repair_squeezes(aligned, silences, words, regions)
+    squeezed = [a for a in aligned if len(a.phones) >= 3 and _squeezed(a)]
+    if squeezed and not repairs:
+        # Not changed (fast speech looks like this too), only reported.
+        text = ", ".join(repr(words[a.index].text) for a in squeezed[:5])
+        return aligned, reason, [f"pocketsphinx pressed {text} into its minimum length (30 ms a phone): "
+                                 "such a word may not be in the recording - check the transcript"]
     return aligned, reason, repairs
 
 
@@ -381,7 +387,7 @@ def force_align(
             got, reason, repairs = _align_span(decoder, pcm, words, first, len(words), t, duration, regions)
             aligned += got
             notes += repairs
-            fell_back = fell_back or bool(repairs)
+            fell_back = fell_back or any(n.startswith("pocketsphinx put a pause") for n in repairs)
             if got:
                 first = got[-1].index + 1
                 t = got[-1].end
