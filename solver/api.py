@@ -36,16 +36,49 @@ def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Ca
     """
     _check_options(problem, tol, max_iter, elastic_penalty)
     start = _time.perf_counter()
-    st = assemble(problem, elastic_penalty=elastic_penalty)
-    outcome = _run(st, problem, warm_start, cancel, tol, max_iter)
+    params = list(range(len(problem.parameters)))
+    trajectory = np.zeros((problem.n_frames, len(params)))
+    if warm_start is not None:
+        _check_previous(problem, warm_start)
+        # parameters are independent problems: an unchanged one keeps its previous solution exactly
+        unchanged = _unchanged_parameters(problem, warm_start, elastic_penalty)
+        if unchanged:
+            trajectory[:, unchanged] = warm_start.trajectory[:, unchanged]
+            params = [j for j in params if j not in set(unchanged)]
+    if not params:
+        outcome, st = _no_work(warm_start), None
+    else:
+        st, outcome = _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty)
+        trajectory[:, params] = _unscale(st, outcome.state.x)
+    result = _make_result(problem, trajectory, outcome, st, _time.perf_counter() - start,
+                          previous=warm_start, elastic_penalty=elastic_penalty)
+    return result
+
+
+def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult | None, cancel, tol: float,
+                   max_iter: int, elastic_penalty: float) -> tuple[Stacked, IpmOutcome]:
+    st = assemble(problem, params=params, elastic_penalty=elastic_penalty)
+    outcome = _run(st, warm_start, cancel, tol, max_iter)
     if outcome.status not in ("optimal", "cancelled") and st.fixed.any():
         # the rest poses may conflict with the physical limits: let them give way elastically
-        st = assemble(problem, elastic_penalty=elastic_penalty, pin_rest=False)
-        retry = _run(st, problem, None, cancel, tol, max_iter)
+        st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=False)
+        retry = _run(st, None, cancel, tol, max_iter)
         retry.iterations += outcome.iterations
         outcome = retry
-    trajectory = _unscale(st, outcome.state.x)
-    return _make_result(problem, trajectory, outcome, st, _time.perf_counter() - start)
+    return st, outcome
+
+
+def _unchanged_parameters(problem: Problem, previous: SolveResult, elastic_penalty: float) -> list[int]:
+    memo = previous.warm or {}
+    old = memo.get("parameters")
+    if old is None or memo.get("grid") != (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty):
+        return []
+    return [j for j, (a, b) in enumerate(zip(old, problem.parameters)) if a is b or a == b]
+
+
+def _no_work(previous: SolveResult) -> IpmOutcome:
+    return IpmOutcome(state=None, status=previous.status if previous.status in (OPTIMAL, RELAXED) else OPTIMAL,
+                      iterations=0, residual=previous.residual, message="nothing changed since the warm start")
 
 
 def solve_window(problem: Problem, previous: SolveResult, start: float, end: float, *,
@@ -87,7 +120,8 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = _unscale(st, outcome.state.x)
-    result = _make_result(problem, trajectory, outcome, None, _time.perf_counter() - t0)
+    result = _make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,
+                          elastic_penalty=elastic_penalty, exact=False)
     return dataclasses.replace(result, window=(lo, hi))
 
 
@@ -177,13 +211,11 @@ def window_frames(problem: Problem, params: Sequence[int], start: float, end: fl
     return lo, hi
 
 
-def _run(st: Stacked, problem: Problem, warm_start: SolveResult | None, cancel, tol: float,
-         max_iter: int) -> IpmOutcome:
+def _run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
     rows = Rows(st)
     warm = None
     if warm_start is not None:
-        _check_previous(problem, warm_start)
-        x0 = ((warm_start.trajectory - st.offset) / st.scale).T.reshape(-1)
+        x0 = ((warm_start.trajectory[:, st.params] - st.offset) / st.scale).T.reshape(-1)
         warm = _match_duals(st, warm_start.warm)
     else:
         x0 = unconstrained_start(st)
@@ -199,7 +231,10 @@ def _run(st: Stacked, problem: Problem, warm_start: SolveResult | None, cancel, 
 
 
 def _row_keys(st: Stacked) -> np.ndarray:
-    return ((st.param_row * 8 + st.kind) * (1 << 40) + st.idx0 * 4 + st.item % 4).astype(np.int64)
+    """A key per row that survives re-solves: (parameter, kind, frame, item) packed in an int64."""
+    param = np.asarray(st.params, np.int64)[st.param_row]
+    frame = st.idx0 - st.param_row * st.n + st.frame_lo
+    return ((param * 8 + st.kind) * (1 << 40) + frame * 4 + st.item % 4).astype(np.int64)
 
 
 def _match_duals(st: Stacked, warm: dict | None) -> dict | None:
@@ -279,7 +314,8 @@ def _evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, l
 
 
 def _make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, st: Stacked | None,
-                 elapsed: float) -> SolveResult:
+                 elapsed: float, previous: SolveResult | None = None,
+                 elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, exact: bool = True) -> SolveResult:
     trajectory = np.where(np.isfinite(trajectory), trajectory, 0.0)
     objective, smoothing, target_viol, violations = _evaluate(problem, trajectory)
     status, message = outcome.status, outcome.message
@@ -288,14 +324,43 @@ def _make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, 
         message = (f"the limits conflict: {len(violations)} soft limit(s) could not be met; "
                    "the physical limits were kept and the total violation minimised")
     warm = None
-    if st is not None and status != CANCELLED:
-        warm = {"keys": _row_keys(st), "z_l": outcome.state.z_lower, "z_u": outcome.state.z_upper}
+    if status != CANCELLED:
+        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact)
     return SolveResult(
         trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
         status=status, message=message, iterations=outcome.iterations, objective=float(objective),
         smoothing_objective=float(smoothing), residual=outcome.residual,
         target_violations=tuple(target_viol), violations=tuple(violations), solve_time=elapsed, warm=warm,
     )
+
+
+def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previous: SolveResult | None,
+               elastic_penalty: float, exact: bool = True) -> dict:
+    """What a later warm start needs: the problem's parameters and the duals of every row."""
+    parts = []
+    if previous is not None and previous.warm and len(previous.warm.get("keys", ())):
+        keys = previous.warm["keys"]
+        # keep the previous duals of the parameters that were not re-solved here
+        keep = ~np.isin(keys // (8 << 40), np.asarray(st.params if st is not None else [], np.int64))
+        parts.append((keys[keep], previous.warm["z_l"][keep], previous.warm["z_u"][keep]))
+    if st is not None:
+        parts.append((_row_keys(st), outcome.state.z_lower, outcome.state.z_upper))
+    keys = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
+    z_l = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
+    z_u = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
+    if len(parts) > 1:  # newest duals win for re-solved rows
+        keys, first = np.unique(keys[::-1], return_index=True)
+        z_l, z_u = z_l[::-1][first], z_u[::-1][first]
+    # "parameters": the trajectory's column j is the exact solution of parameters[j] (None: it is not,
+    # after a window solve re-solved it)
+    if exact:
+        solved = problem.parameters
+    else:
+        old = (previous.warm or {}).get("parameters") if previous is not None else None
+        redone = set(st.params) if st is not None else set()
+        solved = tuple(None if (old is None or j in redone) else old[j] for j in range(len(problem.parameters)))
+    return {"keys": keys, "z_l": z_l, "z_u": z_u, "parameters": solved,
+            "grid": (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty)}
 
 
 def _window_result(problem: Problem, previous: SolveResult, trajectory: np.ndarray, iterations: int,

@@ -164,3 +164,79 @@ def test_command_line_solves_a_file_and_rejects_a_bad_one(tmp_path):
     broken.write_text('{"fps": 30,')
     res = subprocess.run([sys.executable, "-m", "solver", str(broken)], capture_output=True, text=True)
     assert res.returncode == 2 and "invalid JSON" in res.stderr
+
+
+def _speech_like(n_params=3, seconds=3.0, fps=60):
+    rng = np.random.default_rng(5)
+    params = []
+    for j in range(n_params):
+        times = np.arange(0.15, seconds - 0.15, 0.1)
+        params.append({"name": f"p{j}", "accel_limit": 80.0, "rest_start": 0.3, "rest_end": 0.3,
+                       "targets": [{"time": float(t), "mean": float(rng.uniform(0, 1)), "sigma": 0.15,
+                                    "weight": float(rng.uniform(0.2, 1))} for t in times]})
+    return Problem.from_dict({"fps": fps, "n_frames": int(seconds * fps) + 1, "parameters": params})
+
+
+def _move_target(problem, j, i, dt):
+    import dataclasses
+    par = problem.parameters[j]
+    t = par.targets[i]
+    moved = par.targets[:i] + (dataclasses.replace(t, time=t.time + dt),) + par.targets[i + 1:]
+    pars = list(problem.parameters)
+    pars[j] = dataclasses.replace(par, targets=moved)
+    return dataclasses.replace(problem, parameters=tuple(pars))
+
+
+def test_warm_start_keeps_unchanged_parameters_and_resolves_the_edited_one():
+    problem = _speech_like()
+    first = solver.solve(problem)
+    edited = _move_target(problem, 1, 10, 1 / 60)
+    cold = solver.solve(edited)
+    warm = solver.solve(edited, warm_start=first)
+    assert warm.status == cold.status == solver.OPTIMAL
+    # the untouched parameters are independent problems: their previous solution, bit for bit
+    assert np.array_equal(warm.trajectory[:, [0, 2]], first.trajectory[:, [0, 2]])
+    # the edited one moved, and agrees with the cold solve where the optimum is unique (at the targets)
+    assert not np.allclose(warm.curve("p1"), first.curve("p1"), atol=1e-6)
+    times = np.array([t.time for t in edited.parameters[1].targets])
+    assert np.interp(times, warm.times, warm.curve("p1")) == pytest.approx(
+        np.interp(times, cold.times, cold.curve("p1")), abs=1e-5)
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-6, abs=1e-9)
+    assert warm.iterations < cold.iterations
+
+
+def test_warm_start_with_nothing_changed_does_no_work():
+    problem = _speech_like(n_params=2)
+    first = solver.solve(problem)
+    again = solver.solve(problem, warm_start=first)
+    assert again.iterations == 0
+    assert np.array_equal(again.trajectory, first.trajectory)
+    assert again.status == first.status
+
+
+def test_warm_start_after_a_window_solve_resolves_the_windowed_parameter():
+    problem = _speech_like()
+    first = solver.solve(problem)
+    edited = _move_target(problem, 2, 12, 2 / 60)
+    t0 = problem.parameters[2].targets[12].time
+    win = solver.solve_window(edited, first, t0, t0 + 2 / 60, parameters=["p2"])
+    lo, hi = win.window
+    assert 0 < lo < hi < problem.n_frames - 1
+    assert np.array_equal(win.trajectory[:lo], first.trajectory[:lo])
+    final = solver.solve(edited, warm_start=win)
+    cold = solver.solve(edited)
+    # p2 came from a window solve, so it must be solved again (not copied); p0 and p1 are exact already
+    assert final.objective == pytest.approx(cold.objective, rel=1e-6, abs=1e-9)
+    assert np.array_equal(final.trajectory[:, :2], first.trajectory[:, :2])
+
+
+def test_changed_region_names_the_edited_parameter_and_times():
+    problem = _speech_like()
+    edited = _move_target(problem, 1, 10, 1 / 60)
+    names, start, end = solver.changed_region(problem, edited)
+    t = problem.parameters[1].targets[10].time
+    assert names == ["p1"]
+    assert start == pytest.approx(t) and end == pytest.approx(t + 1 / 60)
+    assert solver.changed_region(problem, problem) == ([], 0.0, 0.0)
+    import dataclasses
+    assert solver.changed_region(problem, dataclasses.replace(problem, fps=30.0, n_frames=91)) is None
