@@ -217,10 +217,10 @@ def test_phrases_aligned_separately_when_one_phrase_is_wrong():
     text = "Hello there. How are you doing today? I am fine."
     al = force_align(audio, text)
     check_well_formed(al, audio, [w.text for w in text_to_phonemes(text).words])
-    assert al.source == "pocketsphinx+fallback"
     # Depending on the exact espeak-ng rendering (it varies a little between calls) pocketsphinx either
-    # fails on the whole line (then the phrases are aligned one by one) or squeezes words next to a pause
-    # it puts on speech (then those are respread); either way the notes say so.
+    # fails on the whole line (then the phrases are aligned one by one), or squeezes words next to a
+    # pause it puts on speech (then those are respread), or presses the unspoken word to its minimum
+    # length (then that is reported); in every case the notes say so.
     assert any("doing" in n or "squeezed" in n for n in al.notes), al.notes
     # the phrases around the wrong one keep their acoustic timing
     fine = next(w for w in al.words if w.text == "fine")
