@@ -5,9 +5,12 @@
 How
 ---
 The audio is mixed to mono, resampled to 16 kHz at the exact ratio and converted to int16, as the
-pocketsphinx US English model wants. One decoder (``lm=None``, wide beams: ``bestpath=False,
-beam=1e-100, pbeam=1e-100, wbeam=1e-80``; the default beams fail on synthetic speech) is loaded on
-first use and kept; a lock serialises its use. Words it does not know (and words whose pronunciation
+pocketsphinx US English model wants. One decoder (``lm=None``, very wide beams: ``bestpath=False,
+beam=1e-200, pbeam=1e-200, wbeam=1e-150``) is loaded on first use and kept; a lock serialises its
+use. The default beams fail on synthetic speech; the 1e-100/1e-80 beams of ENVIRONMENT.md still
+failed on about one espeak-ng line in five and on every line longer than about 15 s (measured), the
+wider ones on none of those, at about 15% more time. The cepstral mean is reset before each pass so
+a result does not depend on what the decoder aligned before. Words it does not know (and words whose pronunciation
 the user chose) are added with ``add_word`` under an alias, so the aligner always says what the
 transcript says. Pass 1 (``set_align_text``) finds the words with optional silences, pass 2
 (``set_alignment``) the phones in 10 ms frames.
