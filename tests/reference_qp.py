@@ -19,10 +19,12 @@ Choices where the docstring leaves room (resolved as the implementation in solve
 checked by tests/test_solver_reference.py::test_reference_conventions_match_solver):
   * scale = half the spread of the parameter's values, "values" being target means, rest values
     and value-bound limits; if they are all equal, max(1, |value|) (1 for no values / value 0).
-  * the rest pose "x_0 = x_1 = rest_start" is two soft rows: x_0 = rest (value) and x_1 - x_0 = 0
-    (zero velocity), each with its own violation; likewise at the end (REST_ROWS = "value_velocity";
-    "value_value" gives x_0 = rest, x_1 = rest instead; "pinned" makes both rows hard, which is what
-    solver/assemble.py does by default since `pin_rest=True` -- not what the docstring says).
+  * rest poses: since commit cc027eb the docstring pins them (x_0 = x_1 = rest_start, x_{n-1} = x_{n-2} =
+    rest_end as hard rows, REST_ROWS = "pinned"), and re-solves them as soft rows only when they conflict
+    with the physical limits. The soft form is "value_velocity": x_0 = rest (value) and x_1 - x_0 = 0
+    (zero velocity), each with its own violation and importance 1.1, likewise at the end, as
+    solver/assemble.py does with pin_rest=False ("value_value", x_0 = rest and x_1 = rest, is the other
+    reading of the original docstring). `rest_mode(problem)` picks pinned or soft like the docstring.
   * a two-sided soft row (range, velocity or value bound with min and max) has ONE violation variable.
   * sample(t) uses k = min(floor(t fps), n-2), f = t fps - k exactly as documented.
 
@@ -47,7 +49,7 @@ from solver.problem import Parameter
 DEFAULT_ELASTIC_PENALTY = 1e3
 TARGET_IMPORTANCE_FLOOR = 0.1
 OTHER_IMPORTANCE = 1.1
-REST_ROWS = "value_velocity"
+REST_ROWS = "pinned"
 
 # row kinds
 ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND = (
@@ -59,6 +61,25 @@ def soft_kinds(rest_rows: str = REST_ROWS) -> tuple[str, ...]:
     if rest_rows not in ("value_velocity", "value_value", "pinned"):
         raise ValueError(f"rest_rows: expected 'value_velocity', 'value_value' or 'pinned', got {rest_rows!r}")
     return (RANGE, VELOCITY_AT, VALUE_BOUND) if rest_rows == "pinned" else SOFT_KINDS
+
+
+def rest_mode(problem) -> str:
+    """"pinned" when the pinned rest poses are compatible with the physical (hard) limits, else the
+    soft form "value_velocity" (the documented rule). Decided by a feasibility LP (Clarabel)."""
+    if not any(p.rest_start is not None or p.rest_end is not None for p in problem.parameters):
+        return "pinned"
+    import clarabel
+    qp = build_qp(problem, elastic=False, phase1=True, rest_rows="pinned")
+    # keep only the hard rows (soft rows of the non-elastic QP are the targets' etc.: drop them)
+    n_hard = qp.A.shape[0] - qp.n_soft_rows
+    sub = QP(P=sp.csc_matrix((qp.nx, qp.nx)), q=np.zeros(qp.nx), const=0.0, A=qp.A[:n_hard], l=qp.l[:n_hard],
+             u=qp.u[:n_hard], n=qp.n, p=qp.p, n_soft=0, offset=qp.offset, scale=qp.scale,
+             soft_param=qp.soft_param, soft_kind=qp.soft_kind, soft_item=qp.soft_item, soft_rho=qp.soft_rho,
+             P_smooth=qp.P_smooth, elastic=False)
+    st = dict(CLARABEL_TIGHT)
+    solver_obj = setup_clarabel(sub, st)
+    sol = solver_obj.solve()
+    return "pinned" if str(sol.status).endswith("Solved") and "Infeasible" not in str(sol.status) else "value_velocity"
 
 
 # ----------------------------------------------------------------------------- conventions
@@ -199,6 +220,7 @@ class QP:
     # the smoothing part of P (x block only), to report it
     P_smooth: sp.csc_matrix
     elastic: bool
+    n_soft_rows: int = 0  # non-elastic QP: the last n_soft_rows rows of A are the (hardened) soft rows
 
     @property
     def nx(self) -> int:
@@ -340,10 +362,11 @@ def build_qp(problem: Problem, *, elastic_penalty: float = DEFAULT_ELASTIC_PENAL
         P, q, n_soft = P_x, q_x, 0
         soft_param = soft_param[:0]; soft_kind = soft_kind[:0]; soft_item = soft_item[:0]; soft_rho = soft_rho[:0]
     A = sp.csc_matrix((np.concatenate(v_list), (np.concatenate(r_list), np.concatenate(c_list))), shape=(row, nz))
+    n_soft_rows = m_soft if not elastic else 0
     return QP(P=sp.csc_matrix(P), q=q, const=const if not phase1 else 0.0, A=A, l=np.concatenate(l_list),
               u=np.concatenate(u_list), n=n, p=p, n_soft=n_soft, offset=offset, scale=scale,
               soft_param=soft_param, soft_kind=soft_kind, soft_item=soft_item, soft_rho=soft_rho,
-              P_smooth=P_smooth, elastic=elastic)
+              P_smooth=P_smooth, elastic=elastic, n_soft_rows=n_soft_rows)
 
 
 # ----------------------------------------------------------------------------- measuring a trajectory

@@ -50,12 +50,19 @@ def feasible(limit: str, seed: int):
 
 
 @functools.lru_cache(maxsize=None)
+def rest_mode(problem) -> str:
+    """Rest poses pinned, or soft where they conflict with the physical limits (solver/__init__.py)."""
+    return ref.rest_mode(problem)
+
+
+@functools.lru_cache(maxsize=None)
 def references(problem) -> ref.Consensus:
-    results = ref.solve_all(problem, solvers=("clarabel", "piqp"), polished=True)
+    mode = rest_mode(problem)
+    results = ref.solve_all(problem, solvers=("clarabel", "piqp"), polished=True, rest_rows=mode)
     c = ref.consensus(problem, results)
     if not c.ok:  # a tie-break by a third, independent solver
         results = dict(results)
-        results["osqp"] = ref.solve_reference(problem, "osqp", polished=True)
+        results["osqp"] = ref.solve_reference(problem, "osqp", polished=True, rest_rows=mode)
         c = ref.consensus(problem, results)
     return c
 
@@ -89,13 +96,16 @@ def test_reference_conventions_match_solver():
             problem = random_problem(seed, **case(limit, seed))
             for par in problem.parameters:
                 assert ref.parameter_scale(par) == pytest.approx(asm.parameter_scale(par), rel=1e-15, abs=1e-15)
-            # the same soft rows with the same penalties (scaled units). The solver pins rest poses by
-            # default (hard rows, pin_rest=True), the documented math has them soft: compare the soft form.
+            # the same soft rows with the same penalties (scaled units): rest poses pinned (default), and
+            # soft as the solver re-solves them when they conflict with the physical limits
             import inspect
-            kw = {"pin_rest": False} if "pin_rest" in inspect.signature(asm.assemble).parameters else {}
-            st = asm.assemble(problem, **kw)
-            qp = ref.build_qp(problem)
-            assert sorted(np.round(st.rho[st.soft], 9)) == sorted(np.round(qp.soft_rho, 9))
+            pairs = [({}, "pinned")]
+            if "pin_rest" in inspect.signature(asm.assemble).parameters:
+                pairs.append(({"pin_rest": False}, "value_velocity"))
+            for kw, mode in pairs:
+                st = asm.assemble(problem, **kw)
+                qp = ref.build_qp(problem, rest_rows=mode)
+                assert sorted(np.round(st.rho[st.soft], 9)) == sorted(np.round(qp.soft_rho, 9)), (limit, seed, mode)
     degenerate = solver.Parameter(name="flat", targets=(solver.Target(time=0.1, mean=2.0),))
     assert ref.parameter_scale(degenerate) == asm.parameter_scale(degenerate)
     assert ref.parameter_scale(solver.Parameter(name="none")) == asm.parameter_scale(solver.Parameter(name="none"))
@@ -136,7 +146,7 @@ def test_feasible_matches_references(limit, seed):
     where = f"limit={limit} seed={seed} {describe(problem, kwargs)}"
     assert result.status == solver.OPTIMAL, f"{result.status}: {result.message}; {where}"
     assert np.all(np.isfinite(result.trajectory))
-    m = ref.measure(problem, result.trajectory)
+    m = ref.measure(problem, result.trajectory, rest_rows=rest_mode(problem))
     assert m.hard_violation_scaled <= HARD_TOL, f"hard violation {m.hard_violation_scaled:.3e}; {where}"
     obj = ref.paper_objective(problem, result.trajectory)
     assert result.objective == pytest.approx(obj, rel=1e-9, abs=1e-12), "reported objective != measured"
@@ -158,26 +168,28 @@ def relaxed_case(seed: int):
     n_frames = int(rng.integers(120, 601))
     n_params = int(rng.integers(1, 5))
     problem = infeasible_problem(seed, n_frames=n_frames, n_params=n_params, rest=seed % 4 != 3)
-    minimum, _ = ref.phase1(problem)
+    minimum, _ = ref.phase1(problem, rest_rows=rest_mode(problem))
     return problem, minimum
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_relaxed_minimises_violation(seed):
-    problem, minimum = relaxed_case(seed)
-    where = f"infeasible_problem({seed}, n_frames={problem.n_frames}, n_params={len(problem.parameters)})"
+def check_relaxed(problem, minimum, where):
+    mode = rest_mode(problem)
     assert minimum > 1e-3, f"not infeasible after all: phase-1 minimum {minimum}; {where}"
     result = solver.solve(problem)
     assert result.status == solver.RELAXED, f"{result.status}: {result.message}; {where}"
     assert np.all(np.isfinite(result.trajectory))
-    m = ref.measure(problem, result.trajectory)
+    m = ref.measure(problem, result.trajectory, rest_rows=mode)
     assert m.hard_violation_scaled <= HARD_TOL, f"hard violation {m.hard_violation_scaled:.3e}; {where}"
     if m.weighted_violation != pytest.approx(minimum, rel=RELAXED_RTOL):
-        pinned, _ = ref.phase1(problem, rest_rows="pinned")
-        pinned_wv = ref.measure(problem, result.trajectory, rest_rows="pinned").weighted_violation
-        pytest.fail(f"weighted violation {m.weighted_violation:.9g} vs phase-1 minimum {minimum:.9g} (rest poses soft, "
-                    f"as documented); with rest poses pinned (hard) the phase-1 minimum is {pinned:.9g} and the "
-                    f"result's {pinned_wv:.9g}; {where}")
+        other = "value_velocity" if mode == "pinned" else "pinned"
+        try:
+            alt, _ = ref.phase1(problem, rest_rows=other)
+            alt_wv = ref.measure(problem, result.trajectory, rest_rows=other).weighted_violation
+            note = f"with rest poses {other!r} the phase-1 minimum is {alt:.9g} and the result's {alt_wv:.9g}"
+        except Exception as exc:  # noqa: BLE001 - diagnostics only
+            note = f"({other!r} not evaluated: {exc})"
+        pytest.fail(f"weighted violation {m.weighted_violation:.9g} vs phase-1 minimum {minimum:.9g} (rest poses "
+                    f"{mode!r}); {note}; {where}")
     # the per-target violations reported are the ones measured on the returned trajectory
     measured = ref.target_violations(problem, result.trajectory)
     rng = ref.value_range(problem)
@@ -189,6 +201,30 @@ def test_relaxed_minimises_violation(seed):
     for j, par in enumerate(problem.parameters):
         for i in np.nonzero(measured[j] > 1e-6 * rng[j])[0]:
             assert (par.name, int(i)) in listed, f"range violation of {par.name}[{i}] not listed; {where}"
+    return result, m
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_relaxed_minimises_violation(seed):
+    problem, minimum = relaxed_case(seed)
+    where = f"infeasible_problem({seed}, n_frames={problem.n_frames}, n_params={len(problem.parameters)})"
+    check_relaxed(problem, minimum, where)
+
+
+def test_conflicting_rest_poses_become_soft():
+    """Two rest values too far apart for the acceleration bound in a short clip: the rest rows are
+    elastic then (documented), the result is relaxed and says which rest pose was missed."""
+    fps = 60.0
+    targets = (solver.Target(time=0.2, mean=0.5, weight=1.0, sigma=0.05),
+               solver.Target(time=0.3, mean=0.6, weight=0.5, sigma=0.05))
+    par = solver.Parameter(name="jaw", targets=targets, accel_limit=4.0, rest_start=0.0, rest_end=1.0)
+    problem = solver.Problem(fps=fps, n_frames=31, parameters=(par,))
+    assert rest_mode(problem) == "value_velocity"
+    minimum, _ = ref.phase1(problem, rest_rows="value_velocity")
+    result, m = check_relaxed(problem, minimum, "conflicting rest poses (0.5 s clip, rest 0 -> 1, accel 4)")
+    rest_missed = {v.kind for v in result.violations if v.kind.startswith("rest")}
+    measured = {k for k, v in zip(m.soft_kind, m.soft_violation) if k.startswith("rest") and v > 1e-6}
+    assert measured <= rest_missed, (measured, result.violations)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -198,6 +234,7 @@ def test_relaxed_matches_elastic_references(seed):
     c = references(problem)
     assert c.ok, f"references disagree ({c.note})"
     result = solver.solve(problem)
+    assert result.status == solver.RELAXED
     err = max_value_error(problem, result.trajectory, c.target_values)
     where = f"infeasible_problem({seed}, n_frames={problem.n_frames}, n_params={len(problem.parameters)})"
     assert err <= VALUE_TOL, f"target values off by {err:.3e} of the range (ref {c.best}); {where}"
@@ -268,14 +305,16 @@ def test_cancel_after_some_iterations():
 
 
 def _documented_window(problem, params, start, end, margin_targets, margin_seconds):
-    """Frames lo..hi of solve_window's documented window: `margin_targets` targets (counted over the
-    targets of the re-solved parameters, as solver/api.py does) and at least `margin_seconds` each side."""
-    times = np.sort(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params]))
+    """Frames lo..hi of solve_window's documented window: `margin_targets` distinct viseme times and
+    at least `margin_seconds` beyond each side of the edit, plus two frames; to the clip's end where
+    fewer visemes remain."""
+    times = np.unique(np.round(np.concatenate([[t.time for t in problem.parameters[p].targets] for p in params]), 9))
     before, after = times[times < start], times[times > end]
-    t_lo = min(start - margin_seconds, before[-margin_targets]) if before.size >= margin_targets else 0.0
-    t_hi = max(end + margin_seconds, after[margin_targets - 1]) if after.size >= margin_targets else problem.duration
-    lo = max(0, int(math.floor(t_lo * problem.fps)) - 2)
-    hi = min(problem.n_frames - 1, int(math.ceil(t_hi * problem.fps)) + 2)
+    t_lo = min(start - margin_seconds, before[-margin_targets]) if before.size >= margin_targets else -math.inf
+    t_hi = max(end + margin_seconds, after[margin_targets - 1]) if after.size >= margin_targets else math.inf
+    lo = max(0, int(math.floor(t_lo * problem.fps)) - 2) if math.isfinite(t_lo) else 0
+    hi = min(problem.n_frames - 1, int(math.ceil(t_hi * problem.fps)) + 2) if math.isfinite(t_hi) \
+        else problem.n_frames - 1
     return lo, hi
 
 
@@ -303,6 +342,8 @@ def test_solve_window_agrees_with_full_solve(limit, n_params):
     win = solver.solve_window(edited, previous, start, end)
     assert win.status == solver.OPTIMAL, win.message
     lo, hi = _documented_window(edited, params, start, end, 8, 0.3)
+    if getattr(win, "window", None) is not None:
+        assert tuple(win.window) == (lo, hi), (win.window, (lo, hi))
     where = f"random_problem(21, n_frames=1801, n_params={n_params}, limit={limit!r}), edit {start:.4f}->{end:.4f} s"
     # outside the window: exactly the previous result
     outside = np.ones(problem.n_frames, bool)
