@@ -703,10 +703,11 @@ class Consensus:
     target_values: list[np.ndarray]  # from the best of the agreeing ones
     best: str
     note: str
+    certified: bool = False  # the best result passed the active-set polish (KKT conditions checked)
 
     @property
     def ok(self) -> bool:
-        return len(self.agreeing) >= 2
+        return len(self.agreeing) >= 2 or self.certified
 
 
 def value_range(problem: Problem) -> np.ndarray:
@@ -734,10 +735,14 @@ def consensus(problem: Problem, results: dict[str, RefResult], *, rtol: float = 
 
     agreeing = sorted({x for a in good for b in good if a != b and agree(a, b) for x in (a, b)})
     notes = [f"{k}: {r.status}, total {r.total:.12g}, hard {r.hard_violation_scaled:.1e}" for k, r in results.items()]
+    polished = [k for k in good if results[k].status.endswith("+polished")]
     if agreeing:
         best = min(agreeing, key=lambda k: results[k].total)
+    elif polished:  # no two agree, but a KKT-checked answer exists (e.g. Clarabel stopped early)
+        best = min(polished, key=lambda k: results[k].total)
     else:
         best = min(good, key=lambda k: results[k].total) if good else next(iter(results))
     b = results[best]
+    certified = best in polished and b.total <= min(results[k].total for k in good) + atol
     return Consensus(results, agreeing, b.objective, b.total, b.weighted_violation, target_values(problem, b.trajectory),
-                     best, "; ".join(notes))
+                     best, "; ".join(notes), certified)
