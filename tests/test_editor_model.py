@@ -1,0 +1,138 @@
+"""Document model, undo commands, track edits and project files (no widgets)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import replace
+
+import pytest
+
+from qt_conftest import *  # noqa: F401,F403 - fixtures
+from viseme_editor.errors import InputError
+from viseme_editor.io import project as project_io
+from viseme_editor.io.alignment import read_alignment
+from viseme_editor.model import track as tr
+from viseme_editor.model.track import DocumentState, VisemeKey
+
+DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
+
+
+@pytest.fixture
+def demo_state():
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    return DocumentState(track=tr.track_from_alignment(al), words=al.words, transcript="my name is not baldy")
+
+
+@pytest.fixture
+def doc(qapp, demo_state):
+    from viseme_editor.model.document import Document
+
+    d = Document()
+    d.load(demo_state)
+    return d
+
+
+def test_shift_is_bounded_by_unselected_neighbours():
+    track = tuple(VisemeKey(t, "AA") for t in (0.1, 0.2, 0.3, 0.4))
+    moved = tr.shifted(track, [1, 2], 1.0, end=2.0)
+    assert moved[2].time == pytest.approx(0.4 - tr.MIN_SPACING)
+    assert moved[1].time == pytest.approx(0.3 - tr.MIN_SPACING)
+    moved = tr.shifted(track, [0], -1.0, end=2.0)
+    assert moved[0].time == 0.0
+    assert [k.time for k in moved[1:]] == [0.2, 0.3, 0.4]
+
+
+def test_insert_keeps_order_and_spacing():
+    track = tuple(VisemeKey(t, "AA") for t in (0.1, 0.2))
+    new, i = tr.inserted(track, VisemeKey(0.2, "M"))
+    assert i == 2 and new[2].time > new[1].time
+    new, i = tr.inserted(track, VisemeKey(0.15, "M"))
+    assert i == 1 and [k.label for k in new] == ["AA", "M", "AA"]
+
+
+def test_problem_targets_are_the_key_times(doc):
+    from viseme_editor.model.problem import build_document_problem
+
+    p = build_document_problem(doc.state, doc.viseme_set, 1.786)
+    for par in p.parameters:
+        assert [t.time for t in par.targets] == pytest.approx([k.time for k in doc.track])
+    doc.set_sigma_scale([3], 2.0)
+    doc.set_override([3], "jaw_open", 0.05)
+    p2 = build_document_problem(doc.state, doc.viseme_set, 1.786)
+    j = p.parameter_names.index("jaw_open")
+    assert p2.parameters[j].targets[3].sigma == pytest.approx(2 * p.parameters[j].targets[3].sigma)
+    assert p2.parameters[j].targets[3].weight == pytest.approx(0.05)
+    assert p2.parameters[j].targets[2] == p.parameters[j].targets[2]
+
+
+def test_gesture_merges_into_one_undo_step_and_undo_restores_exactly(doc):
+    before = doc.state
+    base = doc.track
+    key = doc.begin_gesture()
+    for dt in (0.001, 0.004, 0.01, 0.02):
+        doc.move_keys([5], base, dt, merge_key=key)
+    doc.end_gesture()
+    assert doc.undo_stack.count() == 1
+    assert doc.track[5].time == pytest.approx(base[5].time + 0.02)
+    doc.undo_stack.undo()
+    assert doc.state == before
+    doc.undo_stack.redo()
+    assert doc.track[5].time == pytest.approx(base[5].time + 0.02)
+
+
+def test_bad_label_changes_nothing(doc):
+    before = doc.state
+    with pytest.raises(InputError):
+        doc.relabel([2], "QQQ")
+    assert doc.state == before and doc.undo_stack.count() == 0
+
+
+def test_project_round_trip_with_relative_audio(tmp_path, doc):
+    audio = tmp_path / "media" / "take.wav"
+    audio.parent.mkdir()
+    audio.write_bytes(b"x")
+    doc.set_dominance([1, 2], 0.5)
+    doc.set_override([4], "lip_width", 0.9)
+    doc.set_settings(fps=60.0, constraint=2.0, overlay="spline")
+    path = tmp_path / "p" / "song.vproj"
+    path.parent.mkdir()
+    project_io.save_project(str(path), doc.state, str(audio))
+    raw = json.loads(path.read_text())
+    assert raw["version"] == project_io.VERSION and raw["audio"] == "../media/take.wav"
+    data = project_io.load_project(str(path))
+    assert data.state == doc.state
+    assert data.audio_path == os.path.normpath(str(audio))
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"", "empty"),
+    (b"\xff\xfe\x00garbage", "UTF-8"),
+    (b"{not json", "JSON"),
+    (b"[1, 2]", "JSON object"),
+    (b'{"format": "something-else", "version": 1}', "not a viseme editor project"),
+    (b'{"format": "viseme-editor-project", "version": 99}', "newer"),
+    (b'{"format": "viseme-editor-project", "version": 1, "track": [{"time": "x", "label": "M"}]}', "track[0].time"),
+    (b'{"format": "viseme-editor-project", "version": 1, "track": [{"time": NaN, "label": "M"}]}', "NaN"),
+    (b'{"format": "viseme-editor-project", "version": 1, "track": [{"time": 0.2, "label": "M"},'
+     b' {"time": 0.1, "label": "M"}]}', "increasing"),
+    (b'{"format": "viseme-editor-project", "version": 1, "settings": {"model": "__import__(\'os\')"}}', "settings.model"),
+])
+def test_bad_project_files_name_the_file_and_problem(tmp_path, content, needle):
+    path = tmp_path / "bad.vproj"
+    path.write_bytes(content)
+    with pytest.raises(InputError) as e:
+        project_io.load_project(str(path))
+    assert "bad.vproj" in str(e.value) and needle in str(e.value)
+
+
+def test_atomic_save_keeps_old_file_when_writing_fails(tmp_path, doc, monkeypatch):
+    path = tmp_path / "a.vproj"
+    project_io.save_project(str(path), doc.state, None)
+    old = path.read_bytes()
+    from PySide6.QtCore import QSaveFile
+
+    monkeypatch.setattr(QSaveFile, "commit", lambda self: (self.cancelWriting(), False)[1])
+    with pytest.raises(OSError):
+        project_io.save_project(str(path), replace(doc.state, transcript="changed"), None)
+    assert path.read_bytes() == old

@@ -1,0 +1,278 @@
+"""The document: the truth every view shows. No widgets here.
+
+`Document` holds one frozen `DocumentState` (track, words, settings, viseme set) that only undo
+commands replace, the audio (not undoable: loading audio makes a new document), the file path and
+the QUndoStack. Views subscribe to its signals; edits go through its methods, which push commands.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import replace
+from typing import Hashable, Iterable
+
+from PySide6.QtCore import QObject, Signal
+from PySide6.QtGui import QUndoStack
+
+from viseme_editor.errors import InputError
+from viseme_editor.io.audio import Audio
+from viseme_editor.model import track as tr
+from viseme_editor.model.commands import StateCommand
+from viseme_editor.model.track import DocumentState, SolveSettings, VisemeKey
+from viseme_editor.visemes import VisemeSet, load_viseme_set, parse_viseme_set
+
+_gesture_ids = itertools.count(1)
+_DEFAULT_SET: VisemeSet | None = None
+
+
+def default_viseme_set() -> VisemeSet:
+    global _DEFAULT_SET
+    if _DEFAULT_SET is None:
+        _DEFAULT_SET = load_viseme_set()
+    return _DEFAULT_SET
+
+
+def new_gesture() -> int:
+    """A fresh merge key for one gesture (drag, slider press)."""
+    return next(_gesture_ids)
+
+
+class Document(QObject):
+    # which parts changed: a frozenset of "track", "words", "settings", "viseme_set", "label_set"
+    changed = Signal(object)
+    track_changed = Signal()
+    settings_changed = Signal()
+    words_changed = Signal()
+    audio_changed = Signal()
+    reset = Signal()  # a new document was loaded: everything changed, undo history cleared
+    gesture_finished = Signal()  # a drag or slider gesture ended: time for a full solve
+    dirty_changed = Signal(bool)
+    path_changed = Signal(str)
+
+    def __init__(self, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._state = DocumentState()
+        self._audio: Audio | None = None
+        self._audio_path: str | None = None
+        self._path: str | None = None
+        self._name = "Untitled"
+        self._viseme_set = default_viseme_set()
+        self._gesture: Hashable | None = None
+        self.undo_stack = QUndoStack(self)
+        self.undo_stack.cleanChanged.connect(self._clean_changed)
+
+    def _clean_changed(self, clean: bool) -> None:
+        self.dirty_changed.emit(not clean)
+
+    # ------------------------------------------------------------------ read
+    @property
+    def state(self) -> DocumentState:
+        return self._state
+
+    @property
+    def track(self) -> tr.Track:
+        return self._state.track
+
+    @property
+    def words(self):
+        return self._state.words
+
+    @property
+    def settings(self) -> SolveSettings:
+        return self._state.settings
+
+    @property
+    def label_set(self) -> str:
+        return self._state.label_set
+
+    @property
+    def viseme_set(self) -> VisemeSet:
+        return self._viseme_set
+
+    @property
+    def audio(self) -> Audio | None:
+        return self._audio
+
+    @property
+    def audio_path(self) -> str | None:
+        return self._audio_path
+
+    @property
+    def path(self) -> str | None:
+        return self._path
+
+    @property
+    def name(self) -> str:
+        return self._name
+
+    @property
+    def dirty(self) -> bool:
+        return not self.undo_stack.isClean()
+
+    @property
+    def gesture_active(self) -> bool:
+        return self._gesture is not None
+
+    @property
+    def duration(self) -> float:
+        """End of the editable time range: the audio, else the last key, plus a little."""
+        audio = self._audio.duration if self._audio is not None else 0.0
+        last = self.track[-1].time + 0.3 if self.track else 1.0
+        return max(audio, last)
+
+    @property
+    def audio_duration(self) -> float | None:
+        return None if self._audio is None else float(self._audio.duration)
+
+    # ------------------------------------------------------------------ whole-document changes (not undoable)
+    def load(self, state: DocumentState, *, audio: Audio | None = None, audio_path: str | None = None,
+             path: str | None = None, name: str | None = None, dirty: bool = False) -> None:
+        """Replace everything (open a project, import, recover). Validates first: on InputError nothing changes."""
+        vs = self._parse_set(state.viseme_set_json)
+        _check_labels(state, vs)
+        self._state = state
+        self._viseme_set = vs
+        self._audio = audio
+        self._audio_path = audio_path
+        self._path = path
+        self._name = name or (path and _stem(path)) or (audio_path and _stem(audio_path)) or "Untitled"
+        self._gesture = None
+        self.undo_stack.clear()
+        if dirty:  # recovered documents are unsaved: an empty step makes the stack not clean
+            self.undo_stack.push(StateCommand(self, state, state, "Recovered"))
+        self.undo_stack.setClean() if not dirty else None
+        self.reset.emit()
+        self.audio_changed.emit()
+        self.changed.emit(frozenset({"track", "words", "settings", "viseme_set", "label_set"}))
+        self.track_changed.emit()
+        self.words_changed.emit()
+        self.settings_changed.emit()
+        self.path_changed.emit(self._path or "")
+        self.dirty_changed.emit(self.dirty)
+
+    def mark_saved(self, path: str) -> None:
+        self._path = path
+        self._name = _stem(path)
+        self.undo_stack.setClean()
+        self.path_changed.emit(path)
+
+    def set_audio_path(self, audio_path: str | None) -> None:
+        self._audio_path = audio_path
+
+    # ------------------------------------------------------------------ edits (undoable)
+    def push(self, new: DocumentState, text: str, merge_key: Hashable | None = None) -> None:
+        if new == self._state:
+            return
+        self.undo_stack.push(StateCommand(self, self._state, new, text, merge_key))
+
+    def begin_gesture(self) -> int:
+        self._gesture = new_gesture()
+        return self._gesture
+
+    def end_gesture(self) -> None:
+        if self._gesture is not None:
+            self._gesture = None
+            self.gesture_finished.emit()
+
+    def set_track(self, track: tr.Track, text: str, merge_key: Hashable | None = None) -> None:
+        self.push(replace(self._state, track=tuple(track)), text, merge_key)
+
+    def move_keys(self, indices: Iterable[int], base: tr.Track, dt: float, merge_key: Hashable | None = None,
+                  snap: bool = False) -> None:
+        """Keys `indices` of `base` (the track when the gesture began) shifted by dt, bounded by neighbours."""
+        indices = list(indices)
+        new = tr.moved_to(self.track, base, indices, dt, self.duration, self.settings.fps if snap else None)
+        self.set_track(new, "Move viseme" if len(indices) == 1 else f"Move {len(indices)} visemes", merge_key)
+
+    def nudge(self, indices: Iterable[int], frames: int) -> None:
+        indices = list(indices)
+        if indices:
+            self.set_track(tr.shifted(self.track, indices, frames / self.settings.fps, self.duration), "Nudge")
+
+    def insert_key(self, time: float, label: str) -> int:
+        self._check_label(label)
+        new, index = tr.inserted(self.track, VisemeKey(time=float(time), label=label))
+        self.set_track(new, f"Insert {label}")
+        return index
+
+    def delete_keys(self, indices: Iterable[int]) -> None:
+        indices = list(indices)
+        if indices:
+            self.set_track(tr.deleted(self.track, indices), "Delete" if len(indices) == 1 else f"Delete {len(indices)}")
+
+    def relabel(self, indices: Iterable[int], label: str) -> None:
+        """Raises InputError (nothing changes) when the viseme set cannot resolve `label`."""
+        self._check_label(label)
+        self.set_track(tr.replaced(self.track, indices, label=label), f"Relabel as {label}")
+
+    def set_dominance(self, indices: Iterable[int], value: float, merge_key: Hashable | None = None) -> None:
+        self.set_track(tr.replaced(self.track, indices, dominance=max(0.0, float(value))), "Dominance", merge_key)
+
+    def set_override(self, indices: Iterable[int], parameter: str, value: float | None,
+                     merge_key: Hashable | None = None) -> None:
+        sel = set(indices)
+        new = tuple(k.with_override(parameter, value) if i in sel else k for i, k in enumerate(self.track))
+        self.set_track(new, f"Dominance of {parameter}", merge_key)
+
+    def set_sigma_scale(self, indices: Iterable[int], value: float, merge_key: Hashable | None = None) -> None:
+        self.set_track(tr.replaced(self.track, indices, sigma_scale=max(1e-3, float(value))), "Sigma scale", merge_key)
+
+    def set_settings(self, merge_key: Hashable | None = None, text: str = "Settings", **changes) -> None:
+        self.push(replace(self._state, settings=replace(self.settings, **changes)), text, merge_key)
+
+    def set_viseme_set_json(self, doc: dict | None, text: str = "Viseme set") -> None:
+        """A custom set (its JSON object) or None for the bundled default; InputError when it is bad or
+        cannot resolve a label of the track (nothing changes then)."""
+        text_json = None if doc is None else json.dumps(doc, sort_keys=True)
+        new = replace(self._state, viseme_set_json=text_json)
+        _check_labels(new, self._parse_set(text_json))
+        self.push(new, text)
+
+    def replace_track(self, track: tr.Track, words=None, text: str = "Replace track") -> None:
+        new = replace(self._state, track=tuple(track), words=self.words if words is None else tuple(words))
+        _check_labels(new, self._viseme_set)
+        self.push(new, text)
+
+    # ------------------------------------------------------------------ internals
+    def _check_label(self, label: str) -> None:
+        if not self._viseme_set.can_resolve(label, self.label_set):
+            raise InputError("label", f"{label!r} is not a {self.label_set} label of viseme set {self._viseme_set.name!r}")
+
+    def _parse_set(self, text_json: str | None) -> VisemeSet:
+        if text_json is None:
+            return default_viseme_set()
+        if self._state.viseme_set_json == text_json and self._viseme_set is not default_viseme_set():
+            return self._viseme_set
+        return parse_viseme_set(json.loads(text_json), source="project viseme set")
+
+    def _apply(self, state: DocumentState) -> None:
+        """Only undo commands call this."""
+        old = self._state
+        what = {name for name in ("track", "words", "settings", "viseme_set_json", "label_set")
+                if getattr(old, name) != getattr(state, name)}
+        if "viseme_set_json" in what:
+            self._viseme_set = self._parse_set(state.viseme_set_json)
+        self._state = state
+        if not what:
+            return
+        self.changed.emit(frozenset("viseme_set" if w == "viseme_set_json" else w for w in what))
+        if what & {"track", "viseme_set_json", "label_set"}:
+            self.track_changed.emit()
+        if "words" in what:
+            self.words_changed.emit()
+        if what & {"settings", "viseme_set_json"}:
+            self.settings_changed.emit()
+
+
+def _check_labels(state: DocumentState, vs: VisemeSet) -> None:
+    for i, k in enumerate(state.track):
+        if not vs.can_resolve(k.label, state.label_set):
+            raise InputError("track", f"viseme {i} (label {k.label!r} at {k.time:.3f} s) is not a "
+                                      f"{state.label_set} label of viseme set {vs.name!r}")
+
+
+def _stem(path: str) -> str:
+    import os
+
+    return os.path.splitext(os.path.basename(path))[0]

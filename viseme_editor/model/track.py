@@ -1,0 +1,204 @@
+"""The editable viseme track and the document's solve settings: frozen, hashable, Qt-free data.
+
+A track is a tuple of :class:`VisemeKey` in strictly increasing time. Each key is one viseme target:
+the instant the solver pulls the mouth towards the viseme of ``label`` (resolved by the viseme set in
+the document's ``label_set``), with the animator's per-key dominance scale, per-parameter dominance
+overrides and sigma scale. The pure functions here (bounded shifts, insert, delete) are what the
+editing commands use; they are tested without Qt.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Iterable, Mapping, Sequence
+
+from viseme_editor.model.alignment import ARPABET, Alignment, Phone, Word
+
+# Two keys never get closer than this (seconds): a drag stops at a neighbour.
+MIN_SPACING = 0.005
+MODELS = ("spacetime", "cohen_massaro", "spline")
+MODEL_TITLES = {"spacetime": "Spacetime constraints", "cohen_massaro": "Cohen-Massaro", "spline": "Cubic spline"}
+FPS_CHOICES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0)
+
+
+@dataclass(frozen=True)
+class VisemeKey:
+    """One viseme on the track.
+
+    dominance: scales the viseme's dominance on every parameter (1.0 = the set's values).
+    overrides: (parameter, dominance) pairs that replace the scaled value on those parameters.
+    sigma_scale: multiplies the viseme's sigma (> 1 looser, < 1 tighter).
+    """
+
+    time: float
+    label: str
+    dominance: float = 1.0
+    overrides: tuple[tuple[str, float], ...] = ()
+    sigma_scale: float = 1.0
+    word: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "overrides", tuple(sorted((str(p), float(v)) for p, v in dict(self.overrides).items())))
+
+    @property
+    def override_map(self) -> dict[str, float]:
+        return dict(self.overrides)
+
+    def with_override(self, parameter: str, value: float | None) -> "VisemeKey":
+        o = self.override_map
+        if value is None:
+            o.pop(parameter, None)
+        else:
+            o[parameter] = min(1.0, max(0.0, float(value)))
+        return replace(self, overrides=tuple(o.items()))
+
+
+Track = tuple[VisemeKey, ...]
+
+
+@dataclass(frozen=True)
+class SolveSettings:
+    """Global settings of the solve: frame rate, the acceleration "constraint", the model shown and an overlay."""
+
+    fps: float = 30.0
+    constraint: float = 1.0
+    model: str = "spacetime"
+    overlay: str | None = None
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.fps, (int, float)) and math.isfinite(self.fps) and self.fps > 0):
+            raise ValueError(f"fps: must be a positive number, got {self.fps!r}")
+        if not (isinstance(self.constraint, (int, float)) and math.isfinite(self.constraint) and self.constraint >= 0):
+            raise ValueError(f"constraint: must be a number >= 0, got {self.constraint!r}")
+        if self.model not in MODELS:
+            raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {self.model!r}")
+        if self.overlay is not None and self.overlay not in MODELS:
+            raise ValueError(f"overlay: expected one of {', '.join(MODELS)} or none, got {self.overlay!r}")
+
+
+@dataclass(frozen=True)
+class DocumentState:
+    """Everything undo restores: the track, the words, the settings and the viseme set.
+
+    viseme_set_doc is None for the bundled default set, else the custom set's JSON object (kept as a
+    canonical JSON string so the state stays hashable).
+    """
+
+    track: Track = ()
+    words: tuple[Word, ...] = ()
+    label_set: str = ARPABET
+    settings: SolveSettings = field(default_factory=SolveSettings)
+    viseme_set_json: str | None = None
+    transcript: str = ""
+
+
+# ----------------------------------------------------------------------------- pure track edits
+
+
+def sorted_track(keys: Iterable[VisemeKey]) -> Track:
+    return tuple(sorted(keys, key=lambda k: k.time))
+
+
+def shift_bounds(track: Sequence[VisemeKey], indices: Iterable[int], end: float) -> tuple[float, float]:
+    """How far the keys `indices` may move together (dt_min <= 0 <= dt_max) without passing an
+    unselected neighbour (MIN_SPACING kept) or leaving [0, end]."""
+    sel = sorted(set(indices))
+    if not sel:
+        return 0.0, 0.0
+    chosen = set(sel)
+    lo, hi = -math.inf, math.inf
+    for i in sel:
+        t = track[i].time
+        j = i - 1
+        while j >= 0 and j in chosen:
+            j -= 1
+        floor = track[j].time + MIN_SPACING if j >= 0 else 0.0
+        j = i + 1
+        while j < len(track) and j in chosen:
+            j += 1
+        ceil = track[j].time - MIN_SPACING if j < len(track) else end
+        lo = max(lo, floor - t)
+        hi = min(hi, ceil - t)
+    return min(lo, 0.0), max(hi, 0.0)
+
+
+def shifted(track: Track, indices: Iterable[int], dt: float, end: float) -> Track:
+    """The track with keys `indices` moved by dt, clamped by shift_bounds (order never changes)."""
+    sel = set(indices)
+    lo, hi = shift_bounds(track, sel, end)
+    dt = min(max(dt, lo), hi)
+    return tuple(replace(k, time=k.time + dt) if i in sel else k for i, k in enumerate(track))
+
+
+def moved_to(track: Track, base: Track, indices: Iterable[int], dt: float, end: float,
+             snap_fps: float | None = None) -> Track:
+    """`base` with keys `indices` shifted by dt (a drag measured from its start); with snap_fps the
+    grabbed keys land on frames (the shift is rounded so the first selected key is on a frame)."""
+    sel = sorted(set(indices))
+    if snap_fps and sel:
+        t0 = base[sel[0]].time
+        dt = round((t0 + dt) * snap_fps) / snap_fps - t0
+    return shifted(base, sel, dt, end)
+
+
+def inserted(track: Track, key: VisemeKey) -> tuple[Track, int]:
+    """The track with `key` inserted (nudged to keep MIN_SPACING), and its index."""
+    times = [k.time for k in track]
+    index = sum(1 for t in times if t <= key.time)
+    t = key.time
+    if index > 0:
+        t = max(t, times[index - 1] + MIN_SPACING)
+    if index < len(times):
+        t = min(t, times[index] - MIN_SPACING)
+        if index > 0 and t <= times[index - 1]:
+            t = 0.5 * (times[index - 1] + times[index])
+    new = replace(key, time=max(0.0, t))
+    return track[:index] + (new,) + track[index:], index
+
+
+def deleted(track: Track, indices: Iterable[int]) -> Track:
+    drop = set(indices)
+    return tuple(k for i, k in enumerate(track) if i not in drop)
+
+
+def replaced(track: Track, indices: Iterable[int], **changes) -> Track:
+    sel = set(indices)
+    return tuple(replace(k, **changes) if i in sel else k for i, k in enumerate(track))
+
+
+# ----------------------------------------------------------------------------- alignment <-> track
+
+
+def track_from_alignment(alignment: Alignment, target_times: Sequence[float] | None = None,
+                         gap_rest: float | None = 0.1, silence: str = "sil") -> Track:
+    """One key per phone at its target time (the builder's target_times, default the phone centres);
+    stretches of >= gap_rest s without a phone (HTK, CSV) become explicit silence keys at their centre,
+    as the builder would put a rest target there."""
+    phones = list(alignment.phones)
+    times = list(target_times) if target_times is not None else [p.centre for p in phones]
+    keys = [VisemeKey(time=float(t), label=p.label, word=p.word) for p, t in zip(phones, times)]
+    if gap_rest is not None:
+        cursor = 0.0
+        for p in sorted(phones, key=lambda p: p.start):
+            if p.start - cursor >= gap_rest:
+                keys.append(VisemeKey(time=0.5 * (cursor + p.start), label=silence))
+            cursor = max(cursor, p.end)
+    out: list[VisemeKey] = []
+    for k in sorted_track(keys):
+        if out and k.time < out[-1].time + MIN_SPACING:
+            k = replace(k, time=out[-1].time + MIN_SPACING)
+        out.append(k)
+    return tuple(out)
+
+
+def alignment_from_track(track: Sequence[VisemeKey], label_set: str, words: Sequence[Word] = (),
+                         audio_duration: float | None = None) -> Alignment:
+    """Phones for the builder: phone i runs from key i to key i+1 (the last one 0.1 s, or to the
+    audio's end), so with onset targeting (offset 0) the builder targets exactly the key times."""
+    phones = []
+    for i, k in enumerate(track):
+        end = track[i + 1].time if i + 1 < len(track) else max(k.time + 0.1, audio_duration or 0.0)
+        phones.append(Phone(start=k.time, end=max(end, k.time), label=k.label, word=k.word))
+    return Alignment(phones=tuple(phones), words=tuple(words), label_set=label_set, source="track")
