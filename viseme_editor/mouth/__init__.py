@@ -1,0 +1,13 @@
+"""The 2D mouth: a pure pose function (``pose``, numpy only), sampling of solved curves at a time
+(``track``, numpy only) and QPainter drawing (``render``, imported on demand because it needs Qt).
+
+    from viseme_editor.mouth import mouth_pose, MouthTrack
+    track = MouthTrack.from_result(result, phones=alignment.phones)
+    pose = track.pose_at(0.91)          # == mouth_pose(trajectory sampled at 0.91 s)
+"""
+
+from .pose import CLOSED_APERTURE, PARAMETER_NAMES, REST, MouthPose, as_vector, mouth_pose, polygon_area, view_box
+from .track import MouthTrack, sample_trajectory
+
+__all__ = ["CLOSED_APERTURE", "PARAMETER_NAMES", "REST", "MouthPose", "MouthTrack", "as_vector", "mouth_pose",
+           "polygon_area", "sample_trajectory", "view_box"]
