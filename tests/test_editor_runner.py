@@ -1,0 +1,78 @@
+"""The solve runner: off the GUI thread, latest request wins, window solves during a gesture, cache on undo."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from qt_conftest import *  # noqa: F401,F403 - fixtures
+from viseme_editor.io.alignment import read_alignment
+from viseme_editor.model import track as tr
+from viseme_editor.model.track import DocumentState
+
+DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
+
+
+@pytest.fixture
+def setup(qapp):
+    from viseme_editor.model.document import Document
+    from viseme_editor.model.solution import Solution
+    from viseme_editor.services.solve_runner import SolveRunner
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    doc = Document()
+    solution = Solution()
+    runner = SolveRunner(doc, solution)
+    yield doc, solution, runner
+    runner.shutdown()
+
+
+def test_solves_off_the_gui_thread_and_latest_wins(qtbot, setup):
+    doc, solution, runner = setup
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
+    assert solution.result is not None and solution.result.status == "optimal"
+    assert runner.solve_thread_ids and threading.get_ident() not in runner.solve_thread_ids
+    # a burst of edits: only the last one's result is applied
+    applied = []
+    runner.applied.connect(lambda o: applied.append(o.request.id))
+    with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        for v in np.linspace(0.2, 1.0, 12):
+            doc.set_dominance([3], float(v))
+    assert applied[-1] == runner.latest_id
+    assert all(i == runner.latest_id for i in applied), "a stale result was applied"
+    assert solution.result_problem.parameters[0].targets[3].weight == pytest.approx(
+        min(1.0, doc.viseme_set.viseme_for(doc.track[3].label).dominance[solution.result_problem.parameter_names[0]]))
+
+
+def test_window_solve_during_gesture_then_full(qtbot, setup):
+    doc, solution, runner = setup
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    with qtbot.waitSignal(runner.applied, timeout=10000):
+        doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
+    base = doc.track
+    key = doc.begin_gesture()
+    with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        doc.move_keys([8], base, 0.03, merge_key=key)
+    assert runner.last_outcome.request.mode == "window"
+    assert solution.result.window is not None
+    with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        doc.end_gesture()
+    assert runner.last_outcome.request.mode == "full" and solution.result.window is None
+
+
+def test_undo_restores_exact_curves_from_cache(qtbot, setup):
+    doc, solution, runner = setup
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    with qtbot.waitSignal(runner.applied, timeout=10000):
+        doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
+    before = solution.result.trajectory.copy()
+    with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        doc.set_settings(constraint=3.0)
+    assert not np.array_equal(before, solution.result.trajectory)
+    doc.undo_stack.undo()  # the cache answers at once, on the GUI thread, exactly
+    assert np.array_equal(before, solution.result.trajectory)
