@@ -1,0 +1,163 @@
+"""The 2D mouth preview: a thin QWidget over the pure pose function (DESIGN.md example 8).
+
+    preview = MouthPreview()
+    preview.set_track(MouthTrack.from_result(result, phones=alignment.phones))
+    preview.follow(playhead)       # redraws when the playhead moves and the pose changes
+
+The setters compute the pose (``viseme_editor.mouth.mouth_pose``) and call ``update()`` only when the
+pose or the label differs from the one shown; ``paintEvent`` paints the prepared paths
+(``viseme_editor.mouth.render``). The widget holds no document state: the track and the time
+come from outside.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Mapping, Sequence
+
+from PySide6.QtCore import QRectF, QSize, Signal
+from PySide6.QtGui import QPainter
+from PySide6.QtWidgets import QSizePolicy, QWidget
+
+from viseme_editor.mouth.pose import MouthPose, mouth_pose
+from viseme_editor.mouth.render import MouthPaths, paint_mouth
+from viseme_editor.mouth.track import MouthTrack
+
+__all__ = ["MouthPreview"]
+
+
+class MouthPreview(QWidget):
+    """Shows one mouth pose and, optionally, the current viseme label beside it.
+
+    ``pose_changed(float)`` is emitted with the time of the new pose (NaN for poses set directly).
+    Counters for tests and benchmarks: ``update_requests`` (calls to update()), ``paint_count``,
+    ``last_paint_seconds``.
+    """
+
+    pose_changed = Signal(float)
+
+    def __init__(self, parent: QWidget | None = None, *, show_label: bool = True) -> None:
+        super().__init__(parent)
+        self.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Expanding)
+        self.setMinimumSize(120, 90)
+        self._track: MouthTrack | None = None
+        self._playhead: Any = None
+        self._pose: MouthPose = mouth_pose({})
+        self._paths = MouthPaths(self._pose)
+        self._pose_time = float("nan")
+        self._label = ""
+        self._show_label = bool(show_label)
+        self.update_requests = 0
+        self.paint_count = 0
+        self.last_paint_seconds = 0.0
+
+    # ---------------------------------------------------------------- state shown
+
+    @property
+    def pose(self) -> MouthPose:
+        return self._pose
+
+    @property
+    def pose_time(self) -> float:
+        """The time of the pose shown (NaN when it was set directly)."""
+        return self._pose_time
+
+    @property
+    def label(self) -> str:
+        return self._label
+
+    @property
+    def track(self) -> MouthTrack | None:
+        return self._track
+
+    @property
+    def show_label(self) -> bool:
+        return self._show_label
+
+    def set_show_label(self, show: bool) -> None:
+        if bool(show) != self._show_label:
+            self._show_label = bool(show)
+            self._request_update()
+
+    # ---------------------------------------------------------------- setters
+
+    def set_track(self, track: MouthTrack | None) -> None:
+        """The curves to follow (a new solve result); the pose at the current time is redrawn."""
+        self._track = track
+        t = self._pose_time
+        if self._playhead is not None:
+            t = float(self._playhead.time)
+        if track is not None:
+            self.set_time(0.0 if t != t else t)
+
+    def set_time(self, t: float) -> None:
+        """Show the track's pose (and label) at ``t`` seconds."""
+        t = float(t)
+        if self._track is None:
+            self._pose_time = t
+            return
+        self._set(self._track.pose_at(t), self._track.label_at(t), t)
+
+    def set_values(self, values: Mapping[str, float] | Sequence[float], names: Sequence[str] | None = None,
+                   label: str | None = None) -> None:
+        """Show the pose of one parameter vector (e.g. a viseme's mean while editing it)."""
+        self._set(mouth_pose(values, names), self._label if label is None else label, float("nan"))
+
+    def set_pose(self, pose: MouthPose, label: str | None = None) -> None:
+        self._set(pose, self._label if label is None else label, float("nan"))
+
+    def set_label(self, label: str) -> None:
+        if label != self._label:
+            self._label = label
+            self._request_update()
+
+    # ---------------------------------------------------------------- following a playhead
+
+    def follow(self, playhead: Any) -> None:
+        """Follow ``playhead`` (``time``, ``time_changed(float)``); replaces a previous one."""
+        self.unfollow()
+        self._playhead = playhead
+        playhead.time_changed.connect(self.set_time)
+        self.set_time(float(playhead.time))
+
+    def unfollow(self) -> None:
+        if self._playhead is not None:
+            try:
+                self._playhead.time_changed.disconnect(self.set_time)
+            except (RuntimeError, TypeError):
+                pass
+            self._playhead = None
+
+    # ---------------------------------------------------------------- Qt
+
+    def sizeHint(self) -> QSize:  # noqa: N802
+        return QSize(320, 240)
+
+    def paintEvent(self, event: Any) -> None:  # noqa: N802
+        start = time.perf_counter()
+        painter = QPainter(self)
+        try:
+            paint_mouth(painter, self._paths, QRectF(self.rect()), self._label if self._show_label else None)
+        finally:
+            painter.end()
+        self.paint_count += 1
+        self.last_paint_seconds = time.perf_counter() - start
+
+    # ---------------------------------------------------------------- internals
+
+    def _set(self, pose: MouthPose, label: str, t: float) -> None:
+        changed = pose != self._pose
+        self._pose_time = t
+        if changed:
+            self._pose = pose
+            self._paths = MouthPaths(pose)
+        if label != self._label:
+            self._label = label
+            changed = changed or self._show_label
+        if changed:
+            self._request_update()
+            self.pose_changed.emit(t)
+
+    def _request_update(self) -> None:
+        self.update_requests += 1
+        self.update()
