@@ -10,7 +10,8 @@ import numpy as np
 
 from . import assemble as asm
 from .assemble import Stacked, assemble, sample_position
-from .ipm import IpmOutcome, Rows, initial_state, interior_point, unconstrained_start
+from . import ipm as _ipm
+from .ipm import IpmOutcome, IpmState, Rows, feasible_start, initial_state, interior_point, unconstrained_start
 from .problem import Problem
 from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
 
@@ -19,9 +20,12 @@ VIOLATION_TOLERANCE = 1e-6
 DEFAULT_TOL = 1e-9
 DEFAULT_MAX_ITER = 100
 DEFAULT_ELASTIC_PENALTY = 1e3
-# Windowed solves: how many targets beyond the edit on each side, and at least how many seconds.
-DEFAULT_MARGIN_TARGETS = 8
+# Windowed solves: how many viseme times beyond the edit on each side, and at least how many seconds.
+# Under tight acceleration limits an edit reaches far: in the middle half of the window the curve
+# differed from the full solve by 1.3e-3 of the range with 8, 1.1e-4 with 12 (tests/test_solver_reference.py).
+DEFAULT_MARGIN_TARGETS = 12
 DEFAULT_MARGIN_SECONDS = 0.3
+WARM_ITERATIONS = 30
 
 
 def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Callable[[], bool] | None = None,
@@ -115,9 +119,9 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
             if hi < problem.n_frames - 1:
                 pins[(pi, frame)] = float(previous.trajectory[frame, pi])
     st = assemble(problem, params=params, frame_lo=lo, frame_hi=hi, pins=pins, elastic_penalty=elastic_penalty)
-    x0 = ((previous.trajectory[lo:hi + 1, params] - st.offset) / st.scale).T.reshape(-1)
-    state = initial_state(st, Rows(st), x0)
-    outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+    # a cold start: starting from the previous curve (slacks and duals not centred for the edit) can
+    # make the interior point cycle, and a window is small
+    outcome = _run(st, None, cancel, tol, max_iter)
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = _unscale(st, outcome.state.x)
     result = _make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,
@@ -219,15 +223,57 @@ def _run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_it
         warm = _match_duals(st, warm_start.warm)
     else:
         x0 = unconstrained_start(st)
+        if _ipm.FEASIBLE_START:
+            x0 = feasible_start(st, rows, x0)
     state = initial_state(st, rows, x0, warm)
-    outcome = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+    # a warm start that has not converged by WARM_ITERATIONS is not worth more: restart cold
+    outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)
     if warm is not None and outcome.status not in ("optimal", "cancelled"):
         # a poor warm start must never cost the answer: fall back to a cold start
         state = initial_state(st, rows, unconstrained_start(st))
-        cold = interior_point(st, state, tol=tol, max_iter=max_iter, cancel=cancel)
+        cold = _iterate(st, state, tol, max_iter, cancel)
         cold.iterations += outcome.iterations
         outcome = cold
     return outcome
+
+
+def _iterate(st: Stacked, state: IpmState, tol: float, max_iter: int, cancel) -> IpmOutcome:
+    """Interior point with per-parameter convergence: parameters that have converged leave the
+    stacked system, so each iteration costs only what the unfinished ones need."""
+    full = state.copy()
+    H_full = st.n_d2 + st.n_d1
+    cur_st, cur = st, state
+    var_map, row_map = np.arange(len(state.x)), np.arange(len(st.idx0))
+    used = 0
+    while True:
+        out = interior_point(cur_st, cur, tol=tol, max_iter=max_iter - used, cancel=cancel, split=True)
+        used += out.iterations
+        _scatter(full, out.state, cur_st, var_map, row_map, H_full)
+        if out.status != "partial":
+            return IpmOutcome(state=full, status=out.status, iterations=used, residual=out.residual,
+                              message=out.message)
+        remaining = np.setdiff1d(np.arange(len(cur_st.params)), out.converged)
+        sub, vi, ri = asm.subset(cur_st, remaining)
+        cur = _gather(out.state, vi, ri, cur_st.n_d2 + cur_st.n_d1, sub.n_d2 + sub.n_d1)
+        cur_st, var_map, row_map = sub, var_map[vi], row_map[ri]
+
+
+def _scatter(full: IpmState, part: IpmState, part_st: Stacked, var_map: np.ndarray, row_map: np.ndarray,
+             H_full: int) -> None:
+    H = part_st.n_d2 + part_st.n_d1
+    full.x[var_map] = part.x
+    full.sh[:, row_map[:H]] = part.sh
+    full.zh[:, row_map[:H]] = part.zh
+    g = row_map[H:] - H_full
+    full.ss[:, g] = part.ss
+    full.zs[:, g] = part.zs
+    full.e[g] = part.e
+
+
+def _gather(state: IpmState, vi: np.ndarray, ri: np.ndarray, H_old: int, H_new: int) -> IpmState:
+    g = ri[H_new:] - H_old
+    return IpmState(x=state.x[vi], e=state.e[g], sh=state.sh[:, ri[:H_new]], zh=state.zh[:, ri[:H_new]],
+                    ss=state.ss[:, g], zs=state.zs[:, g])
 
 
 def _row_keys(st: Stacked) -> np.ndarray:

@@ -73,6 +73,36 @@ class Stacked:
     fixed_values: np.ndarray  # scaled, where fixed
 
 
+def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarray]:
+    """The system restricted to the parameter positions `keep` (sorted), with the indices of its
+    variables and rows in `st`: parameters are independent, so this is the same problem for them."""
+    keep = np.asarray(keep, np.int64)
+    P, n = len(st.params), st.n
+    new_pos = np.full(P, -1, np.int64)
+    new_pos[keep] = np.arange(len(keep))
+    var_idx = (keep[:, None] * n + np.arange(n)).ravel()
+    H = st.n_d2 + st.n_d1
+    blocks = []
+    if st.n_d2:
+        blocks.append((keep[:, None] * (n - 2) + np.arange(n - 2)).ravel())
+    if st.n_d1:
+        blocks.append(st.n_d2 + (keep[:, None] * (n - 1) + np.arange(n - 1)).ravel())
+    generic = H + np.flatnonzero(new_pos[st.param_row[H:]] >= 0)
+    row_idx = np.concatenate(blocks + [generic]).astype(np.int64)
+    prow = st.param_row[row_idx]
+    sub = Stacked(
+        n=n, params=[st.params[j] for j in keep], frame_lo=st.frame_lo, offset=st.offset[keep],
+        scale=st.scale[keep], q_diag=st.q_diag[var_idx], q_off1=st.q_off1[var_idx], q_off2=st.q_off2[var_idx],
+        q=st.q[var_idx], const=st.const, s_diag_coef=st.s_diag_coef,
+        n_d2=len(keep) * (n - 2) if st.n_d2 else 0, n_d1=len(keep) * (n - 1) if st.n_d1 else 0,
+        idx0=st.idx0[row_idx] - prow * n + new_pos[prow] * n, c=st.c[row_idx], lo=st.lo[row_idx],
+        hi=st.hi[row_idx], soft=st.soft[row_idx], rho=st.rho[row_idx], kind=st.kind[row_idx],
+        param_row=new_pos[prow], item=st.item[row_idx], time=st.time[row_idx], fixed=st.fixed[var_idx],
+        fixed_values=st.fixed_values[var_idx],
+    )
+    return sub, var_idx, row_idx
+
+
 def parameter_scale(par: Parameter) -> tuple[float, float]:
     """Offset and scale that map the parameter's values to about -1..1."""
     _, means, _, _ = target_arrays(par)

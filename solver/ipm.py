@@ -28,6 +28,10 @@ WARM_SLACK_FLOOR = 1e-4
 # A stalled solve whose best iterate is this close counts as converged (reduced accuracy).
 ACCEPTABLE_RESIDUAL = 1e-6
 STEP_FRACTION = 0.995
+FEASIBLE_START = True
+# The feasible start keeps hard rows this fraction of their width inside their bounds.
+START_MARGIN = 0.05
+MU_FLOOR = 0.1
 TRACE = False  # print per-iteration progress (debugging)
 
 
@@ -58,10 +62,11 @@ class IpmState:
 @dataclass
 class IpmOutcome:
     state: IpmState
-    status: str  # optimal | max_iterations | cancelled | inaccurate
+    status: str  # optimal | max_iterations | cancelled | inaccurate | partial
     iterations: int
     residual: float
     message: str
+    converged: np.ndarray | None = None  # "partial": the parameter positions that have converged
 
 
 class Rows:
@@ -198,6 +203,67 @@ def unconstrained_start(st: Stacked) -> np.ndarray:
     return np.where(st.fixed, st.fixed_values, x[:, 0])
 
 
+def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
+    """A cold start inside the hard limits where possible: per parameter, the point on the segment
+    from the smoothest path through the pinned frames (min |D2 x|^2) toward the unconstrained minimiser
+    x_u that keeps every hard row strictly inside its bounds. Starting inside the physical limits
+    saves the interior point the slow crawl out of a far infeasible start."""
+    P, n, H = len(st.params), st.n, st.n_d2 + st.n_d1
+    if H == 0:
+        return x_u
+    d0, d1, d2 = np.zeros(P * n), np.zeros(P * n), np.zeros(P * n)
+    for j in range(P):
+        _add_gram(d0, d1, d2, j * n, n)
+    ab = band_matrix(st, d0 - st.q_diag + 1e-12, d1 - st.q_off1, d2 - st.q_off2)
+    held = np.where(st.fixed, st.fixed_values, 0.0)
+    factor = factor_banded(ab)
+    if factor is None:
+        return x_u
+    rhs = np.where(st.fixed, 0.0, -_gram_mul(d0, d1, d2, held))
+    x_c, _ = lapack.dpbtrs(factor, rhs[:, None], lower=1)
+    x_c = np.where(st.fixed, st.fixed_values, x_c[:, 0])
+    a, b = rows.mul(x_u)[:H], rows.mul(x_c)[:H]
+    lo, hi = st.lo[:H], st.hi[:H]
+    with np.errstate(invalid="ignore"):
+        width = hi - lo
+        lo_m = np.where(np.isfinite(lo), lo + START_MARGIN * np.where(np.isfinite(width), width, 0.0), -np.inf)
+        hi_m = np.where(np.isfinite(hi), hi - START_MARGIN * np.where(np.isfinite(width), width, 0.0), np.inf)
+        inside = (b > lo_m) & (b < hi_m)
+        diff = a - b
+        t_hi = np.where(inside & (a > hi_m), (hi_m - b) / np.where(diff != 0, diff, 1.0), 1.0)
+        t_lo = np.where(inside & (a < lo_m), (lo_m - b) / np.where(diff != 0, diff, 1.0), 1.0)
+    theta_row = np.clip(np.minimum(t_hi, t_lo), 0.0, 1.0)
+    theta = np.ones(P)
+    sizes = []
+    if st.n_d2:
+        sizes.append(theta_row[:st.n_d2].reshape(P, n - 2).min(axis=1))
+    if st.n_d1:
+        sizes.append(theta_row[st.n_d2:H].reshape(P, n - 1).min(axis=1))
+    for m in sizes:
+        theta = np.minimum(theta, m)
+    t = np.repeat(theta, n)
+    return t * x_u + (1.0 - t) * x_c
+
+
+def _add_gram(d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, base: int, n: int) -> None:
+    """D2^T D2 of one parameter block into band arrays."""
+    m = n - 2
+    for a, ca in enumerate((1.0, -2.0, 1.0)):
+        d0[base + a:base + a + m] += ca * ca
+    d1[base:base + m] -= 2.0
+    d1[base + 1:base + 1 + m] -= 2.0
+    d2[base:base + m] += 1.0
+
+
+def _gram_mul(d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, x: np.ndarray) -> np.ndarray:
+    y = d0 * x
+    y[:-1] += d1[:-1] * x[1:]
+    y[1:] += d1[:-1] * x[:-1]
+    y[:-2] += d2[:-2] * x[2:]
+    y[2:] += d2[:-2] * x[:-2]
+    return y
+
+
 class _Constants:
     """Per-solve arrays that do not change between iterations."""
 
@@ -244,6 +310,55 @@ def initial_state(st: Stacked, rows: Rows, x0: np.ndarray, warm: dict | None = N
     return IpmState(x=x, e=e, sh=sh, zh=zh, ss=ss, zs=zs)
 
 
+class _PerParameter:
+    """Reductions over each parameter's rows and expansions back: the parameters are independent
+    problems solved in lockstep, so each takes its own step length and centring."""
+
+    def __init__(self, st: Stacked, k: "_Constants") -> None:
+        self.P, self.n, self.H = len(st.params), st.n, k.H
+        self.n_d2, self.n_d1 = st.n_d2, st.n_d1
+        self.prow = st.param_row[k.H:]
+        self.n_comp = np.maximum(self.sum(k.mh, k.ms), 1.0)
+
+    def _blocks(self, a: np.ndarray):
+        P, n = self.P, self.n
+        if self.n_d2:
+            yield a[:, :self.n_d2].reshape(a.shape[0], P, n - 2)
+        if self.n_d1:
+            yield a[:, self.n_d2:].reshape(a.shape[0], P, n - 1)
+
+    def sum(self, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+        out = np.zeros(self.P)
+        for blk in self._blocks(h):
+            out += blk.sum(axis=(0, 2))
+        if s.shape[1]:
+            out += np.bincount(self.prow, weights=s.sum(axis=0), minlength=self.P)
+        return out
+
+    def min(self, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+        out = np.full(self.P, np.inf)
+        for blk in self._blocks(h):
+            out = np.minimum(out, blk.min(axis=(0, 2), initial=np.inf))
+        if s.shape[1]:
+            np.minimum.at(out, self.prow, s.min(axis=0))
+        return out
+
+    def expand(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-parameter values as per-variable, per-hard-row and per-soft-row vectors."""
+        parts = []
+        if self.n_d2:
+            parts.append(np.repeat(v, self.n - 2))
+        if self.n_d1:
+            parts.append(np.repeat(v, self.n - 1))
+        h = np.concatenate(parts) if parts else np.zeros(0)
+        return np.repeat(v, self.n), h, v[self.prow]
+
+
+def _ratios(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(dv < 0, -v / dv, np.inf)
+
+
 def _step_to_boundary(v: np.ndarray, dv: np.ndarray) -> float:
     with np.errstate(divide="ignore", invalid="ignore"):
         ratios = np.where(dv < 0, -v / dv, np.inf)
@@ -254,10 +369,34 @@ def _max_abs(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0))
 
 
+def _per_parameter_converged(st: Stacked, k: "_Constants", rph, rps, r_dx, r_de, szh, szs, dual_scale: float,
+                             tol: float) -> np.ndarray:
+    """Which parameters meet the convergence test on their own rows and variables."""
+    P, n, H = len(st.params), st.n, k.H
+    prim = np.zeros(P)
+    gap = np.zeros(P)
+    if st.n_d2:
+        prim = np.maximum(prim, np.abs(rph[:, :st.n_d2]).reshape(2, P, n - 2).max(axis=(0, 2)))
+        gap += szh[:, :st.n_d2].reshape(2, P, n - 2).sum(axis=(0, 2))
+    if st.n_d1:
+        prim = np.maximum(prim, np.abs(rph[:, st.n_d2:]).reshape(2, P, n - 1).max(axis=(0, 2)))
+        gap += szh[:, st.n_d2:].reshape(2, P, n - 1).sum(axis=(0, 2))
+    if len(k.g):
+        prow = st.param_row[H:]
+        np.maximum.at(prim, prow, np.abs(rps).max(axis=0))
+        np.maximum.at(prim, prow, np.abs(r_de))
+        gap += np.bincount(prow, weights=szs.sum(axis=0), minlength=P)
+    dual = np.abs(r_dx).reshape(P, n).max(axis=1) / dual_scale
+    return (prim < tol) & (dual < tol) & (gap < tol)
+
+
 def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter: int = 100,
-                   cancel: Callable[[], bool] | None = None) -> IpmOutcome:
+                   cancel: Callable[[], bool] | None = None, split: bool = False) -> IpmOutcome:
+    """Iterate to convergence. With split, return early (status "partial") as soon as some but not
+    all parameters have converged, so the caller can drop them and go on with a smaller system."""
     rows = Rows(st)
     k = _Constants(st)
+    pp = _PerParameter(st, k)
     H, mh, ms, g, free = k.H, k.mh, k.ms, k.g, k.free
     cur = state.copy()
     residual = np.inf
@@ -286,7 +425,8 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         mu = float(szh.sum() + szs.sum()) / k.n_comp
         r_primal = max(_max_abs(rph), _max_abs(rps))
         # relative to the size of the terms that must cancel
-        r_dual = max(_max_abs(r_dx) / (k.q_scale + max(_max_abs(free * qx), _max_abs(free * ctz))), _max_abs(r_de))
+        dual_scale = k.q_scale + max(_max_abs(free * qx), _max_abs(free * ctz))
+        r_dual = max(_max_abs(r_dx) / dual_scale, _max_abs(r_de))
         residual = max(r_primal, r_dual)
         if TRACE:
             print(f"it {it:3d} mu {mu:.2e} rp {r_primal:.2e} rd {r_dual:.2e}")
@@ -294,6 +434,13 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         if r_primal < tol and r_dual < tol and mu * k.n_comp < tol:
             status, message, it = "optimal", "converged", it - 1
             break
+        # parameters converge at their own pace: one that is done must leave before its barrier
+        # weights grow past what the shared factorisation can carry
+        if split and len(st.params) > 1:
+            done = _per_parameter_converged(st, k, rph, rps, r_dx, r_de, szh, szs, dual_scale, tol)
+            if done.any():
+                return IpmOutcome(state=cur, status="partial", iterations=it - 1, residual=float(residual),
+                                  message="some parameters converged", converged=np.flatnonzero(done))
         score = max(residual, mu)
         if score < best[0]:
             best = (score, cur, residual)
@@ -326,29 +473,34 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
             dzh, dzs = Wh * ah + th, Ws * as_ + ts
             return dx, de, dsh, dzh, dss, dzs
 
-        # predictor (affine scaling)
+        # predictor (affine scaling); step lengths and centring per parameter
         dx, de, dsh, dzh, dss, dzs = newton(szh, szs)
-        alpha = min(_step_to_boundary(sh, dsh), _step_to_boundary(zh, dzh),
-                    _step_to_boundary(ss, dss), _step_to_boundary(zs, dzs))
-        mu_aff = float(((sh + alpha * dsh) * (zh + alpha * dzh)).sum()
-                       + ((ss + alpha * dss) * (zs + alpha * dzs)).sum()) / k.n_comp
-        sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
+        alpha = np.minimum(1.0, pp.min(np.minimum(_ratios(sh, dsh), _ratios(zh, dzh)),
+                                       np.minimum(_ratios(ss, dss), _ratios(zs, dzs))))
+        _, a_h, a_s = pp.expand(alpha)
+        mu_p = pp.sum(szh, szs) / pp.n_comp
+        mu_aff = pp.sum((sh + a_h * dsh) * (zh + a_h * dzh), (ss + a_s * dss) * (zs + a_s * dzs)) / pp.n_comp
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sigma = np.where(mu_p > 0, np.minimum(1.0, (mu_aff / np.where(mu_p > 0, mu_p, 1.0)) ** 3), 0.0)
         # corrector with centring, same factor
-        sm = sigma * mu
-        dx, de, dsh, dzh, dss, dzs = newton(szh + dsh * dzh - mh * sm, szs + dss * dzs - ms * sm)
+        # centring target floored near the tolerance: pushing complementarity far below it only
+        # inflates the barrier weights and spoils the dual residual through round-off
+        _, sm_h, sm_s = pp.expand(np.maximum(sigma * mu_p, MU_FLOOR * tol / pp.n_comp))
+        dx, de, dsh, dzh, dss, dzs = newton(szh + dsh * dzh - mh * sm_h, szs + dss * dzs - ms * sm_s)
         if not (np.isfinite(dx).all() and np.isfinite(dzh).all() and np.isfinite(dzs).all()):
             status, message = "inaccurate", "non-finite Newton step"
             break
-        alpha = STEP_FRACTION * min(_step_to_boundary(sh, dsh), _step_to_boundary(zh, dzh),
-                                    _step_to_boundary(ss, dss), _step_to_boundary(zs, dzs))
+        alpha = STEP_FRACTION * np.minimum(1.0, pp.min(np.minimum(_ratios(sh, dsh), _ratios(zh, dzh)),
+                                                        np.minimum(_ratios(ss, dss), _ratios(zs, dzs))))
+        a_x, a_h, a_s = pp.expand(alpha)
         if TRACE:
-            print(f"      alpha {alpha:.2e} sigma {sigma:.2e}")
+            print(f"      alpha {alpha.min():.2e}..{alpha.max():.2e} sigma {sigma.max():.2e}")
         cur = IpmState(
-            x=x + alpha * dx, e=e + alpha * de,
-            sh=np.where(mh > 0, np.maximum(sh + alpha * dsh, 1e-300), 1.0),
-            zh=np.where(mh > 0, np.maximum(zh + alpha * dzh, 1e-300), 0.0),
-            ss=np.where(ms > 0, np.maximum(ss + alpha * dss, 1e-300), 1.0),
-            zs=np.where(ms > 0, np.maximum(zs + alpha * dzs, 1e-300), 0.0),
+            x=x + a_x * dx, e=e + a_s * de,
+            sh=np.where(mh > 0, np.maximum(sh + a_h * dsh, 1e-300), 1.0),
+            zh=np.where(mh > 0, np.maximum(zh + a_h * dzh, 1e-300), 0.0),
+            ss=np.where(ms > 0, np.maximum(ss + a_s * dss, 1e-300), 1.0),
+            zs=np.where(ms > 0, np.maximum(zs + a_s * dzs, 1e-300), 0.0),
         )
     if status in ("max_iterations", "inaccurate") and best[1] is not None:
         # round-off stalls the last digits: keep the best iterate, and call it converged when close
