@@ -39,7 +39,7 @@ def test_shift_is_bounded_by_unselected_neighbours():
     assert moved[2].time == pytest.approx(0.4 - tr.MIN_SPACING)
     assert moved[1].time == pytest.approx(0.3 - tr.MIN_SPACING)
     moved = tr.shifted(track, [0], -1.0, end=2.0)
-    assert moved[0].time == 0.0
+    assert moved[0].time == tr.EDGE
     assert [k.time for k in moved[1:]] == [0.2, 0.3, 0.4]
 
 

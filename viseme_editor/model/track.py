@@ -18,6 +18,8 @@ from viseme_editor.model.alignment import ARPABET, Alignment, Phone, Word
 
 # Two keys never get closer than this (seconds): a drag stops at a neighbour.
 MIN_SPACING = 0.005
+# No key before this time: the solver pins the first frames to the rest pose (a target there is void).
+EDGE = 0.05
 MODELS = ("spacetime", "cohen_massaro", "spline")
 MODEL_TITLES = {"spacetime": "Spacetime constraints", "cohen_massaro": "Cohen-Massaro", "spline": "Cubic spline"}
 FPS_CHOICES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0)
@@ -114,7 +116,7 @@ def shift_bounds(track: Sequence[VisemeKey], indices: Iterable[int], end: float)
         j = i - 1
         while j >= 0 and j in chosen:
             j -= 1
-        floor = track[j].time + MIN_SPACING if j >= 0 else 0.0
+        floor = track[j].time + MIN_SPACING if j >= 0 else min(EDGE, t)
         j = i + 1
         while j < len(track) and j in chosen:
             j += 1
@@ -154,7 +156,7 @@ def inserted(track: Track, key: VisemeKey) -> tuple[Track, int]:
         t = min(t, times[index] - MIN_SPACING)
         if index > 0 and t <= times[index - 1]:
             t = 0.5 * (times[index - 1] + times[index])
-    new = replace(key, time=max(0.0, t))
+    new = replace(key, time=max(EDGE if index == 0 else 0.0, t))
     return track[:index] + (new,) + track[index:], index
 
 

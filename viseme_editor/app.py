@@ -1,0 +1,149 @@
+"""The composition root: the one place that builds the document, the services and the window and
+wires them together. `viseme-editor [FILE]` runs `main()`.
+
+Who owns what
+-------------
+- `Document` (model/document.py): the truth (track, words, settings, viseme set) and the QUndoStack.
+- `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time.
+- `Solution` (model/solution.py): the latest problem and the latest applied solve result.
+- `SolveRunner` (services/solve_runner.py): the worker thread; document changes in, Solution out.
+- `Session` (model/session.py): open / save / import / recover / close, with an injected prompter.
+- `Autosaver` (model/autosave.py): the recovery file while there are unsaved changes.
+- `MainWindow` (widgets/): menus and views; thin.
+
+Plugging in playback and the mouth preview (issue 5)
+----------------------------------------------------
+    editor = Editor(...)
+    editor.install_player(player)        # player: QObject with toggle() (play/pause); it drives
+                                         # editor.playhead.set_time(t) from its clock while playing
+    editor.install_preview(widget)       # widget goes into the "Mouth preview" dock; it should follow
+                                         # editor.playhead.time_changed and editor.solution.result_changed
+                                         # (editor.solution.result.trajectory, .parameter_names, .fps)
+`install_player` connects Space (MainWindow.play_toggled) to player.toggle(); the audio is
+`editor.document.audio` (samples, sample_rate), re-sent on `document.audio_changed`; if the player
+has `set_audio(audio)` it is called then. If `viseme_editor.services.playback.create_player` and
+`viseme_editor.widgets.mouth_preview.create_preview` exist, `build_editor` installs them itself.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from PySide6.QtCore import QCoreApplication, QStandardPaths
+from PySide6.QtWidgets import QApplication
+
+from viseme_editor.model.autosave import Autosaver
+from viseme_editor.model.document import Document
+from viseme_editor.model.playhead import Playhead
+from viseme_editor.model.selection import Selection
+from viseme_editor.model.session import Session
+from viseme_editor.model.solution import Solution
+from viseme_editor.services.solve_runner import SolveRunner
+
+ORGANISATION = "viseme-editor"
+APPLICATION = "viseme-editor"
+
+
+def default_recovery_dir() -> str:
+    base = QStandardPaths.writableLocation(QStandardPaths.StandardLocation.AppDataLocation)
+    return os.path.join(base or os.path.expanduser("~/.viseme-editor"), "recovery")
+
+
+class Editor:
+    """Builds and wires everything; `close()` stops the worker and removes the recovery file."""
+
+    def __init__(self, *, prompter=None, recovery_dir: str | None = None, autosave_ms: int = 30_000,
+                 show: bool = True) -> None:
+        from viseme_editor.widgets.dialogs import QtPrompter
+        from viseme_editor.widgets.main_window import MainWindow
+
+        self.document = Document()
+        self.selection = Selection(self.document)
+        self.playhead = Playhead()
+        self.solution = Solution()
+        self.runner = SolveRunner(self.document, self.solution)
+        self.recovery_dir = recovery_dir or default_recovery_dir()
+        self.autosaver = Autosaver(self.document, self.recovery_dir, autosave_ms)
+        self.prompter = prompter or QtPrompter()
+        self.session = Session(self.document, self.prompter, self.autosaver, self.selection)
+        self.window = MainWindow(self.document, self.selection, self.solution, self.playhead, self.session,
+                                 self.prompter)
+        if isinstance(self.prompter, QtPrompter):
+            self.prompter.parent = self.window
+        self.player = None
+        self.preview = None
+        self.window.destroyed.connect(lambda *_: None)
+        QApplication.instance().aboutToQuit.connect(self.close)
+        if show:
+            self.window.show()
+
+    def install_player(self, player) -> None:
+        self.player = player
+        self.window.play_toggled.connect(player.toggle)
+        if hasattr(player, "set_audio"):
+            player.set_audio(self.document.audio)
+            self.document.audio_changed.connect(lambda: player.set_audio(self.document.audio))
+
+    def install_preview(self, widget) -> None:
+        self.preview = widget
+        self.window.preview_dock.setWidget(widget)
+
+    def open(self, path: str | None) -> bool:
+        """Recover first if a previous run crashed; else open `path`, or the demo with no path."""
+        if self.session.recover(self.recovery_dir):
+            return True
+        if path:
+            return self.session.open_path(path)
+        return self.session.open_demo()
+
+    def close(self) -> None:
+        if getattr(self, "_closed", False):
+            return
+        self._closed = True
+        self.autosaver.stop()
+        if not self.document.dirty:
+            self.autosaver.discard()
+        self.session.wait_alignment(5.0)
+        self.runner.shutdown()
+
+
+def _install_optional(editor: Editor) -> None:
+    """Issue 5's player and preview, when they exist (they are built by a colleague)."""
+    try:
+        from viseme_editor.services import playback  # type: ignore[attr-defined]
+
+        if hasattr(playback, "create_player"):
+            editor.install_player(playback.create_player(editor.playhead, editor.document))
+    except Exception:  # noqa: BLE001 - the editor works without playback
+        pass
+    try:
+        from viseme_editor.widgets import mouth_preview  # type: ignore[attr-defined]
+
+        if hasattr(mouth_preview, "create_preview"):
+            editor.install_preview(mouth_preview.create_preview(editor.playhead, editor.solution))
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def build_editor(**kwargs) -> Editor:
+    editor = Editor(**kwargs)
+    _install_optional(editor)
+    return editor
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    app = QApplication.instance() or QApplication(argv)
+    QCoreApplication.setOrganizationName(ORGANISATION)
+    QCoreApplication.setApplicationName(APPLICATION)
+    app.setApplicationDisplayName("Viseme Editor")
+    editor = build_editor()
+    editor.open(argv[1] if len(argv) > 1 else None)
+    code = app.exec()
+    editor.close()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

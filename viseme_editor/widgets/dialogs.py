@@ -1,0 +1,41 @@
+"""The real prompter: message boxes and file dialogs. Tests pass a recording stand-in instead."""
+
+from __future__ import annotations
+
+from PySide6.QtWidgets import QFileDialog, QInputDialog, QMessageBox, QWidget
+
+
+class QtPrompter:
+    def __init__(self, parent: QWidget | None = None) -> None:
+        self.parent = parent
+
+    def error(self, title: str, text: str) -> None:
+        QMessageBox.warning(self.parent, title, text)
+
+    def info(self, title: str, text: str) -> None:
+        QMessageBox.information(self.parent, title, text)
+
+    def ask_yes_no(self, title: str, text: str) -> bool:
+        return QMessageBox.question(self.parent, title, text) == QMessageBox.StandardButton.Yes
+
+    def ask_save_discard_cancel(self, title: str, text: str) -> str:
+        b = QMessageBox.StandardButton
+        answer = QMessageBox.question(self.parent, title, text, b.Save | b.Discard | b.Cancel, b.Save)
+        return {b.Save: "save", b.Discard: "discard"}.get(answer, "cancel")
+
+    def open_path(self, title: str, filters: str) -> str | None:
+        path, _ = QFileDialog.getOpenFileName(self.parent, title, "", filters)
+        return path or None
+
+    def save_path(self, title: str, filters: str, suggested: str = "") -> str | None:
+        path, _ = QFileDialog.getSaveFileName(self.parent, title, suggested, filters)
+        return path or None
+
+    def text(self, title: str, label: str, default: str = "") -> str | None:
+        text, ok = QInputDialog.getText(self.parent, title, label, text=default)
+        return text if ok else None
+
+    def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:
+        index = items.index(current) if current in items else 0
+        text, ok = QInputDialog.getItem(self.parent, title, label, items, index, True)
+        return text if ok else None

@@ -1,0 +1,258 @@
+"""All time plots in one GraphicsLayoutWidget sharing one x axis and the playhead:
+waveform, words, viseme track, and one plot per chosen mouth parameter (curve, targets as
+mean +- range, optional overlay of another model)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QColor, QPen
+from PySide6.QtWidgets import QVBoxLayout, QWidget
+
+from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
+from viseme_editor.widgets.waveform import WaveformItem
+
+AXIS_WIDTH = 96
+DEFAULT_PARAMETERS = ("jaw_open", "lip_aperture", "lip_width", "lip_protrusion")
+CURVE = QColor(20, 90, 170)
+OVERLAY = QColor(200, 60, 140)
+TARGET = QColor(90, 90, 90)
+ROW_HEIGHTS = {"wave": 90, "words": 30, "track": 60, "param": 120}
+
+
+def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
+    p = pg.PlotItem()
+    p.setMenuEnabled(False)
+    p.hideButtons()
+    p.getAxis("left").setWidth(AXIS_WIDTH)
+    p.getAxis("bottom").setStyle(showValues=show_axis)
+    if not show_axis:
+        p.getAxis("bottom").setHeight(4)
+    p.setMouseEnabled(x=True, y=False)
+    p.vb.setLimits(xMin=-0.5)
+    return p
+
+
+class ParameterPlot:
+    """One parameter: the curve of the chosen model, the overlay, and the targets (mean +- range)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.plot = _plot(name)
+        self.plot.setLabel("left", name.replace("_", " "))
+        self.plot.getAxis("left").setStyle(tickFont=_small_font())
+        self.plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.plot.setYRange(-0.05, 1.05, padding=0)
+        self.plot.showGrid(x=True, y=True, alpha=0.15)
+        self.errors = pg.ErrorBarItem(x=np.zeros(0), y=np.zeros(0), height=np.zeros(0), beam=0.006,
+                                      pen=pg.mkPen(TARGET, width=1))
+        self.targets = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
+        self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
+        self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2), clipToView=True, autoDownsample=True)
+        for item in (self.errors, self.targets, self.overlay, self.curve):
+            self.plot.addItem(item)
+
+    def set_targets(self, times, means, ranges, relaxed) -> None:
+        self.errors.setData(x=times, y=means, height=2 * ranges)
+        brushes = [pg.mkBrush(WARNING) if r else pg.mkBrush(TARGET) for r in relaxed]
+        self.targets.setData(x=times, y=means, brush=brushes)
+
+    def set_curve(self, t, y) -> None:
+        self.curve.setData(t, y)
+
+    def set_overlay(self, t, y) -> None:
+        if y is None:
+            self.overlay.setData([], [])
+        else:
+            self.overlay.setData(t, y)
+
+
+def _small_font(bold: bool = False):
+    from PySide6.QtGui import QFont
+
+    f = QFont()
+    f.setPointSize(8)
+    f.setBold(bold)
+    return f
+
+
+class TimelineWidget(QWidget):
+    parameters_changed = Signal(object)
+
+    def __init__(self, document, selection, solution, playhead, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self._doc, self._sel, self._solution, self._playhead = document, selection, solution, playhead
+        self.view = pg.GraphicsLayoutWidget()
+        self.view.setBackground("w")
+        self.view.ci.layout.setSpacing(0)
+        self.view.ci.setContentsMargins(2, 2, 8, 2)
+        lay = QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.addWidget(self.view)
+
+        self.wave_plot = _plot("waveform")
+        self.wave_plot.setLabel("left", "audio")
+        self.wave_plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.wave_plot.getAxis("left").setTicks([[]])
+        self.wave_plot.setYRange(-1, 1, padding=0.02)
+        self.waveform = WaveformItem()
+        self.wave_plot.addItem(self.waveform)
+        self.words_plot = _plot("words")
+        self.words_plot.setLabel("left", "words")
+        self.words_plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.words_plot.getAxis("left").setTicks([[]])
+        self.words_plot.setYRange(0, 1, padding=0)
+        self.words = WordsItem(document)
+        self.words_plot.addItem(self.words)
+        self.track_plot = _plot("visemes")
+        self.track_plot.setLabel("left", "visemes")
+        self.track_plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.track_plot.getAxis("left").setTicks([[]])
+        self.track_plot.setYRange(0, 1, padding=0)
+        self.track = VisemeTrackItem(document, selection, solution, playhead)
+        self.track_plot.addItem(self.track)
+        self.track_plot.vb.setMouseEnabled(x=True, y=False)
+
+        self.param_plots: dict[str, ParameterPlot] = {}
+        self.visible: list[str] = []
+        self.playhead_lines: list[pg.InfiniteLine] = []
+        self._rows: list[pg.PlotItem] = []
+        self._layout_rows([])
+
+        self.view.scene().sigMouseClicked.connect(self._scene_clicked)
+        document.reset.connect(self._on_reset)
+        document.audio_changed.connect(self._on_audio)
+        document.track_changed.connect(self._update_extent)
+        solution.problem_changed.connect(self._update_targets)
+        solution.result_changed.connect(self._update_curves)
+        playhead.time_changed.connect(self._follow_playhead)
+
+    # ------------------------------------------------------------------ layout
+    def _layout_rows(self, names: list[str]) -> None:
+        ci = self.view.ci
+        for row in self._rows:
+            ci.removeItem(row)
+        for line in self.playhead_lines:
+            line.getViewBox() and line.getViewBox().removeItem(line)
+        self.playhead_lines = []
+        rows: list[tuple[pg.PlotItem, int]] = [(self.wave_plot, ROW_HEIGHTS["wave"]),
+                                                (self.words_plot, ROW_HEIGHTS["words"]),
+                                                (self.track_plot, ROW_HEIGHTS["track"])]
+        for n in names:
+            if n not in self.param_plots:
+                self.param_plots[n] = ParameterPlot(n)
+            rows.append((self.param_plots[n].plot, ROW_HEIGHTS["param"]))
+        total = 0
+        for i, (plot, h) in enumerate(rows):
+            last = i == len(rows) - 1
+            plot.getAxis("bottom").setStyle(showValues=last)
+            plot.getAxis("bottom").setHeight(None if last else 4)
+            if last:
+                plot.setLabel("bottom", "time", units="s")
+            else:
+                plot.setLabel("bottom", None)
+                plot.getAxis("bottom").showLabel(False)
+            ci.addItem(plot, row=i, col=0)
+            ci.layout.setRowPreferredHeight(i, h + (30 if last else 0))
+            ci.layout.setRowMinimumHeight(i, (h + (30 if last else 0)) * 0.7)
+            total += h
+            if plot is not self.wave_plot:
+                plot.setXLink(self.wave_plot)
+            line = pg.InfiniteLine(pos=self._playhead.time, angle=90, movable=plot is self.wave_plot,
+                                   pen=pg.mkPen(QColor(220, 30, 30), width=1.5))
+            if plot is self.wave_plot:
+                line.setHoverPen(pg.mkPen(QColor(255, 80, 80), width=3))
+                line.sigDragged.connect(lambda l: self._playhead.set_time(l.value()))
+                line.setToolTip("Playhead: drag to move (Home / End jump to the ends)")
+            plot.addItem(line, ignoreBounds=True)
+            self.playhead_lines.append(line)
+        # rows on the left of the scroll area's minimum: a plot needs room for its axis labels
+        self.view.setMinimumHeight(int(total * 0.8))
+        self._rows = [r for r, _ in rows]
+        self.visible = list(names)
+
+    def set_visible_parameters(self, names) -> None:
+        known = self._doc.viseme_set.parameter_names
+        names = [n for n in names if n in known]
+        x_range = self.wave_plot.vb.viewRange()[0]
+        self._layout_rows(names)
+        self.wave_plot.setXRange(*x_range, padding=0)
+        self._update_targets()
+        self._update_curves()
+        self.parameters_changed.emit(list(names))
+
+    # ------------------------------------------------------------------ model -> view
+    def _on_reset(self) -> None:
+        known = self._doc.viseme_set.parameter_names
+        names = [n for n in (self.visible or DEFAULT_PARAMETERS) if n in known] or list(known[:4])
+        if names != self.visible:
+            self._layout_rows(names)
+        self._update_extent()
+        self.fit()
+
+    def _on_audio(self) -> None:
+        a = self._doc.audio
+        if a is None:
+            self.waveform.set_audio(None, None)
+        else:
+            self.waveform.set_audio(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
+        self._update_extent()
+
+    def _update_extent(self) -> None:
+        d = self._doc.duration
+        self.track.set_duration(d)
+        self.words.set_duration(d)
+        self._playhead.set_duration(d)
+        for p in self._rows:
+            p.vb.setLimits(xMin=-0.05 * d, xMax=1.05 * d + 0.5)
+
+    def fit(self) -> None:
+        self.wave_plot.setXRange(0, self._doc.duration, padding=0.01)
+
+    def zoom(self, factor: float) -> None:
+        (x0, x1), _ = self.wave_plot.vb.viewRange()
+        c = self._playhead.time if x0 <= self._playhead.time <= x1 else 0.5 * (x0 + x1)
+        half = 0.5 * (x1 - x0) / factor
+        self.wave_plot.setXRange(c - half, c + half, padding=0)
+
+    def _update_targets(self) -> None:
+        problem = self._solution.problem
+        relaxed = self.track.relaxed
+        for name in self.visible:
+            plot = self.param_plots[name]
+            if problem is None or name not in problem.parameter_names:
+                plot.set_targets(np.zeros(0), np.zeros(0), np.zeros(0), [])
+                continue
+            par = problem.parameter(name)
+            n = len(self._doc.track)
+            targets = par.targets[:n]
+            times = np.array([t.time for t in targets])
+            means = np.array([t.mean for t in targets])
+            ranges = np.array([(t.sigma or 0.0) * (par.range_sigmas or 0.0) for t in targets])
+            rel = [any(m[0] == name for m in relaxed.get(i, ())) for i in range(len(targets))]
+            plot.set_targets(times, means, ranges, rel)
+
+    def _update_curves(self) -> None:
+        r = self._solution.result
+        ov = self._solution.overlay if self._doc.settings.overlay else None
+        if r is None:
+            return
+        t = r.times
+        for name in self.visible:
+            plot = self.param_plots[name]
+            if name in r.parameter_names:
+                plot.set_curve(t, r.curve(name))
+            plot.set_overlay(t, ov.curve(name) if ov is not None and name in ov.parameter_names else None)
+        self._update_targets()
+
+    def _scene_clicked(self, ev) -> None:
+        vb = self.wave_plot.vb
+        if ev.button() == Qt.MouseButton.LeftButton and vb.sceneBoundingRect().contains(ev.scenePos()):
+            self._playhead.set_time(vb.mapSceneToView(ev.scenePos()).x())
+
+    def _follow_playhead(self, t: float) -> None:
+        for line in self.playhead_lines:
+            line.blockSignals(True)
+            line.setValue(t)
+            line.blockSignals(False)

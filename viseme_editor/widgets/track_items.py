@@ -1,0 +1,230 @@
+"""The word row and the viseme track: one light graphics item each, drawing only what is visible.
+
+Labels are drawn in device pixels (so they do not stretch with zoom); marker geometry comes from the
+model. The track item turns mouse gestures into document edits: a drag is one gesture (one undo
+step, window solves while it moves, a full solve on release).
+"""
+
+from __future__ import annotations
+
+import pyqtgraph as pg
+from PySide6.QtCore import QPointF, QRectF, Qt
+from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen
+
+NORMAL = QColor(60, 60, 60)
+SELECTED = QColor(30, 110, 230)
+WARNING = QColor(230, 90, 0)
+WORD_FILL = QColor(235, 240, 250)
+WORD_EDGE = QColor(150, 165, 190)
+HIT_PIXELS = 7
+
+
+def _font(size: int = 9, bold: bool = False) -> QFont:
+    f = QFont()
+    f.setPointSize(size)
+    f.setBold(bold)
+    return f
+
+
+class _DeviceItem(pg.GraphicsObject):
+    """Base: spans [0, duration] x [0, 1]; subclasses paint in device coordinates."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._duration = 1.0
+
+    def set_duration(self, d: float) -> None:
+        self.prepareGeometryChange()
+        self._duration = max(1e-3, float(d))
+        self.update()
+
+    def boundingRect(self) -> QRectF:  # noqa: N802
+        return QRectF(0.0, 0.0, self._duration, 1.0)
+
+    def viewRangeChanged(self) -> None:  # noqa: N802
+        self.update()
+
+    def _visible(self) -> tuple[float, float]:
+        vb = self.getViewBox()
+        if vb is None:
+            return 0.0, self._duration
+        (x0, x1), _ = vb.viewRange()
+        return x0, x1
+
+
+class WordsItem(_DeviceItem):
+    def __init__(self, document) -> None:
+        super().__init__()
+        self._doc = document
+        self.font = _font(9)
+        document.words_changed.connect(self.update)
+        document.reset.connect(self.update)
+
+    def paint(self, p, *args) -> None:
+        x0, x1 = self._visible()
+        tr = p.transform()
+        top, bottom = tr.map(QPointF(0, 1)).y(), tr.map(QPointF(0, 0)).y()
+        y0, y1 = min(top, bottom), max(top, bottom)
+        p.resetTransform()
+        p.setFont(self.font)
+        fm = QFontMetrics(self.font)
+        for w in self._doc.words:
+            if w.end < x0 or w.start > x1:
+                continue
+            a, b = tr.map(QPointF(w.start, 0)).x(), tr.map(QPointF(w.end, 0)).x()
+            rect = QRectF(a, y0 + 2, max(1.0, b - a), y1 - y0 - 4)
+            p.setPen(QPen(WORD_EDGE))
+            p.setBrush(QBrush(WORD_FILL))
+            p.drawRect(rect)
+            p.setPen(QPen(NORMAL))
+            text = fm.elidedText(w.text, Qt.TextElideMode.ElideRight, int(max(0, rect.width() - 4)))
+            p.drawText(rect, Qt.AlignmentFlag.AlignCenter, text)
+
+
+class VisemeTrackItem(_DeviceItem):
+    """All viseme keys: a line and a label each; relaxed keys in the warning colour with a tooltip."""
+
+    def __init__(self, document, selection, solution, playhead) -> None:
+        super().__init__()
+        self._doc = document
+        self._sel = selection
+        self._solution = solution
+        self._playhead = playhead
+        self.font = _font(9, bold=True)
+        self.snap = False
+        self.relaxed: dict[int, list[tuple[str, float, float]]] = {}
+        self._drag = None
+        self.setAcceptHoverEvents(True)
+        document.track_changed.connect(self.update)
+        selection.changed.connect(self.update)
+        solution.result_changed.connect(self._result_changed)
+
+    # ------------------------------------------------------------------ model -> view
+    def _result_changed(self) -> None:
+        self.relaxed = self._solution.relaxed(len(self._doc.track))
+        self.update()
+
+    def color_of(self, index: int) -> QColor:
+        if index in self.relaxed:
+            return WARNING
+        if index in self._sel.indices:
+            return SELECTED
+        return NORMAL
+
+    def tooltip_of(self, index: int) -> str:
+        k = self._doc.track[index]
+        text = f"{k.label} at {k.time:.3f} s"
+        if k.dominance != 1.0:
+            text += f", dominance x{k.dominance:.2f}"
+        if k.sigma_scale != 1.0:
+            text += f", sigma x{k.sigma_scale:.2f}"
+        misses = self.relaxed.get(index)
+        if misses:
+            lines = [f"{name}: missed by {miss:.3f} (allowed +-{allowed:.3f})" for name, miss, allowed in misses]
+            text += "\nThe solver had to relax this viseme:\n" + "\n".join(lines)
+        return text
+
+    def paint(self, p, *args) -> None:
+        x0, x1 = self._visible()
+        tr = p.transform()
+        top, bottom = tr.map(QPointF(0, 1)).y(), tr.map(QPointF(0, 0)).y()
+        y0, y1 = min(top, bottom), max(top, bottom)
+        p.resetTransform()
+        p.setFont(self.font)
+        fm = QFontMetrics(self.font)
+        h = fm.height()
+        rows_end = [-1e9, -1e9]
+        selected = set(self._sel.indices)
+        for i, k in enumerate(self._doc.track):
+            if k.time < x0 or k.time > x1:
+                continue
+            x = tr.map(QPointF(k.time, 0)).x()
+            color = self.color_of(i)
+            pen = QPen(color)
+            pen.setWidthF(3.0 if i in selected else 1.5)
+            p.setPen(pen)
+            p.drawLine(QPointF(x, y1), QPointF(x, min(y1, y0 + 2 * h + 3)))
+            label = k.label + (" !" if i in self.relaxed else "")
+            w = fm.horizontalAdvance(label)
+            row = 0 if x - w / 2 > rows_end[0] + 2 else (1 if x - w / 2 > rows_end[1] + 2 else None)
+            if row is None:
+                continue
+            rows_end[row] = x + w / 2
+            ty = y0 + 2 + row * h
+            if i in selected:
+                p.fillRect(QRectF(x - w / 2 - 2, ty, w + 4, h), QColor(220, 232, 255))
+            p.setPen(QPen(color))
+            p.drawText(QRectF(x - w / 2 - 2, ty, w + 4, h), Qt.AlignmentFlag.AlignCenter, label)
+
+    # ------------------------------------------------------------------ hit testing
+    def index_at(self, x: float) -> int | None:
+        """The key nearest to time x within HIT_PIXELS pixels."""
+        px = self.pixelWidth() or 1e-3
+        best, dist = None, HIT_PIXELS * px
+        for i, k in enumerate(self._doc.track):
+            d = abs(k.time - x)
+            if d <= dist:
+                best, dist = i, d
+        return best
+
+    # ------------------------------------------------------------------ mouse -> model
+    def hoverEvent(self, ev) -> None:  # noqa: N802 - pyqtgraph hook
+        if ev.isExit():
+            self.setToolTip("")
+            return
+        i = self.index_at(ev.pos().x())
+        self.setToolTip(self.tooltip_of(i) if i is not None else
+                        "Viseme track: drag a viseme to move it, double-click to insert, "
+                        "Ctrl+click to select several")
+
+    def mouseClickEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton:
+            return
+        ev.accept()
+        x = ev.pos().x()
+        i = self.index_at(x)
+        if ev.double():
+            if i is None:
+                label = _default_label(self._doc)
+                index = self._doc.insert_key(x, label)
+                self._sel.set([index])
+            return
+        mods = ev.modifiers()
+        if i is None:
+            if not mods & (Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier):
+                self._sel.clear()
+            self._playhead.set_time(x)
+        elif mods & (Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier):
+            self._sel.toggle(i)
+        else:
+            self._sel.set([i])
+
+    def mouseDragEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton:
+            ev.ignore()
+            return
+        if ev.isStart():
+            i = self.index_at(ev.buttonDownPos().x())
+            if i is None:
+                ev.ignore()  # the view pans instead
+                return
+            if i not in self._sel.indices:
+                self._sel.set([i])
+            self._drag = (tuple(self._sel.indices), self._doc.track, ev.buttonDownPos().x(), self._doc.begin_gesture())
+        if self._drag is None:
+            ev.ignore()
+            return
+        ev.accept()
+        indices, base, x_press, key = self._drag
+        self._doc.move_keys(indices, base, ev.pos().x() - x_press, merge_key=key, snap=self.snap)
+        if ev.isFinish():
+            self._drag = None
+            self._doc.end_gesture()
+
+
+def _default_label(doc) -> str:
+    labels = doc.viseme_set.labels(doc.label_set)
+    for candidate in ("AA", "A", "AI", "aa"):
+        if candidate in labels:
+            return candidate
+    return labels[0]
