@@ -166,3 +166,25 @@ def test_rounding_starts_at_least_100_ms_before_the_vowel(utterances):
             if lead < ROUNDING_LEAD:
                 late.append((word, ph, prev, round(1000 * lead)))
     assert not late, f"rounding onset less than 100 ms before the vowel (lead in ms): {late}"
+
+
+RANGE_TOLERANCE = 0.05
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "not an issue-3 bullet, found while measuring the others: with default settings the curves leave the "
+    "normalised 0..1 range by up to ~0.4. Measured min/max on these 4 sentences: lip_press down to -0.39, "
+    "tongue_tip -0.41..1.28, tongue_out down to -0.41, lower_lip_tuck -0.29..1.10, lip_aperture -0.16..1.06, "
+    "jaw_open down to -0.12, lip_protrusion up to 1.05; on resources/demo/demo_alignment.csv lip_aperture "
+    "reaches -0.42 at 0.233 s just before the M of 'my' (the closure bound holds only at the M's target "
+    "instant; the curve dips between frames to gain speed for the release). The solver has no per-frame "
+    "value bounds and the builder adds none (parameters.json says 0 = lips touching)."))
+def test_curves_stay_inside_the_parameter_range(utterances):
+    out = []
+    for text, run in utterances:
+        r = run.result
+        for j, name in enumerate(r.parameter_names):
+            lo, hi = float(r.trajectory[:, j].min()), float(r.trajectory[:, j].max())
+            if lo < -RANGE_TOLERANCE or hi > 1 + RANGE_TOLERANCE:
+                out.append((text[:20], name, round(lo, 2), round(hi, 2)))
+    assert not out, out
