@@ -10,7 +10,6 @@ import numpy as np
 
 from . import assemble as asm
 from .assemble import Stacked, assemble, sample_position
-from . import ipm as _ipm
 from .ipm import IpmOutcome, IpmState, Rows, feasible_start, initial_state, interior_point, unconstrained_start
 from .problem import Problem
 from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
@@ -222,9 +221,7 @@ def _run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_it
         x0 = ((warm_start.trajectory[:, st.params] - st.offset) / st.scale).T.reshape(-1)
         warm = _match_duals(st, warm_start.warm)
     else:
-        x0 = unconstrained_start(st)
-        if _ipm.FEASIBLE_START:
-            x0 = feasible_start(st, rows, x0)
+        x0 = feasible_start(st, rows, unconstrained_start(st))
     state = initial_state(st, rows, x0, warm)
     # a warm start that has not converged by WARM_ITERATIONS is not worth more: restart cold
     outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)

@@ -28,7 +28,7 @@ WARM_SLACK_FLOOR = 1e-4
 # A stalled solve whose best iterate is this close counts as converged (reduced accuracy).
 ACCEPTABLE_RESIDUAL = 1e-6
 STEP_FRACTION = 0.995
-FEASIBLE_START = True
+FEASIBLE_BELOW = 0.1
 # The feasible start keeps hard rows this fraction of their width inside their bounds.
 START_MARGIN = 0.05
 MU_FLOOR = 0.1
@@ -204,10 +204,11 @@ def unconstrained_start(st: Stacked) -> np.ndarray:
 
 
 def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
-    """A cold start inside the hard limits where possible: per parameter, the point on the segment
-    from the smoothest path through the pinned frames (min |D2 x|^2) toward the unconstrained minimiser
-    x_u that keeps every hard row strictly inside its bounds. Starting inside the physical limits
-    saves the interior point the slow crawl out of a far infeasible start."""
+    """A cold start inside the hard limits where x_u is far outside them: per parameter, the point on
+    the segment from the smoothest path through the pinned frames (min |D2 x|^2) toward the
+    unconstrained minimiser x_u that keeps every hard row strictly inside its bounds (theta = the
+    fraction of the way to x_u). Starting inside the physical limits saves the interior point the
+    slow crawl out of a far infeasible start."""
     P, n, H = len(st.params), st.n, st.n_d2 + st.n_d1
     if H == 0:
         return x_u
@@ -241,6 +242,10 @@ def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
         sizes.append(theta_row[st.n_d2:H].reshape(P, n - 1).min(axis=1))
     for m in sizes:
         theta = np.minimum(theta, m)
+    # only where x_u breaks the physical limits by an order of magnitude or more: elsewhere x_u is
+    # the better start (measured: 6-18 iterations from x_u against up to 91 from the blend when
+    # theta > 0.1; 22-32 from the blend against 44-79 from x_u when theta < 0.05)
+    theta = np.where(theta < FEASIBLE_BELOW, theta, 1.0)
     t = np.repeat(theta, n)
     return t * x_u + (1.0 - t) * x_c
 
