@@ -237,7 +237,7 @@ def mouth_pose(values: Mapping[str, float] | Sequence[float] | np.ndarray,
     gap = min(gap, 0.25 + 1.2 * drop)
     # the opening narrows to a round hole as the lips protrude
     round_ = protrusion ** 0.7
-    w_in = _lerp(w - 0.06, max(0.75 * gap, 0.10), round_)
+    w_in = _lerp(w - 0.06, max(0.75 * gap, 0.06), round_)
     w_in = float(min(max(w_in, 0.05), w - 0.04))
     # where the lips meet: follows the jaw part way; spread lips lift the corners (a slight smile)
     y_meet = 0.03 + 0.30 * drop
