@@ -177,8 +177,9 @@ RANGE_TOLERANCE = 0.05
     "tongue_tip -0.41..1.28, tongue_out down to -0.41, lower_lip_tuck -0.29..1.10, lip_aperture -0.16..1.06, "
     "jaw_open down to -0.12, lip_protrusion up to 1.05; on resources/demo/demo_alignment.csv lip_aperture "
     "reaches -0.42 at 0.233 s just before the M of 'my' (the closure bound holds only at the M's target "
-    "instant; the curve dips between frames to gain speed for the release). The solver has no per-frame "
-    "value bounds and the builder adds none (parameters.json says 0 = lips touching)."))
+    "instant; the curve dips between frames to gain speed for the release). The builder adds value "
+    "bounds only at bilabial instants (lip_aperture <= 0.02); nothing keeps a curve inside 0..1 between "
+    "targets, although parameters.json defines 0 as lips touching (solver.ValueBound at every frame could)."))
 def test_curves_stay_inside_the_parameter_range(utterances):
     out = []
     for text, run in utterances:
