@@ -1,0 +1,131 @@
+"""Measuring a trajectory against its problem, and packing the frozen result."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import assemble as asm
+from .assemble import Stacked, sample_position
+from .driver import row_keys
+from .ipm import IpmOutcome
+from .problem import Problem
+from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
+
+# A soft limit missed by more than this (relative to the parameter's scale) makes the result "relaxed".
+VIOLATION_TOLERANCE = 1e-6
+DEFAULT_ELASTIC_PENALTY = 1e3
+
+
+def _samples(x: np.ndarray, times: np.ndarray, fps: float) -> np.ndarray:
+    k, f = asm.sample_positions(times, fps, len(x))
+    return (1 - f) * x[k] + f * x[k + 1]
+
+
+def _sample(traj: np.ndarray, time: float, fps: float) -> float:
+    k, f = sample_position(time, fps, traj.shape[0])
+    return float((1 - f) * traj[k] + f * traj[k + 1])
+
+
+def evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, list[np.ndarray], list[Violation]]:
+    """Objective, smoothing term and every soft-limit miss, measured on the unscaled trajectory."""
+    fps = problem.fps
+    objective = 0.0
+    smoothing = 0.0
+    target_viol: list[np.ndarray] = []
+    violations: list[Violation] = []
+    for j, par in enumerate(problem.parameters):
+        x = trajectory[:, j]
+        _, scale = asm.parameter_scale(par)
+        tol = VIOLATION_TOLERANCE * scale
+        d2 = x[:-2] - 2 * x[1:-1] + x[2:]
+        smoothing += problem.smoothing * fps ** 3 * float(d2 @ d2)
+        times, means, weights, sigmas = asm.target_arrays(par)
+        values = _samples(x, times, fps)
+        objective += float(weights @ (values - means) ** 2)
+        tv = np.zeros(len(times))
+        if par.range_sigmas is not None:
+            has = ~np.isnan(sigmas)
+            tv[has] = np.maximum(0.0, np.abs(values[has] - means[has]) - par.range_sigmas * sigmas[has])
+            for i in np.flatnonzero(tv > tol):
+                violations.append(Violation(par.name, "range", int(i), float(times[i]), float(tv[i])))
+        target_viol.append(tv)
+        for kind, rest, frames in (("rest_start", par.rest_start, (0, 1)),
+                                   ("rest_end", par.rest_end, (-1, -2))):
+            if rest is not None:
+                miss = max(abs(x[frames[0]] - rest), abs(x[frames[1]] - rest))
+                if miss > tol:
+                    violations.append(Violation(par.name, kind, 0, 0.0 if kind == "rest_start" else
+                                                problem.duration, float(miss)))
+        for i, v in enumerate(par.velocity_constraints):
+            k, _ = sample_position(v.time, fps, len(x))
+            vel = (x[k + 1] - x[k]) * fps
+            miss = max(0.0, (v.min - vel) if v.min is not None else 0.0, (vel - v.max) if v.max is not None else 0.0)
+            if miss > tol * fps:
+                violations.append(Violation(par.name, "velocity", i, v.time, float(miss)))
+        for i, b in enumerate(par.value_bounds):
+            value = _sample(x, b.time, fps)
+            miss = max(0.0, (b.min - value) if b.min is not None else 0.0,
+                       (value - b.max) if b.max is not None else 0.0)
+            if miss > tol:
+                violations.append(Violation(par.name, "value_bound", i, b.time, float(miss)))
+    return objective, smoothing, target_viol, violations
+
+
+def make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, st: Stacked | None,
+                 elapsed: float, previous: SolveResult | None = None,
+                 elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, exact: bool = True) -> SolveResult:
+    trajectory = np.where(np.isfinite(trajectory), trajectory, 0.0)
+    objective, smoothing, target_viol, violations = evaluate(problem, trajectory)
+    status, message = outcome.status, outcome.message
+    if status == "optimal" and violations:
+        status = RELAXED
+        message = (f"the limits conflict: {len(violations)} soft limit(s) could not be met; "
+                   "the physical limits were kept and the total violation minimised")
+    warm = None
+    if status != CANCELLED:
+        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact)
+    return SolveResult(
+        trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
+        status=status, message=message, iterations=outcome.iterations, objective=float(objective),
+        smoothing_objective=float(smoothing), residual=outcome.residual,
+        target_violations=tuple(target_viol), violations=tuple(violations), solve_time=elapsed, warm=warm,
+    )
+
+
+def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previous: SolveResult | None,
+               elastic_penalty: float, exact: bool = True) -> dict:
+    """What a later warm start needs: the problem's parameters and the duals of every row."""
+    parts = []
+    if previous is not None and previous.warm and len(previous.warm.get("keys", ())):
+        keys = previous.warm["keys"]
+        # keep the previous duals of the parameters that were not re-solved here
+        keep = ~np.isin(keys // (8 << 40), np.asarray(st.params if st is not None else [], np.int64))
+        parts.append((keys[keep], previous.warm["z_l"][keep], previous.warm["z_u"][keep]))
+    if st is not None:
+        parts.append((row_keys(st), outcome.state.z_lower, outcome.state.z_upper))
+    keys = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
+    z_l = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
+    z_u = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
+    if len(parts) > 1:  # newest duals win for re-solved rows
+        keys, first = np.unique(keys[::-1], return_index=True)
+        z_l, z_u = z_l[::-1][first], z_u[::-1][first]
+    # "parameters": the trajectory's column j is the exact solution of parameters[j] (None: it is not,
+    # after a window solve re-solved it)
+    if exact:
+        solved = problem.parameters
+    else:
+        old = (previous.warm or {}).get("parameters") if previous is not None else None
+        redone = set(st.params) if st is not None else set()
+        solved = tuple(None if (old is None or j in redone) else old[j] for j in range(len(problem.parameters)))
+    return {"keys": keys, "z_l": z_l, "z_u": z_u, "parameters": solved,
+            "grid": (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty)}
+
+
+def window_result(problem: Problem, previous: SolveResult, trajectory: np.ndarray, iterations: int,
+                   residual: float, elapsed: float) -> SolveResult:
+    objective, smoothing, target_viol, violations = evaluate(problem, trajectory)
+    return SolveResult(trajectory=trajectory, parameter_names=previous.parameter_names, fps=problem.fps,
+                       status=RELAXED if violations else OPTIMAL, message="nothing to re-solve",
+                       iterations=iterations, objective=objective, smoothing_objective=smoothing,
+                       residual=residual, target_violations=tuple(target_viol), violations=tuple(violations),
+                       solve_time=elapsed, warm=previous.warm)
