@@ -450,6 +450,18 @@ class Player(QObject):
         """The audio time (s) of the last tick (or of the last seek / stop)."""
         return self._position
 
+    def device_position(self) -> float | None:
+        """The clip time the device reports as played right now, unsmoothed (None on the wall clock).
+
+        For tests and benchmarks: ``position`` is this time smoothed between the device's steps.
+        """
+        sink, prog, timeline = self._sink, self._program, self._timeline
+        if self._clock != AUDIO_CLOCK or sink is None or prog is None or timeline is None:
+            return None
+        raw = sink.processedUSecs() * 1e-6 - self.output_latency
+        frame, _ = prog.clip_frame(max(0.0, raw) * self._rate - timeline.offset)
+        return frame / self._rate
+
     @property
     def loop(self) -> bool:
         return self._loop
@@ -460,6 +472,16 @@ class Player(QObject):
         prog = self._program
         if prog is not None and self._state != STOPPED and prog.loop != self._loop:
             self._restart_at(self.position, self._seconds(prog.end), self._seconds(prog.loop_start), self._loop)
+
+    @property
+    def output_latency_ms(self) -> float:
+        return self.output_latency * 1000.0
+
+    def set_output_latency_ms(self, ms: float) -> None:
+        """Subtracted from the device's reported time (for outputs whose report leads what is heard)."""
+        if not math.isfinite(float(ms)):
+            raise ValueError(f"ms must be a finite number, got {ms!r}")
+        self.output_latency = float(ms) / 1000.0
 
     @property
     def av_offset_ms(self) -> float:
