@@ -34,6 +34,7 @@ from viseme_editor.errors import InputError
 from viseme_editor.model.problem import build_document_problem
 
 FULL = "full"
+CANCELLED_ERROR = "cancelled"
 WINDOW = "window"
 CACHE_SIZE = 32
 
@@ -115,10 +116,10 @@ class _Worker:
                 self._cancelled.discard(req.id)
                 if self._stop:
                     return
-            if was_cancelled:
+            if was_cancelled or outcome is None:
                 self.cancelled += 1
-            if outcome is not None and not was_cancelled:
-                self._deliver(outcome)
+                outcome = SolveOutcome(req, None, None, threading.get_ident(), 0.0, CANCELLED_ERROR)
+            self._deliver(outcome)
 
     def _solve(self, req: SolveRequest) -> SolveOutcome | None:
         t0 = time.perf_counter()
@@ -157,6 +158,8 @@ class SolveRunner(QObject):
         self.solve_thread_ids: set[int] = set()
         self.last_outcome: SolveOutcome | None = None
         self._cache: OrderedDict[Hashable, tuple[Problem, SolveResult, SolveResult | None]] = OrderedDict()
+        self._in_flight: int | None = None  # the window request the worker is on during a gesture
+        self._deferred = False  # the document changed while it was in flight
         self._delivered.connect(self._on_delivered)
         self._worker = _Worker(self._delivered.emit)
         if auto:
@@ -194,6 +197,12 @@ class SolveRunner(QObject):
             self._solution.set_status(f"Cannot solve: {e}")
             return None
         self._solution.set_problem(problem)
+        if doc.gesture_active and self._in_flight is not None:
+            # one window solve at a time during a gesture: the newest state goes when it returns,
+            # so every result that comes back is the latest request and the curves keep up
+            self._deferred = True
+            return None
+        self._deferred = False
         settings = doc.settings
         key = self._key()
         rid = next(self._ids)
@@ -224,13 +233,24 @@ class SolveRunner(QObject):
                     mode, region = WINDOW, (tuple(names), start, end)
         req = SolveRequest(rid, problem, settings.model, mode, previous, region, settings.overlay,
                            cache_key=key if mode == FULL else None, created=time.perf_counter())
+        self._in_flight = rid if doc.gesture_active else None
         self._worker.submit(req)
         return req
 
     def _on_delivered(self, outcome: SolveOutcome) -> None:
         self.solve_thread_ids.add(outcome.thread_id)
-        if outcome.request.id != self.latest_id:
+        if outcome.request.id == self._in_flight:
+            self._in_flight = None
+            if self._deferred and self._doc.gesture_active:
+                if outcome.request.id == self.latest_id and outcome.result is not None:
+                    self._apply(outcome)
+                self.schedule()
+                return
+        if outcome.request.id != self.latest_id or outcome.error == CANCELLED_ERROR:
             return  # stale: a newer request exists
+        self._apply(outcome)
+
+    def _apply(self, outcome: SolveOutcome) -> None:
         self.last_outcome = outcome
         if outcome.error is not None or outcome.result is None:
             self._solution.set_status(f"Solver error: {outcome.error}")

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QPen
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
@@ -34,6 +34,55 @@ def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
     return p
 
 
+class TargetsItem(pg.GraphicsObject):
+    """Targets as a dot at the mean and a bar of +- range, drawn in device pixels (visible ones only);
+    relaxed targets in the warning colour."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.times = self.means = self.ranges = np.zeros(0)
+        self.relaxed: list[bool] = []
+        self._rect = QRectF(0, 0, 1, 1)
+
+    def set_data(self, times, means, ranges, relaxed) -> None:
+        self.times, self.means, self.ranges = np.asarray(times), np.asarray(means), np.asarray(ranges)
+        self.relaxed = list(relaxed)
+        if len(self.times):
+            lo, hi = float((self.means - self.ranges).min()), float((self.means + self.ranges).max())
+            rect = QRectF(float(self.times.min()), lo, max(1e-3, float(np.ptp(self.times))), max(1e-3, hi - lo))
+        else:
+            rect = QRectF(0, 0, 1, 1)
+        if rect != self._rect:
+            self.prepareGeometryChange()
+            self._rect = rect
+        self.update()
+
+    def boundingRect(self) -> QRectF:  # noqa: N802
+        return self._rect.adjusted(-0.05, -0.05, 0.05, 0.05)
+
+    def paint(self, p, *args) -> None:
+        vb = self.getViewBox()
+        if vb is None or not len(self.times):
+            return
+        (x0, x1), _ = vb.viewRange()
+        tr = p.transform()
+        p.resetTransform()
+        normal, warn = QPen(TARGET), QPen(WARNING)
+        normal.setWidthF(1.0)
+        warn.setWidthF(2.0)
+        for i in np.flatnonzero((self.times >= x0) & (self.times <= x1)):
+            t, m, r = float(self.times[i]), float(self.means[i]), float(self.ranges[i])
+            rel = i < len(self.relaxed) and self.relaxed[i]
+            pen = warn if rel else normal
+            p.setPen(pen)
+            top, mid, bot = tr.map(QPointF(t, m + r)), tr.map(QPointF(t, m)), tr.map(QPointF(t, m - r))
+            p.drawLine(top, bot)
+            p.drawLine(QPointF(top.x() - 3, top.y()), QPointF(top.x() + 3, top.y()))
+            p.drawLine(QPointF(bot.x() - 3, bot.y()), QPointF(bot.x() + 3, bot.y()))
+            p.setBrush(WARNING if rel else TARGET)
+            p.drawEllipse(mid, 3.5, 3.5)
+
+
 class ParameterPlot:
     """One parameter: the curve of the chosen model, the overlay, and the targets (mean +- range)."""
 
@@ -45,18 +94,14 @@ class ParameterPlot:
         self.plot.getAxis("left").label.setFont(_small_font(bold=True))
         self.plot.setYRange(-0.05, 1.05, padding=0)
         self.plot.showGrid(x=True, y=True, alpha=0.15)
-        self.errors = pg.ErrorBarItem(x=np.zeros(0), y=np.zeros(0), height=np.zeros(0), beam=0.006,
-                                      pen=pg.mkPen(TARGET, width=1))
-        self.targets = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
+        self.targets = TargetsItem()
         self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
         self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2), clipToView=True, autoDownsample=True)
-        for item in (self.errors, self.targets, self.overlay, self.curve):
+        for item in (self.targets, self.overlay, self.curve):
             self.plot.addItem(item)
 
     def set_targets(self, times, means, ranges, relaxed) -> None:
-        self.errors.setData(x=times, y=means, height=2 * ranges)
-        brushes = [pg.mkBrush(WARNING) if r else pg.mkBrush(TARGET) for r in relaxed]
-        self.targets.setData(x=times, y=means, brush=brushes)
+        self.targets.set_data(times, means, ranges, relaxed)
 
     def set_curve(self, t, y) -> None:
         self.curve.setData(t, y)

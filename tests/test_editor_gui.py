@@ -1,0 +1,335 @@
+"""The editor on real widgets with real mouse and key events (pytest-qt, offscreen)."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+import pytest
+from PySide6.QtCore import QPoint, QPointF, Qt
+
+from qt_conftest import *  # noqa: F401,F403 - fixtures
+
+DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
+
+
+@pytest.fixture
+def editor(qtbot, isolated_settings, prompter, tmp_path):
+    from viseme_editor.app import Editor
+
+    ed = Editor(prompter=prompter, recovery_dir=str(tmp_path / "recovery"), show=False)
+    qtbot.addWidget(ed.window)
+    ed.window.resize(1300, 900)
+    ed.window.show()
+    qtbot.waitExposed(ed.window)
+    with qtbot.waitSignal(ed.runner.applied, timeout=15000):
+        assert ed.open(None)
+    qtbot.wait(150)  # let the views apply their new range
+    yield ed
+    ed.document.undo_stack.setClean()
+    ed.close()
+
+
+def wait_latest(qtbot, ed, mode=None, timeout=15000):
+    def ok(outcome):
+        return outcome.request.id == ed.runner.latest_id and (mode is None or outcome.request.mode == mode)
+    return qtbot.waitSignal(ed.runner.applied, timeout=timeout, check_params_cb=ok)
+
+
+def track_pos(ed, t: float) -> QPoint:
+    tl = ed.window.timeline
+    scene = tl.track_plot.vb.mapViewToScene(QPointF(t, 0.5))
+    return tl.view.mapFromScene(scene)
+
+
+def x_per_second(ed) -> float:
+    return track_pos(ed, 1.0).x() - track_pos(ed, 0.0).x()
+
+
+def double_click(qtbot, widget, pos: QPoint) -> None:
+    """What a real double click delivers: press, release, double-click (no second press), release."""
+    from PySide6.QtGui import QMouseEvent
+    from PySide6.QtWidgets import QApplication
+
+    qtbot.mouseClick(widget, Qt.MouseButton.LeftButton, pos=pos)
+    local = QPointF(pos)
+    glob = QPointF(widget.mapToGlobal(pos))
+    ev = QMouseEvent(QMouseEvent.Type.MouseButtonDblClick, local, local, glob, Qt.MouseButton.LeftButton,
+                     Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier)
+    QApplication.sendEvent(widget, ev)
+    qtbot.mouseRelease(widget, Qt.MouseButton.LeftButton, pos=pos)
+
+
+def drag(qtbot, widget, start: QPoint, end: QPoint, steps: int = 8) -> None:
+    # pyqtgraph drops mouse moves closer than 10 ms (mouseRateLimit): space them like a real hand
+    qtbot.mousePress(widget, Qt.MouseButton.LeftButton, pos=start)
+    for s in range(1, steps + 1):
+        p = start + (end - start) * (s / steps)
+        qtbot.wait(12)
+        qtbot.mouseMove(widget, pos=QPoint(int(p.x()), int(p.y())))
+    qtbot.mouseRelease(widget, Qt.MouseButton.LeftButton, pos=end)
+
+
+def test_opens_demo_with_title_and_curves(editor):
+    assert "Viseme Editor" in editor.window.windowTitle() and "demo" in editor.window.windowTitle()
+    assert len(editor.document.track) == 17 and editor.document.audio is not None
+    r = editor.solution.result
+    assert r is not None and r.status == "optimal"
+    plot = editor.window.timeline.param_plots["jaw_open"]
+    x, y = plot.curve.getData()
+    assert len(y) == r.trajectory.shape[0] and np.allclose(y, r.curve("jaw_open"))
+    assert editor.window.timeline.waveform.painted > 0
+    assert editor.runner.solve_thread_ids and threading.get_ident() not in editor.runner.solve_thread_ids
+
+
+def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    i = 10  # T of "not"
+    t0 = doc.track[i].time
+    before_state = doc.state
+    before = ed.solution.result.trajectory.copy()
+    fps = ed.solution.result.fps
+    start = track_pos(ed, t0)
+    end = start + QPoint(int(0.06 * x_per_second(ed)), 0)
+    viewport = ed.window.timeline.view.viewport()
+    modes = []
+    ed.runner.applied.connect(lambda o: modes.append(o.request.mode))
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, viewport, start, end)
+    assert "window" in modes, f"no window solve ran during the drag: {modes}"
+    t1 = doc.track[i].time
+    assert t1 == pytest.approx(t0 + 0.06, abs=0.01)
+    assert doc.track[i - 1].time == before_state.track[i - 1].time  # neighbours stay
+    after = ed.solution.result.trajectory
+    times = np.arange(after.shape[0]) / fps
+    diff = np.abs(after - before).max(axis=1)
+    near = np.abs(times - 0.5 * (t0 + t1)) < 0.15
+    far = np.abs(times - 0.5 * (t0 + t1)) > 0.6
+    assert diff[near].max() > 0.02, "the curve did not change near the dragged viseme"
+    assert diff[far].max() < 0.1 * diff[near].max(), "the curve changed far from the edit"
+    assert doc.undo_stack.count() == 1, "one drag must be one undo step"
+    # the plot shows the new curve
+    _, y = ed.window.timeline.param_plots["lip_aperture"].curve.getData()
+    assert np.allclose(y, ed.solution.result.curve("lip_aperture"))
+    doc.undo_stack.undo()
+    assert doc.state == before_state
+    assert np.array_equal(ed.solution.result.trajectory, before)
+    _, y = ed.window.timeline.param_plots["jaw_open"].curve.getData()
+    assert np.array_equal(y, before[:, ed.solution.result.parameter_names.index("jaw_open")])
+
+
+def test_drag_is_bounded_by_neighbours(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    i = 8
+    nxt = doc.track[i + 1].time
+    start = track_pos(ed, doc.track[i].time)
+    end = start + QPoint(int(0.5 * x_per_second(ed)), 0)
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, ed.window.timeline.view.viewport(), start, end)
+    assert doc.track[i].time < nxt
+    assert [k.time for k in doc.track] == sorted(k.time for k in doc.track)
+
+
+def test_click_select_nudge_delete_and_insert(qtbot, editor):
+    ed = editor
+    doc, sel = ed.document, ed.selection
+    viewport = ed.window.timeline.view.viewport()
+    t = doc.track[5].time
+    qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, pos=track_pos(ed, t))
+    assert sel.indices == (5,)
+    qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier,
+                     pos=track_pos(ed, doc.track[6].time))
+    assert sel.indices == (5, 6)
+    ed.window.timeline.view.setFocus()
+    qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Right)
+    assert doc.track[5].time == pytest.approx(t + 1 / doc.settings.fps)
+    qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Delete)
+    assert len(doc.track) == 15
+    # double-click on an empty spot inserts a viseme there
+    empty = 0.5 * (doc.track[0].time + doc.track[1].time)
+    double_click(qtbot, viewport, track_pos(ed, empty))
+    assert len(doc.track) == 16 and sel.indices == (1,)
+    assert doc.track[1].time == pytest.approx(empty, abs=0.01)
+    for _ in range(3):
+        doc.undo_stack.undo()
+    assert len(doc.track) == 17 and doc.track[5].time == t
+
+
+def test_relabel_from_the_inspector(qtbot, editor):
+    ed = editor
+    ed.selection.set([3])
+    combo = ed.window.inspector.label_combo
+    combo.lineEdit().selectAll()
+    qtbot.keyClicks(combo.lineEdit(), "UW")
+    qtbot.keyClick(combo.lineEdit(), Qt.Key.Key_Return)
+    assert ed.document.track[3].label == "UW"
+    combo.lineEdit().selectAll()
+    qtbot.keyClicks(combo.lineEdit(), "XYZ")
+    qtbot.keyClick(combo.lineEdit(), Qt.Key.Key_Return)
+    assert ed.document.track[3].label == "UW" and ed.prompter.errors
+
+
+def _slider_drag(qtbot, slider, fractions) -> None:
+    def pos(f):
+        return QPoint(int(8 + f * (slider.width() - 16)), slider.height() // 2)
+    handle = pos((slider.value() - slider.minimum()) / (slider.maximum() - slider.minimum()))
+    qtbot.mousePress(slider, Qt.MouseButton.LeftButton, pos=handle)
+    for f in fractions:
+        qtbot.wait(12)
+        qtbot.mouseMove(slider, pos=pos(f))
+    qtbot.mouseRelease(slider, Qt.MouseButton.LeftButton, pos=pos(fractions[-1]))
+
+
+def test_slider_gesture_is_one_undo_step(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    ed.window.inspector_dock.raise_()
+    ed.selection.set([6])
+    slider = ed.window.inspector.dominance
+    before = doc.state
+    with wait_latest(qtbot, ed, mode="full"):
+        _slider_drag(qtbot, slider, [0.4, 0.3, 0.2, 0.15, 0.1])
+    assert doc.track[6].dominance < 0.5
+    assert doc.undo_stack.count() == 1
+    doc.undo_stack.undo()
+    assert doc.state == before
+    # the global constraint slider too
+    slider = ed.window.inspector.constraint
+    with wait_latest(qtbot, ed, mode="full"):
+        _slider_drag(qtbot, slider, [0.6, 0.7, 0.8, 0.9])
+    assert doc.settings.constraint > 2
+    assert doc.undo_stack.count() == 1  # the undone step was replaced by this one gesture
+
+
+def test_relaxed_visemes_are_marked(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    # a very tight constraint cannot reach the targets' ranges: the solver relaxes them
+    with wait_latest(qtbot, ed, mode="full"):
+        doc.set_sigma_scale(range(len(doc.track)), 0.05)
+        doc.set_settings(constraint=16.0)
+    assert ed.solution.result.status == "relaxed"
+    track = ed.window.timeline.track
+    assert track.relaxed, "no viseme marked relaxed"
+    i = next(iter(track.relaxed))
+    assert track.color_of(i).name() == "#e65a00"
+    assert "missed by" in track.tooltip_of(i)
+    plot = ed.window.timeline.param_plots[track.relaxed[i][0][0]] if track.relaxed[i][0][0] in \
+        ed.window.timeline.param_plots else None
+    if plot is not None:
+        assert plot.targets.relaxed[i]
+
+
+def test_model_switch_and_overlay(qtbot, editor):
+    ed = editor
+    with wait_latest(qtbot, ed, mode="full"):
+        ed.document.set_settings(model="cohen_massaro", overlay="spacetime")
+    assert ed.solution.result.message != "" and ed.solution.overlay is not None
+    _, y = ed.window.timeline.param_plots["jaw_open"].overlay.getData()
+    assert y is not None and np.allclose(y, ed.solution.overlay.curve("jaw_open"))
+
+
+@pytest.mark.parametrize("name, content", [
+    ("broken.vproj", b'{"format": "viseme-editor-project", "version": 1, "track": [{"time": -1, "label": "M"}]}'),
+    ("garbage.wav", b"RIFF\x00\x00\x00\x00WAVEjunk"),
+    ("empty.TextGrid", b""),
+    ("bad.csv", b"start,end,phoneme\n0.1,0.0,M\n"),
+    ("unknown.csv", b"start,end,phoneme\n0.1,0.2,QQQ\n"),
+    ("binary.lab", bytes(range(256)) * 4),
+])
+def test_bad_files_leave_the_document_untouched(qtbot, editor, tmp_path, name, content):
+    ed = editor
+    doc = ed.document
+    ed.selection.set([2])
+    ed.document.set_dominance([2], 0.4)
+    before, audio, title = doc.state, doc.audio, ed.window.windowTitle()
+    path = tmp_path / name
+    path.write_bytes(content)
+    ed.prompter.answer("open_path", None)
+    assert not ed.session.open_path(str(path))
+    assert ed.prompter.errors, "no message box"
+    title_, text = ed.prompter.errors[-1]
+    assert name in text
+    assert doc.state == before and doc.audio is audio and ed.window.windowTitle() == title
+    assert doc.undo_stack.count() == 1
+
+
+def test_bad_custom_viseme_set_leaves_document(qtbot, editor, tmp_path):
+    ed = editor
+    path = tmp_path / "set.json"
+    path.write_text('{"schema_version": 1, "name": "x", "visemes": {}}')
+    before = ed.document.state
+    ed.prompter.answer("open_path", str(path))
+    combo = ed.window.inspector.viseme_set
+    combo.activated.emit(1)
+    assert ed.prompter.errors and "set.json" in ed.prompter.errors[-1][1]
+    assert ed.document.state == before
+
+
+def test_save_open_round_trip_recent_and_close_prompt(qtbot, editor, tmp_path):
+    ed = editor
+    doc = ed.document
+    doc.set_dominance([4], 0.3)
+    assert doc.dirty and "*" in ed.window.windowTitle()
+    path = tmp_path / "take.vproj"
+    ed.prompter.answer("save_path", str(path))
+    assert ed.session.save()
+    assert not doc.dirty and "take" in ed.window.windowTitle()
+    assert ed.session.recent_files()[0] == str(path)
+    state = doc.state
+    doc.set_dominance([4], 0.9)
+    ed.prompter.answer("save_discard_cancel", "cancel")
+    ed.window.close()
+    assert ed.window.isVisible(), "cancel must keep the window open"
+    ed.prompter.answer("save_discard_cancel", "discard")
+    assert ed.session.open_with_prompt(str(path))
+    assert doc.state == state and doc.audio is not None
+
+
+def test_drop_a_file_opens_it(qtbot, editor, tmp_path):
+    from PySide6.QtCore import QMimeData, QUrl
+    from PySide6.QtGui import QDropEvent
+
+    src = os.path.join(os.path.dirname(__file__), "data", "alignments", "simple_my_name_is_not_baldy.csv")
+    mime = QMimeData()
+    mime.setUrls([QUrl.fromLocalFile(src)])
+    ed = editor
+    ed.prompter.answer("open_path", None)  # no audio for it
+    ev = QDropEvent(QPointF(100, 100), Qt.DropAction.CopyAction, mime, Qt.MouseButton.NoButton,
+                    Qt.KeyboardModifier.NoModifier)
+    ed.window.dropEvent(ev)
+    assert ed.document.name == "simple_my_name_is_not_baldy" and ed.document.audio is None
+
+
+def test_recovery_after_a_simulated_crash(qtbot, isolated_settings, tmp_path):
+    from viseme_editor.app import Editor
+    from qt_conftest import RecordingPrompter
+
+    rec = str(tmp_path / "recovery")
+    first = Editor(prompter=RecordingPrompter(), recovery_dir=rec, autosave_ms=50, show=False)
+    qtbot.addWidget(first.window)
+    with qtbot.waitSignal(first.runner.applied, timeout=15000):
+        first.open(None)
+    with qtbot.waitSignal(first.autosaver.saved, timeout=5000):
+        first.document.set_dominance([3], 0.25)
+        first.document.relabel([5], "AA")
+    edited = first.document.state
+    # crash: no clean close, the recovery file stays; only the worker thread is stopped
+    first.autosaver.stop()
+    first.runner.shutdown()
+    assert os.listdir(rec)
+
+    p2 = RecordingPrompter()
+    p2.answer("yes_no", True)
+    second = Editor(prompter=p2, recovery_dir=rec, show=False)
+    qtbot.addWidget(second.window)
+    with qtbot.waitSignal(second.runner.applied, timeout=15000):
+        assert second.open(None)
+    assert second.document.state == edited
+    assert second.document.dirty and second.document.audio is not None
+    second.document.undo_stack.setClean()
+    second.close()
+    assert not [f for f in os.listdir(rec) if f.endswith(".vproj")]
