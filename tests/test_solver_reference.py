@@ -318,6 +318,13 @@ def _documented_window(problem, params, start, end, margin_targets, margin_secon
     return lo, hi
 
 
+def _window_margins():
+    """solve_window's default margins (targets, seconds), read from its signature."""
+    import inspect
+    sig = inspect.signature(solver.solve_window).parameters
+    return sig["margin_targets"].default, sig["margin_seconds"].default
+
+
 def _window_case(limit, n_params, edit_params):
     fps = 60.0
     problem = random_problem(21, n_frames=int(30 * fps) + 1, n_params=n_params, limit=limit)
@@ -341,7 +348,7 @@ def test_solve_window_agrees_with_full_solve(limit, n_params):
     full = solver.solve(edited)
     win = solver.solve_window(edited, previous, start, end)
     assert win.status == solver.OPTIMAL, win.message
-    lo, hi = _documented_window(edited, params, start, end, 8, 0.3)
+    lo, hi = _documented_window(edited, params, start, end, *_window_margins())
     if getattr(win, "window", None) is not None:
         assert tuple(win.window) == (lo, hi), (win.window, (lo, hi))
     where = f"random_problem(21, n_frames=1801, n_params={n_params}, limit={limit!r}), edit {start:.4f}->{end:.4f} s"
@@ -368,7 +375,7 @@ def test_solve_window_one_parameter():
     win = solver.solve_window(edited, previous, start, end, parameters=["p1"])
     assert win.status == solver.OPTIMAL
     assert np.array_equal(win.trajectory[:, [0, 2]], previous.trajectory[:, [0, 2]])
-    lo, hi = _documented_window(edited, [1], start, end, 8, 0.3)
+    lo, hi = _documented_window(edited, [1], start, end, *_window_margins())
     outside = np.ones(problem.n_frames, bool)
     outside[lo:hi + 1] = False
     assert np.array_equal(win.trajectory[outside, 1], previous.trajectory[outside, 1])
