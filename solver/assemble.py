@@ -252,8 +252,6 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     dead = ~_rows_with_free_variables(r["idx0"], c, fixed)
     r["lo"][dead] = -np.inf
     r["hi"][dead] = np.inf
-    r["soft"][dead] = False
-    r["rho"][dead] = 0.0
     # an interior must exist for hard rows
     bounded = np.isfinite(r["lo"]) & np.isfinite(r["hi"])
     narrow = np.flatnonzero(bounded & ~r["soft"] & (np.where(bounded, r["hi"] - r["lo"], np.inf) < MIN_HARD_WIDTH))

@@ -240,3 +240,14 @@ def test_changed_region_names_the_edited_parameter_and_times():
     assert solver.changed_region(problem, problem) == ([], 0.0, 0.0)
     import dataclasses
     assert solver.changed_region(problem, dataclasses.replace(problem, fps=30.0, n_frames=91)) is None
+
+
+def test_target_on_a_pinned_rest_frame_is_accepted():
+    # a mouth shape keyed at t = 0 (Rhubarb, Papagayo) sits on the pinned rest frames
+    p = one_parameter([{"time": 0.0, "mean": 0.5, "sigma": 0.01}, {"time": 0.5, "mean": 0.9, "sigma": 0.1}],
+                      rest_start=0.1, rest_end=0.1, accel_limit=100.0)
+    r = solver.solve(p)
+    assert r.status == solver.RELAXED  # the rest pose wins over the range at t = 0, and says so
+    assert r.curve("p")[0] == pytest.approx(0.1)
+    assert [(v.kind, v.index) for v in r.violations] == [("range", 0)]
+    assert r.target_violations[0][0] == pytest.approx(0.5 - 0.1 - 0.03)
