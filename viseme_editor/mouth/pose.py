@@ -56,7 +56,7 @@ REST: Mapping[str, float] = {
 # bilabial's target time (lips closed), and the solver's curves can undershoot 0 slightly.
 CLOSED_APERTURE = 0.02
 
-N_EDGE = 49  # samples per lip edge (odd: one sample at x = 0)
+N_EDGE = 41  # samples per lip edge (odd: one sample at x = 0)
 
 # Teeth (mouth units). The upper incisal edge is y = 0.
 UPPER_TEETH_HALF_WIDTH = 0.50
@@ -278,7 +278,7 @@ def mouth_pose(values: Mapping[str, float] | Sequence[float] | np.ndarray,
 
     # tongue: a tip hump (tongue_tip, tongue_out) and a broad dorsum (tongue_back), filled down to the floor
     floor = y_lt + TEETH_HEIGHT + 0.9
-    tx = np.linspace(-0.75, 0.75, 31)
+    tx = np.linspace(-0.75, 0.75, 21)
     tip_top = _lerp(y_lt + 0.14, 0.04, tip)
     tip_top = _lerp(tip_top, 0.5 * (0.0 + y_lt), out) if out > 0 else tip_top
     tip_half = 0.30 + 0.12 * out
@@ -289,7 +289,7 @@ def mouth_pose(values: Mapping[str, float] | Sequence[float] | np.ndarray,
     tongue = np.vstack([np.column_stack([tx, top]), [[0.75, floor], [-0.75, floor]]])
 
     # jaw / chin line, below the lower lip
-    jx = np.linspace(-1.55, 1.55, 33)
+    jx = np.linspace(-1.55, 1.55, 21)
     chin_y = 1.02 + drop
     jaw_line = np.column_stack([jx, 0.25 + 0.7 * drop + (chin_y - 0.25 - 0.7 * drop) * np.cos(jx / 1.55 * np.pi / 2) ** 0.8])
 

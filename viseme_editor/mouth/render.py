@@ -4,14 +4,16 @@
     paint_mouth(painter, paths, rect, label="AA")
     image = render_image(pose, 320, 240, label="AA")   # a QImage (needs a QGuiApplication for text)
 
-Layer order (what makes the shapes read as a mouth): skin and chin line; the dark cavity (the inner
-contour); the lower teeth and the tongue, clipped to the cavity; the lower lip; the upper teeth,
-clipped to the region below the upper lip's inner edge (so with the lower lip tucked they are drawn
-over it: F V); the upper lip.
+Painter's order, with no clipping (clip paths are the slow part of the raster engine): the dark
+cavity (the whole outer lip contour); the lower teeth and the tongue; the lower lip over them; the
+upper teeth (so with the lower lip tucked they are drawn over it: F V); then the skin, as the view
+rect minus the outer lip contour (even-odd fill), which hides whatever lies outside the lips; the
+upper lip over the upper teeth; the line where the lips meet; the chin line; the label.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from PySide6.QtCore import QPointF, QRectF, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QImage, QPainter, QPainterPath, QPen, QPolygonF, QTransform
 
@@ -33,7 +35,11 @@ COLOURS = {
 
 
 def _path(points, closed: bool = True) -> QPainterPath:
-    poly = QPolygonF([QPointF(float(x), float(y)) for x, y in points])
+    return _poly_path([QPointF(x, y) for x, y in np.asarray(points, dtype=float).tolist()], closed)
+
+
+def _poly_path(qpoints, closed: bool = True) -> QPainterPath:
+    poly = QPolygonF(qpoints)
     path = QPainterPath()
     path.addPolygon(poly)
     if closed:
@@ -44,32 +50,41 @@ def _path(points, closed: bool = True) -> QPainterPath:
 class MouthPaths:
     """The QPainterPaths of one pose, in mouth units (build once, paint many times)."""
 
-    __slots__ = ("pose", "upper_lip", "lower_lip", "inner", "upper_teeth", "lower_teeth", "tongue", "jaw",
-                 "below_upper", "closed_line", "upper_lines", "lower_lines")
+    __slots__ = ("pose", "outer", "upper_lip", "lower_lip", "upper_teeth", "lower_teeth", "tongue", "jaw", "skin",
+                 "closed_line", "upper_lines", "lower_lines")
 
     def __init__(self, pose: MouthPose) -> None:
         self.pose = pose
-        self.upper_lip = _path(pose.upper_lip)
-        self.lower_lip = _path(pose.lower_lip)
-        self.inner = _path(pose.inner)
+        # one QPointF per edge sample, shared by the lip paths (building QPointFs is the costly part)
+        xs = pose.xs.tolist()
+        uo = [QPointF(x, y) for x, y in zip(xs, pose.upper_outer_y.tolist())]
+        ui = [QPointF(x, y) for x, y in zip(xs, pose.upper_inner_y.tolist())]
+        li = [QPointF(x, y) for x, y in zip(xs, pose.lower_inner_y.tolist())]
+        lo = [QPointF(x, y) for x, y in zip(xs, pose.lower_outer_y.tolist())]
+        self.outer = _poly_path(uo + lo[-2:0:-1])
+        self.upper_lip = _poly_path(uo + ui[-2:0:-1])
+        self.lower_lip = _poly_path(li + lo[-2:0:-1])
         self.upper_teeth = _path(pose.upper_teeth)
         self.lower_teeth = _path(pose.lower_teeth)
         self.tongue = _path(pose.tongue)
         self.jaw = _path(pose.jaw, closed=False)
-        # the region below the upper lip's inner edge and above the lower lip's outer edge
-        below = list(zip(pose.xs, pose.upper_inner_y)) + list(zip(pose.xs[::-1], pose.lower_outer_y[::-1]))
-        self.below_upper = _path(below)
-        self.closed_line = _path(zip(pose.xs, pose.upper_inner_y), closed=False)
-        # gaps between the incisors (short vertical strokes)
+        left, top, width, height = view_box()
+        skin = QPainterPath()
+        skin.setFillRule(Qt.FillRule.OddEvenFill)
+        skin.addRect(QRectF(left, top, width, height))   # outside the view box there is only skin (fillRect)
+        skin.addPath(self.outer)
+        self.skin = skin
+        self.closed_line = _poly_path(ui, closed=False)
+        # gaps between the incisors (short vertical strokes inside the teeth)
         upper = QPainterPath()
         for x in (-0.25, 0.0, 0.25):
             upper.moveTo(x, -0.30)
             upper.lineTo(x, -0.005)
         lower = QPainterPath()
-        top = float(pose.lower_teeth[:, 1].min())
+        top_lt = float(pose.lower_teeth[:, 1].min())
         for x in (-0.22, 0.0, 0.22):
-            lower.moveTo(x, top + 0.005)
-            lower.lineTo(x, top + 0.25)
+            lower.moveTo(x, top_lt + 0.005)
+            lower.lineTo(x, top_lt + 0.25)
         self.upper_lines = upper
         self.lower_lines = lower
 
@@ -88,56 +103,50 @@ def _transform(rect: QRectF) -> QTransform:
 
 def paint_mouth(painter: QPainter, paths: MouthPaths | MouthPose, rect: QRectF, label: str | None = None,
                 background: bool = True) -> None:
-    """Paint a pose (or its prepared paths) into ``rect`` of ``painter``, keeping the aspect ratio."""
+    """Paint a pose (or its prepared paths) into ``rect`` of ``painter``, keeping the aspect ratio.
+
+    The skin fills ``rect`` and then, inside the view box, everything outside the lips (one
+    even-odd fill); ``background=False`` leaves both out (for drawing over an existing face).
+    """
     if isinstance(paths, MouthPose):
         paths = MouthPaths(paths)
     c = COLOURS
     painter.save()
     painter.setRenderHint(QPainter.RenderHint.Antialiasing, True)
+    t = _transform(rect)
+    scale = t.m11()
     if background:
         painter.fillRect(rect, c["skin"])
-    t = _transform(rect)
     painter.setTransform(t, True)
-    scale = t.m11()
-    thin = QPen(c["lip_line"], 1.2 / scale)
-    painter.setPen(QPen(c["chin"], 2.0 / scale))
-    painter.setBrush(Qt.BrushStyle.NoBrush)
-    painter.drawPath(paths.jaw)
-
     painter.setPen(Qt.PenStyle.NoPen)
-    painter.setBrush(QBrush(c["cavity"]))
-    painter.drawPath(paths.inner)
-    painter.save()
-    painter.setClipPath(paths.inner)
-    painter.setBrush(QBrush(c["teeth"]))
+    painter.setBrush(c["cavity"])
+    painter.drawPath(paths.outer)
+    painter.setBrush(c["teeth"])
     painter.drawPath(paths.lower_teeth)
     painter.setPen(QPen(c["teeth_line"], 1.0 / scale))
-    painter.setBrush(Qt.BrushStyle.NoBrush)
     painter.drawPath(paths.lower_lines)
     painter.setPen(Qt.PenStyle.NoPen)
-    painter.setBrush(QBrush(c["tongue"]))
+    painter.setBrush(c["tongue"])
     painter.drawPath(paths.tongue)
-    painter.restore()
-
+    thin = QPen(c["lip_line"], 1.2 / scale)
     painter.setPen(thin)
-    painter.setBrush(QBrush(c["lip"]))
+    painter.setBrush(c["lip"])
     painter.drawPath(paths.lower_lip)
-
-    painter.save()
-    painter.setClipPath(paths.below_upper)
     painter.setPen(QPen(c["teeth_line"], 1.0 / scale))
-    painter.setBrush(QBrush(c["teeth"]))
+    painter.setBrush(c["teeth"])
     painter.drawPath(paths.upper_teeth)
-    painter.setBrush(Qt.BrushStyle.NoBrush)
-    painter.setClipPath(paths.upper_teeth, Qt.ClipOperation.IntersectClip)
     painter.drawPath(paths.upper_lines)
-    painter.restore()
-
+    painter.setPen(Qt.PenStyle.NoPen)
+    if background:
+        painter.setBrush(c["skin"])
+        painter.drawPath(paths.skin)
     painter.setPen(thin)
-    painter.setBrush(QBrush(c["lip"]))
+    painter.setBrush(c["lip"])
     painter.drawPath(paths.upper_lip)
     painter.setBrush(Qt.BrushStyle.NoBrush)
     painter.drawPath(paths.closed_line)
+    painter.setPen(QPen(c["chin"], 2.0 / scale))
+    painter.drawPath(paths.jaw)
     painter.restore()
 
     if label:
