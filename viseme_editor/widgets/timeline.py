@@ -92,9 +92,11 @@ class ParameterPlot:
         self.plot.setLabel("left", name.replace("_", " "))
         self.plot.getAxis("left").setStyle(tickFont=_small_font())
         self.plot.getAxis("left").label.setFont(_small_font(bold=True))
-        self.plot.setYRange(-0.05, 1.05, padding=0)
+        self.plot.setYRange(-0.12, 1.12, padding=0)
         self.plot.showGrid(x=True, y=True, alpha=0.15)
         self.targets = TargetsItem()
+        # a stand-in for the legend (the targets item has no legend sample of its own)
+        self.targets_legend = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
         self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
         self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2), clipToView=True, autoDownsample=True)
         for item in (self.targets, self.overlay, self.curve):
@@ -130,6 +132,7 @@ class TimelineWidget(QWidget):
         self._doc, self._sel, self._solution, self._playhead = document, selection, solution, playhead
         self.view = pg.GraphicsLayoutWidget()
         self.view.setBackground("w")
+        self.legend = None
         self.view.ci.layout.setSpacing(0)
         self.view.ci.setContentsMargins(2, 2, 8, 2)
         lay = QVBoxLayout(self)
@@ -167,6 +170,7 @@ class TimelineWidget(QWidget):
 
         self.view.scene().sigMouseClicked.connect(self._scene_clicked)
         document.reset.connect(self._on_reset)
+        document.settings_changed.connect(self._place_legend)
         document.audio_changed.connect(self._on_audio)
         document.track_changed.connect(self._update_extent)
         solution.problem_changed.connect(self._update_targets)
@@ -216,6 +220,26 @@ class TimelineWidget(QWidget):
         self.view.setMinimumHeight(int(total * 0.8))
         self._rows = [r for r, _ in rows]
         self.visible = list(names)
+        self._place_legend()
+
+    def _place_legend(self) -> None:
+        from viseme_editor.model.track import MODEL_TITLES
+
+        if getattr(self, "legend", None) is not None:
+            self.legend.scene() and self.legend.scene().removeItem(self.legend)
+            self.legend = None
+        if not self.visible:
+            return
+        first = self.param_plots[self.visible[0]]
+        legend = pg.LegendItem(offset=(-8, 2), labelTextSize="8pt", brush=pg.mkBrush(255, 255, 255, 210),
+                               pen=pg.mkPen(200, 200, 200))
+        legend.setParentItem(first.plot.vb)
+        s = self._doc.settings
+        legend.addItem(first.curve, MODEL_TITLES[s.model])
+        if s.overlay:
+            legend.addItem(first.overlay, f"{MODEL_TITLES[s.overlay]} (compare)")
+        legend.addItem(first.targets_legend, "target: mean +- 3 sigma")
+        self.legend = legend
 
     def set_visible_parameters(self, names) -> None:
         known = self._doc.viseme_set.parameter_names
@@ -287,7 +311,11 @@ class TimelineWidget(QWidget):
         for name in self.visible:
             plot = self.param_plots[name]
             if name in r.parameter_names:
-                plot.set_curve(t, r.curve(name))
+                y = r.curve(name)
+                plot.set_curve(t, y)
+                if not self._doc.gesture_active and len(y):
+                    # the curve may overshoot 0..1: keep all of it in view (not while dragging: no jitter)
+                    plot.plot.setYRange(min(-0.12, float(y.min()) - 0.05), max(1.12, float(y.max()) + 0.05), padding=0)
             plot.set_overlay(t, ov.curve(name) if ov is not None and name in ov.parameter_names else None)
         self._update_targets()
 
