@@ -31,7 +31,9 @@ A workaround lives here (see ``solve_problem``): ``solver.solve`` raises Asserti
 entirely on the pinned rest frames (the first two and last two frames) - for instance a Rhubarb or
 Papagayo track, keyed at the shape's onset, whose first shape starts at 0 s. Those rows cannot change
 anything (the solver switches them off itself), so on exactly that error the problem is solved again
-without them; the result is what the solver gives once fixed, and a note says so.
+without them; the result is what the solver gives once fixed, and a note says so. (Only if the rest
+poses themselves then conflict with the physical limits, and the solver lets them give way elastically,
+would those few limits have mattered.)
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ from viseme_editor.model.alignment import Alignment
 
 __all__ = [
     "AUDIO_EXTENSIONS", "TIMINGS", "Missed", "PipelineResult", "SolveFailed", "TrackEntry", "build", "is_audio_file",
-    "load_input", "read_transcript", "run", "solve_problem", "track_entries",
+    "load_input", "missed_visemes", "read_transcript", "run", "solve_alignment", "solve_problem", "track_entries",
 ]
 
 # Extensions taken as audio when the content does not say (libsndfile reads all of these).
@@ -425,25 +427,36 @@ def run(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[str] | N
 
     say = progress or (lambda stage, message: None)
     settings = BuildSettings() if settings is None else settings
-    timings: dict[str, float] = {}
     t0 = time.perf_counter()
     if viseme_set is None:
         viseme_set = load_viseme_set(visemes_path)
     alignment, duration = load_input(input_path, audio=audio, text=text, text_source=text_source, timing=timing,
                                      progress=say)
+    timings = {"input": time.perf_counter() - t0}
+    return solve_alignment(alignment, viseme_set, settings, audio_duration=duration, progress=say, cancel=cancel,
+                           timings=timings)
+
+
+def solve_alignment(alignment: Alignment, viseme_set: Any, settings: Any = None, *,
+                    audio_duration: float | None = None, progress: Progress | None = None,
+                    cancel: Callable[[], bool] | None = None, timings: dict[str, float] | None = None,
+                    ) -> PipelineResult:
+    """A track already in hand (the editor's document, a batch job's import) to solved curves."""
+    from viseme_editor.visemes import BuildSettings
+
+    say = progress or (lambda stage, message: None)
+    settings = BuildSettings() if settings is None else settings
+    timings = dict(timings or {})
     t1 = time.perf_counter()
-    timings["input"] = t1 - t0
     say("build", f"building the problem for {len(alignment.phones)} phones")
-    problem = build(alignment, viseme_set, settings, duration)
+    problem = build(alignment, viseme_set, settings, audio_duration)
     track = track_entries(alignment, viseme_set, problem)
     t2 = time.perf_counter()
     timings["build"] = t2 - t1
     say("solve", f"solving {problem.n_frames} frames x {len(problem.parameters)} parameters")
     result, solve_notes = solve_problem(problem, cancel=cancel)
     timings["solve"] = time.perf_counter() - t2
-    if result.status == "cancelled":  # pragma: no cover - solve_problem raises SolveFailed first
-        raise SolveFailed(result.status, result.message)
     notes = tuple(alignment.notes) + solve_notes
     return PipelineResult(alignment=alignment, viseme_set=viseme_set, settings=settings, problem=problem,
-                          result=result, track=track, audio_duration=duration, notes=notes, timings=timings)
+                          result=result, track=track, audio_duration=audio_duration, notes=notes, timings=timings)
 
