@@ -68,7 +68,6 @@ def rest_mode(problem) -> str:
     soft form "value_velocity" (the documented rule). Decided by a feasibility LP (Clarabel)."""
     if not any(p.rest_start is not None or p.rest_end is not None for p in problem.parameters):
         return "pinned"
-    import clarabel
     qp = build_qp(problem, elastic=False, phase1=True, rest_rows="pinned")
     # keep only the hard rows (soft rows of the non-elastic QP are the targets' etc.: drop them)
     n_hard = qp.A.shape[0] - qp.n_soft_rows
@@ -257,7 +256,7 @@ def build_qp(problem: Problem, *, elastic_penalty: float = DEFAULT_ELASTIC_PENAL
     c_s = problem.smoothing * fps ** 3
     D2 = _second_difference(n)
     G = (D2.T @ D2).tocsc()
-    P_blocks, S_blocks, q_parts = [], [], []
+    P_blocks, q_parts = [], []
     const = 0.0
     hard_rows, soft_rows = [], []  # (global frame index array k0 + base, c, lo, hi) ...
     soft_meta = []
@@ -674,7 +673,6 @@ def phase1(problem: Problem, *, elastic_penalty: float = DEFAULT_ELASTIC_PENALTY
     Returns (minimum in original objective units, the LP's result). The LP's trajectory is one of many
     minimisers; only the minimum is meaningful.
     """
-    import clarabel
     qp = build_qp(problem, elastic_penalty=elastic_penalty, phase1=True, rest_rows=rest_rows)
     # the LP objective in original units: sum_j EP * imp_j * scale_j^2 * v~_j
     cost = qp.soft_rho * qp.scale[qp.soft_param] ** 2

@@ -150,7 +150,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="fewer repetitions (about a minute)")
     ap.add_argument("--seed", type=int, default=2024)
     args = ap.parse_args(argv)
-    reps_for = {600: 5, 3600: 3, 7200: 1} if args.quick else {600: 21, 3600: 9, 7200: 5}
+    reps_for = {600: 3, 3600: 2, 7200: 1} if args.quick else {600: 21, 3600: 9, 7200: 5}
     print(f"# solver benchmark{' (--quick)' if args.quick else ''}\n")
     print(machine())
     print(f"\nProblems: a viseme every ~100 ms, random means/sigmas/weights, rest poses, acceleration limits "
