@@ -150,13 +150,16 @@ def test_feasible_matches_references(limit, seed):
     assert m.hard_violation_scaled <= HARD_TOL, f"hard violation {m.hard_violation_scaled:.3e}; {where}"
     obj = ref.paper_objective(problem, result.trajectory)
     assert result.objective == pytest.approx(obj, rel=1e-9, abs=1e-12), "reported objective != measured"
+    assert result.smoothing_objective == pytest.approx(ref.smoothing_objective(problem, result.trajectory),
+                                                       rel=1e-9, abs=1e-12), "reported smoothing term != measured"
     assert obj == pytest.approx(c.objective, rel=OBJ_RTOL, abs=OBJ_ATOL), \
         f"objective {obj:.12g} vs reference {c.objective:.12g} ({c.best}); {where}"
     err = max_value_error(problem, result.trajectory, c.target_values)
     assert err <= VALUE_TOL, f"target values off by {err:.3e} of the range (ref {c.best}); {where}"
-    # every sigma band met
+    # every sigma band met, nothing reported as violated
     for j, tv in enumerate(result.target_violations):
         assert np.all(tv <= 1e-6 * ref.value_range(problem)[j]), where
+    assert not result.violations, f"{result.violations[:3]}; {where}"
 
 
 # ----------------------------------------------------------------------------- relaxed problems
