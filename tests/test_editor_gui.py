@@ -95,7 +95,7 @@ def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, edit
     end = start + QPoint(int(0.06 * x_per_second(ed)), 0)
     viewport = ed.window.timeline.view.viewport()
     modes = []
-    ed.runner.applied.connect(lambda o: modes.append(o.request.mode))
+    ed.runner.applied.connect(lambda o: modes.append(o.mode))
     with wait_latest(qtbot, ed, mode="full"):
         drag(qtbot, viewport, start, end)
     assert "window" in modes, f"no window solve ran during the drag: {modes}"

@@ -58,11 +58,11 @@ def test_window_solve_during_gesture_then_full(qtbot, setup):
     key = doc.begin_gesture()
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.move_keys([8], base, 0.03, merge_key=key)
-    assert runner.last_outcome.request.mode == "window"
+    assert runner.last_outcome.mode == "window"
     assert solution.result.window is not None
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.end_gesture()
-    assert runner.last_outcome.request.mode == "full" and solution.result.window is None
+    assert runner.last_outcome.mode == "full" and solution.result.window is None
 
 
 def test_undo_restores_exact_curves_from_cache(qtbot, setup):

@@ -2,13 +2,15 @@
 
 Flow (napari's _layer_slicer pattern):
 
-1. The document changes (GUI thread). `SolveRunner` builds the `solver.Problem` and freezes a
-   `SolveRequest` with a new id. If an identical document state was solved before (undo, redo), the
+1. The document changes (GUI thread). `SolveRunner` freezes a `SolveRequest` with a new id: the
+   document state (immutable data), the viseme set, the applied result to start from. If an identical document state was solved before (undo, redo), the
    cached exact result is applied at once and nothing is solved.
 2. The request goes into a one-slot mailbox: a request still waiting there is dropped (replaced);
    a running *full* solve that is now stale is cancelled through the solver's `cancel` callable
-   (window solves take milliseconds and are left to finish).
-3. The worker (one Python thread, "viseme-solver") solves: during a drag, `solver.solve_window` over
+   (window solves are short and are left to finish). During a gesture only one window request is
+   in flight: edits meanwhile are coalesced and the newest state is sent when it returns, so each
+   result that arrives is the latest request and the curves follow the drag at the solver's pace.
+3. The worker (one Python thread, "viseme-solver") builds the problem and solves: during a drag, `solver.solve_window` over
    `solver.changed_region(applied problem, new problem)` on top of the applied result; otherwise (and
    when the gesture ends) a full `solver.solve` warm-started from the applied result; the baseline
    models through `solver.solve_model`.
@@ -32,6 +34,7 @@ import solver
 from solver import Problem, SolveResult
 from viseme_editor.errors import InputError
 from viseme_editor.model.problem import build_document_problem
+from viseme_editor.model.track import DocumentState
 
 FULL = "full"
 CANCELLED_ERROR = "cancelled"
@@ -41,12 +44,18 @@ CACHE_SIZE = 32
 
 @dataclass(frozen=True)
 class SolveRequest:
+    """Everything a solve needs, frozen on the GUI thread: the document state (immutable data), the
+    viseme set (immutable), the audio length, and the applied result to start from. The worker turns
+    it into a solver.Problem (building costs tens of ms on long clips: not on the GUI thread)."""
+
     id: int
-    problem: Problem
+    state: DocumentState
+    viseme_set: Any
+    audio_duration: float | None
     model: str
-    mode: str  # FULL | WINDOW
+    mode: str  # FULL | WINDOW (WINDOW falls back to FULL when changed_region says so)
     previous: SolveResult | None = field(default=None, compare=False)  # warm start / window base
-    region: tuple[tuple[str, ...], float, float] | None = None
+    base_problem: Problem | None = field(default=None, compare=False)  # the problem of `previous`
     overlay: str | None = None
     cache_key: Hashable = None
     created: float = 0.0
@@ -60,6 +69,8 @@ class SolveOutcome:
     thread_id: int
     elapsed: float
     error: str | None = None
+    problem: Problem | None = None
+    mode: str = FULL  # what actually ran
 
 
 class _Worker:
@@ -125,22 +136,38 @@ class _Worker:
         t0 = time.perf_counter()
         cancel = lambda: req.id in self._cancelled or self._stop  # noqa: E731
         try:
-            if req.mode == WINDOW and req.previous is not None and req.region is not None:
-                names, start, end = req.region
-                result = solver.solve_window(req.problem, req.previous, start, end, parameters=list(names),
-                                             cancel=cancel)
+            problem = build_document_problem(req.state, req.viseme_set, req.audio_duration)
+        except (InputError, ValueError) as e:
+            return SolveOutcome(req, None, None, threading.get_ident(), time.perf_counter() - t0, f"Cannot solve: {e}")
+        mode = FULL
+        previous = req.previous
+        base = req.base_problem
+        if previous is not None and base is not None and (
+                base.n_frames != problem.n_frames or base.parameter_names != problem.parameter_names):
+            previous = None
+        try:
+            change = None
+            if req.mode == WINDOW and previous is not None:
+                change = solver.changed_region(base, problem)
+            if change is not None and not change[0]:
+                result, mode = previous, WINDOW  # nothing the solver sees changed
+            elif change is not None:
+                names, start, end = change
+                result = solver.solve_window(problem, previous, start, end, parameters=list(names), cancel=cancel)
+                mode = WINDOW
             elif req.model == "spacetime":
-                result = solver.solve(req.problem, warm_start=req.previous, cancel=cancel)
+                result = solver.solve(problem, warm_start=previous, cancel=cancel)
             else:
-                result = solver.solve_model(req.problem, req.model)
+                result = solver.solve_model(problem, req.model)
             overlay = None
-            if req.overlay is not None and req.mode == FULL and not cancel():
-                overlay = solver.solve_model(req.problem, req.overlay)
+            if req.overlay is not None and mode == FULL and not cancel():
+                overlay = solver.solve_model(problem, req.overlay)
         except Exception as e:  # noqa: BLE001 - a solver failure is reported, never fatal
-            return SolveOutcome(req, None, None, threading.get_ident(), time.perf_counter() - t0, f"{type(e).__name__}: {e}")
+            return SolveOutcome(req, None, None, threading.get_ident(), time.perf_counter() - t0,
+                                f"Solver error: {type(e).__name__}: {e}", problem, mode)
         if result.status == solver.CANCELLED:
             return None
-        return SolveOutcome(req, result, overlay, threading.get_ident(), time.perf_counter() - t0)
+        return SolveOutcome(req, result, overlay, threading.get_ident(), time.perf_counter() - t0, None, problem, mode)
 
 
 class SolveRunner(QObject):
@@ -188,15 +215,8 @@ class SolveRunner(QObject):
         return (s.track, s.label_set, s.settings, s.viseme_set_json, self._doc.audio_duration)
 
     def schedule(self) -> SolveRequest | None:
-        """Build and send the request for the document as it is now (window mode during a gesture)."""
+        """Freeze and send the request for the document as it is now (window mode during a gesture)."""
         doc = self._doc
-        try:
-            problem = build_document_problem(doc.state, doc.viseme_set, doc.audio_duration)
-        except (InputError, ValueError) as e:
-            self._solution.set_problem(None, str(e))
-            self._solution.set_status(f"Cannot solve: {e}")
-            return None
-        self._solution.set_problem(problem)
         if doc.gesture_active and self._in_flight is not None:
             # one window solve at a time during a gesture: the newest state goes when it returns,
             # so every result that comes back is the latest request and the curves keep up
@@ -211,28 +231,20 @@ class SolveRunner(QObject):
         if hit is not None and not doc.gesture_active:
             self._cache.move_to_end(key)
             cproblem, result, overlay = hit
-            self._solution.set_result(cproblem, result, overlay)
-            req = SolveRequest(rid, cproblem, settings.model, FULL, overlay=settings.overlay, cache_key=key)
-            outcome = SolveOutcome(req, result, overlay, 0, 0.0)
-            self.last_outcome = outcome
-            self._solution.set_status(_status_text(outcome, cached=True))
-            self.applied.emit(outcome)
+            req = SolveRequest(rid, doc.state, doc.viseme_set, doc.audio_duration, settings.model, FULL,
+                               overlay=settings.overlay, cache_key=key)
+            outcome = SolveOutcome(req, result, overlay, 0, 0.0, None, cproblem, FULL)
+            self._in_flight = None
+            self._apply(outcome, cached=True)
             return req
         applied = self._solution.result
-        applied_problem = self._solution.result_problem
-        mode, region = FULL, None
-        previous = None
         same_model = self.last_outcome is not None and self.last_outcome.request.model == settings.model
-        if applied is not None and applied_problem is not None and settings.model == "spacetime" and same_model:
-            if applied_problem.n_frames == problem.n_frames and applied_problem.parameter_names == problem.parameter_names:
-                previous = applied
-            if doc.gesture_active and previous is not None:
-                change = solver.changed_region(applied_problem, problem)
-                if change is not None:
-                    names, start, end = change
-                    mode, region = WINDOW, (tuple(names), start, end)
-        req = SolveRequest(rid, problem, settings.model, mode, previous, region, settings.overlay,
-                           cache_key=key if mode == FULL else None, created=time.perf_counter())
+        previous = base = None
+        if applied is not None and settings.model == "spacetime" and same_model:
+            previous, base = applied, self._solution.result_problem
+        mode = WINDOW if doc.gesture_active and previous is not None else FULL
+        req = SolveRequest(rid, doc.state, doc.viseme_set, doc.audio_duration, settings.model, mode, previous, base,
+                           settings.overlay, cache_key=key if mode == FULL else None, created=time.perf_counter())
         self._in_flight = rid if doc.gesture_active else None
         self._worker.submit(req)
         return req
@@ -250,21 +262,23 @@ class SolveRunner(QObject):
             return  # stale: a newer request exists
         self._apply(outcome)
 
-    def _apply(self, outcome: SolveOutcome) -> None:
+    def _apply(self, outcome: SolveOutcome, cached: bool = False) -> None:
         self.last_outcome = outcome
         if outcome.error is not None or outcome.result is None:
-            self._solution.set_status(f"Solver error: {outcome.error}")
+            self._solution.set_status(outcome.error or "Solver error")
             self.applied.emit(outcome)
             return
         overlay = outcome.overlay
         if overlay is None and outcome.request.overlay is not None:
             overlay = self._solution.overlay  # window solves keep the last overlay
-        self._solution.set_result(outcome.request.problem, outcome.result, overlay)
-        if outcome.request.cache_key is not None and outcome.result.status in (solver.OPTIMAL, solver.RELAXED):
-            self._cache[outcome.request.cache_key] = (outcome.request.problem, outcome.result, overlay)
+        self._solution.set_problem(outcome.problem)
+        self._solution.set_result(outcome.problem, outcome.result, overlay)
+        if (not cached and outcome.mode == FULL and outcome.request.cache_key is not None
+                and outcome.result.status in (solver.OPTIMAL, solver.RELAXED)):
+            self._cache[outcome.request.cache_key] = (outcome.problem, outcome.result, overlay)
             while len(self._cache) > CACHE_SIZE:
                 self._cache.popitem(last=False)
-        self._solution.set_status(_status_text(outcome))
+        self._solution.set_status(_status_text(outcome, cached))
         self.applied.emit(outcome)
 
     def shutdown(self) -> None:
@@ -277,6 +291,6 @@ def _status_text(outcome: SolveOutcome, cached: bool = False) -> str:
     what = {"spacetime": "Spacetime", "cohen_massaro": "Cohen-Massaro", "spline": "Spline"}[req.model]
     if cached:
         return f"{what}: {r.status} (restored)"
-    kind = "window" if req.mode == WINDOW else "full"
+    kind = "window" if outcome.mode == WINDOW else "full"
     extra = f", {len(r.violations)} limit(s) relaxed" if r.violations else ""
     return f"{what} {kind} solve: {r.status} in {outcome.elapsed * 1000:.1f} ms{extra}"
