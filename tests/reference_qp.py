@@ -75,10 +75,14 @@ def rest_mode(problem) -> str:
              u=qp.u[:n_hard], n=qp.n, p=qp.p, n_soft=0, offset=qp.offset, scale=qp.scale,
              soft_param=qp.soft_param, soft_kind=qp.soft_kind, soft_item=qp.soft_item, soft_rho=qp.soft_rho,
              P_smooth=qp.P_smooth, elastic=False)
-    st = dict(CLARABEL_TIGHT)
-    solver_obj = setup_clarabel(sub, st)
-    sol = solver_obj.solve()
-    return "pinned" if str(sol.status).endswith("Solved") and "Infeasible" not in str(sol.status) else "value_velocity"
+    # default tolerances: a pure feasibility LP at tight ones can stop with InsufficientProgress
+    for settings in ({}, CLARABEL_TIGHT):
+        status = str(setup_clarabel(sub, dict(settings)).solve().status)
+        if "Infeasible" in status:
+            return "value_velocity"
+        if status.endswith("Solved"):
+            return "pinned"
+    raise RuntimeError(f"rest_mode: the feasibility LP did not decide ({status})")
 
 
 # ----------------------------------------------------------------------------- conventions
