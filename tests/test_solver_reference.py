@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -24,7 +25,9 @@ from problem_factory import LIMIT_CLASSES, infeasible_problem, move_target, rand
 
 import solver  # noqa: E402
 
-N_SEEDS = 20
+# problems per limit class; SOLVER_REFERENCE_SEEDS=70 for a longer sweep (seeds beyond 20 are not in CI)
+N_SEEDS = int(os.environ.get("SOLVER_REFERENCE_SEEDS", "20"))
+N_RELAXED = max(12, N_SEEDS * 3 // 5)
 OBJ_RTOL = 1e-6
 OBJ_ATOL = 1e-8  # the paper objective is ~1e-4 when every target is met; the references agree to ~1e-9
 HARD_TOL = 1e-7  # scaled units (x / scale per row)
@@ -207,7 +210,7 @@ def check_relaxed(problem, minimum, where):
     return result, m
 
 
-@pytest.mark.parametrize("seed", range(12))
+@pytest.mark.parametrize("seed", range(N_RELAXED))
 def test_relaxed_minimises_violation(seed):
     problem, minimum = relaxed_case(seed)
     where = f"infeasible_problem({seed}, n_frames={problem.n_frames}, n_params={len(problem.parameters)})"
