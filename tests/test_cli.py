@@ -413,7 +413,20 @@ BAD_CASES = {
     "missing-audio-option": lambda d, vs: ([DATA / "simple_my_name_is_not_baldy.csv", "--audio", d / "none.wav"],
                                            ["none.wav"]),
     "no-input": lambda d, vs: ([], ["INPUT"]),
+    # pipes must be refused, not opened (reading one blocks until a writer comes)
+    "fifo-input": lambda d, vs: ([fifo(d / "pipe.lab")], ["pipe.lab"]),
+    "fifo-audio": lambda d, vs: ([DATA / "simple_my_name_is_not_baldy.csv", "--audio", fifo(d / "pipe.wav")],
+                                 ["pipe.wav"]),
+    "fifo-visemes": lambda d, vs: ([DATA / "simple_my_name_is_not_baldy.csv", "--visemes", fifo(d / "pipe.json")],
+                                   ["pipe.json"]),
+    "fifo-transcript": lambda d, vs: ([DEMO / "demo.wav", "--text-file", fifo(d / "pipe.txt")], ["pipe.txt"]),
 }
+
+
+def fifo(path: Path) -> Path:
+    if not path.exists():
+        os.mkfifo(path)
+    return path
 
 
 def w(path: Path, data: bytes) -> Path:
@@ -428,7 +441,7 @@ def test_bad_input_fails_with_one_line_naming_the_file_and_no_output(case, tmp_p
     outdir = tmp_path / "out"
     outdir.mkdir()
     args, names = BAD_CASES[case](inputs, vs)
-    proc = cli(*args, "-o", outdir / "result.json")
+    proc = cli(*args, "-o", outdir / "result.json", timeout=60)
     one_line_error(proc, *names)
     assert only_files(outdir) == []
     # without -o nothing reaches stdout either

@@ -255,6 +255,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
     settings = BuildSettings(fps=fps, constraint=constraint)
     if args.visemes is not None:
         progress("visemes", f"reading {args.visemes}")
+        pipeline.refuse_special_file(args.visemes)
     viseme_set = load_viseme_set(args.visemes)
     try:
         with warnings.catch_warnings(record=True) as caught:  # numeric warnings must not break the one-line stderr

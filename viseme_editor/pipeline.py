@@ -51,7 +51,7 @@ from viseme_editor.model.alignment import Alignment
 
 __all__ = [
     "AUDIO_EXTENSIONS", "TIMINGS", "Missed", "PipelineResult", "SolveFailed", "TrackEntry", "build", "is_audio_file",
-    "load_input", "missed_visemes", "read_transcript", "run", "solve_alignment", "solve_problem", "track_entries",
+    "load_input", "missed_visemes", "read_transcript", "refuse_special_file", "run", "solve_alignment", "solve_problem", "track_entries",
 ]
 
 # Extensions taken as audio when the content does not say (libsndfile reads all of these).
@@ -187,11 +187,15 @@ def _sniff_audio(head: bytes) -> bool:
 def is_audio_file(path: str | os.PathLike[str]) -> bool:
     """True when ``path`` should be read as audio: by its first bytes, else by its extension."""
     p = Path(os.fspath(path))
+    head = b""
     try:
-        with open(p, "rb") as fh:
-            head = fh.read(16)
+        if p.is_file():  # never open a pipe or device here (it could block); the readers refuse them
+            with open(p, "rb") as fh:
+                head = fh.read(16)
+        else:
+            return False
     except OSError:
-        head = b""
+        pass
     if head.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):  # a text BOM (FF FE is no MP3 frame here)
         return False
     if head and _sniff_audio(head):
@@ -214,6 +218,14 @@ def _looks_like_text(head: bytes) -> bool:
     return all(b >= 0x20 or b in b"\t\r\n" for b in head)
 
 
+def refuse_special_file(path: str | os.PathLike[str]) -> None:
+    """InputError for a pipe, socket or device: reading one can block for ever (load_audio and
+    load_viseme_set would open it). Missing files and folders are left to the readers' own messages."""
+    p = os.fspath(path)
+    if os.path.exists(p) and not os.path.isdir(p) and not os.path.isfile(p):
+        raise InputError(p, "is not a regular file (a device or a pipe?)")
+
+
 def read_transcript(path: str | os.PathLike[str]) -> str:
     """The text of a transcript file (UTF-8, with or without BOM). InputError naming the file otherwise."""
     p = os.fspath(path)
@@ -221,6 +233,8 @@ def read_transcript(path: str | os.PathLike[str]) -> str:
         raise InputError(p, "transcript file not found")
     if os.path.isdir(p):
         raise InputError(p, "is a folder, not a transcript file")
+    if not os.path.isfile(p):
+        raise InputError(p, "is not a regular file (a device or a pipe?)")
     try:
         with open(p, "rb") as fh:
             data = fh.read(MAX_TRANSCRIPT_BYTES + 1)
@@ -278,6 +292,7 @@ def load_input(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[s
         from viseme_editor.io.audio import load_audio
 
         say("load", f"reading {os.fspath(audio)}")
+        refuse_special_file(audio)
         duration = load_audio(audio).duration
     return alignment, duration
 
