@@ -235,7 +235,14 @@ class FakeSink:
     def lose(self):
         self.lost = True
 
+    def freeze(self):
+        self.frozen_at = self.processedUSecs()
+
+    frozen_at = None
+
     def processedUSecs(self):
+        if self.frozen_at is not None:
+            return self.frozen_at
         if self.t0 is None:
             return 0
         played = self.clock() - self.t0
@@ -324,3 +331,38 @@ def test_playback_clock_smoother_is_monotone_and_tracks_the_device():
         wall += 0.016
         held = s.update(raw, wall)
     assert held <= raw + 0.04 + 1e-12
+
+
+def fake_rig(stall_timeout=0.5):
+    playhead = Playhead()
+    sinks = []
+    player = Player(playhead, device=FakeDevice(), stall_timeout=stall_timeout,
+                    sink_factory=lambda dev, fmt: sinks.append(FakeSink(fmt)) or sinks[-1])
+    player.set_audio(tone(3.0))
+    return player, playhead, sinks
+
+
+def test_playback_device_that_stops_advancing_falls_back(qtbot):
+    player, playhead, sinks = fake_rig()
+    player.play()
+    qtbot.waitUntil(lambda: playhead.time > 0.2, timeout=3000)
+    sinks[0].freeze()                                   # no error, but the device time stands still
+    with qtbot.waitSignal(player.status_message, timeout=3000) as msg:
+        pass
+    assert "stopped playing" in msg.args[0] and player.clock == WALL_CLOCK
+    t = playhead.time
+    qtbot.waitUntil(lambda: playhead.time > t + 0.1, timeout=3000)
+    player.stop()
+
+
+def test_playback_stream_that_never_starts_falls_back(qtbot):
+    player, playhead, sinks = fake_rig()
+    messages = []
+    player.status_message.connect(messages.append)
+    player.play()
+    sinks[0].freeze()                                   # stalled at 0 from the start
+    assert player.clock == AUDIO_CLOCK
+    qtbot.waitUntil(lambda: player.clock == WALL_CLOCK, timeout=3000)
+    assert "did not start" in messages[-1] and "no audio output was found" in messages[-1]
+    qtbot.waitUntil(lambda: playhead.time > 0.1, timeout=3000)   # the preview still plays, silently
+    player.stop()

@@ -89,7 +89,7 @@ class SolverLoad:
 # ----------------------------------------------------------------------------- drift
 
 
-def drift_run(app, seconds: float, load: bool) -> dict:
+def drift_run(app, seconds: float, load: bool, buffer_seconds: float | None = None) -> dict:
     from viseme_editor.io.audio import Audio
     from viseme_editor.model.playhead import Playhead
     from viseme_editor.services.playback import AUDIO_CLOCK, Player
@@ -99,7 +99,7 @@ def drift_run(app, seconds: float, load: bool) -> dict:
     audio = Audio((0.1 * np.sin(2 * np.pi * 330 * t)).astype(np.float32), rate)
     playhead = Playhead()
     playhead.set_duration(audio.duration)
-    player = Player(playhead)
+    player = Player(playhead) if buffer_seconds is None else Player(playhead, buffer_seconds=buffer_seconds)
     player.set_audio(audio)
     messages: list[str] = []
     player.status_message.connect(messages.append)
@@ -274,8 +274,10 @@ def main(argv=None) -> int:
     app = QApplication.instance() or QApplication([])
     import platform
 
+    load = os.getloadavg()
     print(f"# Playback benchmarks\n\nPython {platform.python_version()}, {os.cpu_count()} cores, "
-          f"QT_QPA_PLATFORM={os.environ['QT_QPA_PLATFORM']}\n")
+          f"QT_QPA_PLATFORM={os.environ['QT_QPA_PLATFORM']}, load average at start {load[0]:.2f} / {load[1]:.2f} "
+          f"(other processes share the cores: the null sink's own clock slows when pulseaudio is starved)\n")
     if not args.no_drift:
         from viseme_editor.services.playback import default_device
 

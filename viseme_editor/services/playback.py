@@ -68,9 +68,10 @@ STALLED_MESSAGE = "The audio output did not start: no audio output was found, pl
 LOST_MESSAGE = "The audio output was lost ({why}): no audio output was found, playing silently (wall clock)."
 
 GRAIN_SECONDS = 0.07
+END_GRACE = 0.5  # s without progress after the last data was handed over: the request has played out
 GRAIN_FADE = 0.008
-SNAP = 0.1
-MAX_LEAD = 0.04
+SNAP = 0.03        # s: the device is this far ahead of the smoothed clock: jump to it (under one 30 fps frame)
+MAX_LEAD = 0.025   # s: the smoothed clock never leads the device by more (a stalled device holds it)
 GAIN = 0.1
 
 SAMPLE_FORMATS = ("float32", "int16", "int32", "uint8")
@@ -381,6 +382,8 @@ class Player(QObject):
         self._smoother = ClockSmoother()
         self._raw0: float | None = None
         self._started = False
+        self._last_raw = 0.0
+        self._last_advance = 0.0
         self._start_wall = 0.0
         # wall clock state
         self._program: Program | None = None
@@ -528,6 +531,7 @@ class Player(QObject):
         if self._clock == AUDIO_CLOCK and self._sink is not None:
             self._sink.resume()
             self._smoother.hold(self._now())
+            self._last_advance = self._now()
         else:
             self._wall_timer.restart()
         self._timer.start()
@@ -689,15 +693,23 @@ class Player(QObject):
         return True
 
     def _sink_failed(self) -> str | None:
+        """Why the stream cannot go on (an open, I/O or fatal error, or a stop we did not ask for), else None.
+
+        An underrun (the source ran dry for a moment, or at the end) is not a failure: the stream
+        continues when data arrives.
+        """
         from PySide6.QtMultimedia import QtAudio
 
         sink = self._sink
         if sink is None:
             return "no stream"
         err = sink.error()
-        if err != QtAudio.Error.NoError:
+        if err not in (QtAudio.Error.NoError, QtAudio.Error.UnderrunError):
             return getattr(err, "name", str(err))
         if sink.state() == QtAudio.State.StoppedState:
+            timeline = self._timeline
+            if timeline is not None and timeline.remaining() == 0:
+                return None  # it stopped at the end of the data: the tick finishes the request
             return "the stream stopped"
         return None
 
@@ -744,11 +756,19 @@ class Player(QObject):
             if not self._started:
                 if raw != self._raw0:
                     self._started = True
+                    self._last_raw, self._last_advance = raw, now
                 elif now - self._start_wall > self._stall_timeout:
                     self._start_wall_clock(0.0, STALLED_MESSAGE)
                     return self._tick()
                 else:
                     return  # the stream has not started: the playhead waits for the sound
+            if raw != self._last_raw:
+                self._last_raw, self._last_advance = raw, now
+            elif now - self._last_advance > END_GRACE and timeline.remaining() == 0:
+                raw = (timeline.offset + (prog.end - prog.start)) / self._rate  # all data played: the end
+            elif now - self._last_advance > self._stall_timeout:
+                self._start_wall_clock(self._played_in_program(), LOST_MESSAGE.format(why="it stopped playing"))
+                return self._tick()
             stream_s = self._smoother.update(max(0.0, raw), now)
             d = stream_s * self._rate - timeline.offset  # frames into the current request
             frame, done = prog.clip_frame(d)
