@@ -67,6 +67,15 @@ def test_preview_redraws_only_when_the_pose_changes(qtbot, demo_track):
     preview.set_time(0.9)
     assert preview.update_requests == n + 1
     qtbot.waitUntil(lambda: preview.paint_count > paints)
+    # a playhead faster than the display: 40 moves between two paints cost one paint, one geometry build
+    paints = preview.paint_count
+    for i in range(40):
+        preview.set_time(0.3 + i * 0.01)
+    assert preview._paths is None                 # nothing built yet: geometry waits for the paint
+    qtbot.waitUntil(lambda: preview.paint_count > paints)
+    qtbot.wait(30)
+    assert preview.paint_count == paints + 1
+    assert preview.pose == demo_track.pose_at(0.3 + 39 * 0.01)
     # a still stretch of the track (rest at the end) does not redraw either
     preview.set_time(demo_track.duration + 1.0)
     n = preview.update_requests
@@ -87,6 +96,9 @@ def test_preview_follows_the_playhead_and_shows_the_label(qtbot, demo_track):
     preview.unfollow()
     playhead.set_time(0.8)
     assert preview.pose_time == 0.57
+    aa = mouth_pose({"jaw_open": 0.8, "lip_aperture": 0.8})
+    preview.set_pose(aa, label="AA")
+    assert preview.pose is aa and preview.label == "AA"
     # the label toggles a redraw only when it is shown
     preview.set_show_label(False)
     n = preview.update_requests

@@ -4,10 +4,12 @@
     preview.set_track(MouthTrack.from_result(result, phones=alignment.phones))
     preview.follow(playhead)       # redraws when the playhead moves and the pose changes
 
-The setters compute the pose (``viseme_editor.mouth.mouth_pose``) and call ``update()`` only when the
-pose or the label differs from the one shown; ``paintEvent`` paints the prepared paths
-(``viseme_editor.mouth.render``). The widget holds no document state: the track and the time
-come from outside.
+The setters sample the parameter vector (cheap) and call ``update()`` only when it (to 1e-9, what
+``MouthPose`` equality uses) or the label differs from the one shown; the pose geometry and its
+QPainterPaths are built once per change, when first needed (at the next paint, or when ``pose`` is
+read), so a playhead that moves faster than the display (a mouse drag) costs one build per
+painted frame. ``paintEvent`` paints the prepared paths (``viseme_editor.mouth.render``). The
+widget holds no document state: the track and the time come from outside.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ from PySide6.QtCore import QRectF, QSize, Signal
 from PySide6.QtGui import QPainter
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-from viseme_editor.mouth.pose import MouthPose, mouth_pose
+import numpy as np
+
+from viseme_editor.mouth.pose import MouthPose, as_vector, mouth_pose
 from viseme_editor.mouth.render import MouthPaths, paint_mouth
 from viseme_editor.mouth.track import MouthTrack
 
@@ -42,8 +46,10 @@ class MouthPreview(QWidget):
         self.setMinimumSize(120, 90)
         self._track: MouthTrack | None = None
         self._playhead: Any = None
-        self._pose: MouthPose = mouth_pose({})
-        self._paths = MouthPaths(self._pose)
+        self._pose: MouthPose | None = mouth_pose({})
+        self._key = self._pose.key
+        self._values = self._pose.values
+        self._paths: MouthPaths | None = None
         self._pose_time = float("nan")
         self._label = ""
         self._show_label = bool(show_label)
@@ -55,6 +61,8 @@ class MouthPreview(QWidget):
 
     @property
     def pose(self) -> MouthPose:
+        if self._pose is None:
+            self._pose = mouth_pose(self._values)
         return self._pose
 
     @property
@@ -96,15 +104,16 @@ class MouthPreview(QWidget):
         if self._track is None:
             self._pose_time = t
             return
-        self._set(self._track.pose_at(t), self._track.label_at(t), t)
+        track = self._track
+        self._set(as_vector(track.params_at(t), track.parameter_names), track.label_at(t), t)
 
     def set_values(self, values: Mapping[str, float] | Sequence[float], names: Sequence[str] | None = None,
                    label: str | None = None) -> None:
         """Show the pose of one parameter vector (e.g. a viseme's mean while editing it)."""
-        self._set(mouth_pose(values, names), self._label if label is None else label, float("nan"))
+        self._set(as_vector(values, names), self._label if label is None else label, float("nan"))
 
     def set_pose(self, pose: MouthPose, label: str | None = None) -> None:
-        self._set(pose, self._label if label is None else label, float("nan"))
+        self._set(pose.values, self._label if label is None else label, float("nan"), pose)
 
     def set_label(self, label: str) -> None:
         if label != self._label:
@@ -135,6 +144,8 @@ class MouthPreview(QWidget):
 
     def paintEvent(self, event: Any) -> None:  # noqa: N802
         start = time.perf_counter()
+        if self._paths is None:
+            self._paths = MouthPaths(self.pose)
         painter = QPainter(self)
         try:
             paint_mouth(painter, self._paths, QRectF(self.rect()), self._label if self._show_label else None)
@@ -145,12 +156,13 @@ class MouthPreview(QWidget):
 
     # ---------------------------------------------------------------- internals
 
-    def _set(self, pose: MouthPose, label: str, t: float) -> None:
-        changed = pose != self._pose
+    def _set(self, values: np.ndarray, label: str, t: float, pose: MouthPose | None = None) -> None:
+        key = tuple(np.round(values, 9).tolist())   # as MouthPose.key
+        changed = key != self._key
         self._pose_time = t
         if changed:
-            self._pose = pose
-            self._paths = MouthPaths(pose)
+            self._key, self._values = key, values
+            self._pose, self._paths = pose, None
         if label != self._label:
             self._label = label
             changed = changed or self._show_label
