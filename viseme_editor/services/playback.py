@@ -10,25 +10,36 @@
 
 The clock (DESIGN.md example 7). While playing, a GUI timer (``tick_ms``, 16 ms: display rate)
 pulls the position and sets the playhead; it never counts ticks. With a device, the position comes
-from what the device reports as played, ``QAudioSink.processedUSecs()`` minus ``output_latency``
-(seconds; 0 by default: on the PulseAudio backend the reported time already trails what Qt has
-pulled from us by the whole Qt and server buffer, ~0.4 s measured on the null sink), mapped through
-the play request (start, end, loop) in device frames. processedUSecs advances in steps (~12 ms
-on the null sink), so a small estimator (:class:`ClockSmoother`) runs a wall clock between the steps
-and slews it towards the device time: it never runs backwards, never gets more than ``MAX_LEAD``
-ahead of the device (a stalled or starved device holds the playhead), and jumps when it is more than
-``SNAP`` behind. Without a device (``QMediaDevices.defaultAudioOutput()`` is null on these
-machines), when the stream does not start within ``stall_timeout`` seconds, or when the device
-fails during playback (``QAudioSink.error()`` is not ``QtAudio.Error.NoError``), the player continues
-from the current position on a ``QElapsedTimer`` and emits ``status_message`` saying that no audio
-output was found (or that it was lost). ``clock`` says which clock runs ("audio" / "wall").
+from what the device reports as played, ``QAudioSink.processedUSecs()``, minus ``output_latency``,
+mapped through the play request (start, end, loop) in device frames. About the latency: on Qt
+6.12's PulseAudio backend, processedUSecs trailed the data Qt had pulled from our source by Qt's
+buffer *plus* ~130-150 ms on the null sink, so it already excludes the server's buffering; what no
+API reports here is the latency of the hardware after the server (a USB or Bluetooth output), so
+``set_output_latency_ms`` (default 0) is there to subtract it (a setting, or a calibration).
+processedUSecs advances in steps (~12 ms on the null sink), so a small estimator
+(:class:`ClockSmoother`) runs a wall clock between the steps and slews it towards the device time:
+it never runs backwards, never gets more than ``MAX_LEAD`` (25 ms) ahead of the device (a stalled
+or starved device holds the playhead), and jumps forward when it is more than ``SNAP`` (30 ms)
+behind, so it stays within one 30 fps frame of the device.
+
+The fallback. Without a device (``QMediaDevices.defaultAudioOutput()`` is null on these machines),
+when the stream does not start within ``stall_timeout`` seconds (3 s; the null sink stalls 0.7-2 s),
+when the device fails during playback (``QAudioSink.error()`` is an open, I/O or fatal error, or the
+stream stops by itself before its data is played; an underrun is not a failure), or when the device
+time stands still for ``stall_timeout`` mid-play, the player continues from the current position on
+a ``QElapsedTimer`` and emits ``status_message`` saying that no audio output was found (and why).
+``clock`` says which clock runs ("audio" / "wall"); ``clock_changed`` announces a switch.
 
 Note for Qt 6.12: ``QAudioSink.stateChanged`` cannot be connected from Python (PySide6 cannot
 convert ``QAudio::State``), so the timer polls ``state()`` / ``error()`` (``QtAudio`` enums).
 
 Seeking while playing keeps the stream open: the source switches to the new position at once and
-the playhead holds the new time until the device has played what it had buffered (about
-``buffer_seconds``). A stream that restarts would stall for 0.7-2 s on the null sink.
+the playhead jumps to the new time and holds there until the device has played what it had
+buffered (``buffer_seconds``, 0.15 s, plus the server's share: ~0.2 s measured on the null sink).
+A stream that restarts would stall for 0.7-2 s on the null sink. Loops are gapless (the source
+wraps inside the same stream). The source is a Python QIODevice read by Qt's audio thread, so it
+needs the GIL: a worker that holds the GIL for longer than the buffer would starve it (the
+benchmark measures playback with the solver running in a thread).
 
 The format: the clip is converted once for the device, keeping timing exact. The sample rate is the
 clip's own when the device takes it, else the device's preferred rate, reached by polyphase
@@ -39,9 +50,11 @@ The A/V offset (``av_offset_ms``) is added to the time given to the playhead dur
 positive offset shows the picture that many ms ahead of the sound (for a display that lags).
 ``position`` is the audio time, without the offset.
 
-Scrubbing plays short grains (``GRAIN_SECONDS`` with raised-cosine fades) at the cursor through a
-second stream that stays open (silence between grains) while the gesture lasts. With
-``begin_scrub()`` every playhead change that the player did not make itself plays a grain.
+Scrubbing plays short grains (``GRAIN_SECONDS``, 70 ms with 8 ms raised-cosine fades) at the
+cursor through a second stream that stays open (silence between grains) while the gesture lasts;
+a newer grain replaces one not yet played. With ``begin_scrub()`` every playhead change that the
+player did not make itself plays a grain. The grain stream opens on the first grain of a gesture,
+so on the null sink the first grains fall into its start-up stall.
 """
 
 from __future__ import annotations
