@@ -121,14 +121,9 @@ def test_every_sample_alignment_gives_curves_that_match_the_input(path, tmp_path
     # values: the solver's own curves for this track; lips closed at every bilabial; rest at both ends
     assert doc["status"] == "optimal"
     problem = build_problem(al, vs, BuildSettings())
-    try:
-        reference = solver.solve(problem)
-    except AssertionError:  # the solver bug the pipeline works around (see viseme_editor/pipeline.py)
-        reference = None
-        assert any("solver workaround" in n for n in doc["notes"])
-    if reference is not None:
-        for j, name in enumerate(doc["parameters"]):
-            np.testing.assert_allclose(doc["curves"][name], reference.trajectory[:, j], atol=1e-9)
+    reference = solver.solve(problem)
+    for j, name in enumerate(doc["parameters"]):
+        np.testing.assert_allclose(doc["curves"][name], reference.trajectory[:, j], atol=1e-9)
     closures = [e for e in doc["track"] if e["viseme"] in BILABIAL_VISEMES]
     assert len(closures) >= (3 if "baldy" in path.name else 1)  # m(y), (na)me, b(aldy)
     for e in closures:
@@ -488,18 +483,36 @@ def test_a_failure_in_the_middle_of_writing_leaves_the_old_file_and_no_temporary
     assert only_files(tmp_path) == ["out.json"]
 
 
-def test_solver_failure_is_a_one_line_error_without_output(tmp_path):
-    """A status other than optimal/relaxed is not a result. (The solver currently stops with
-    "inaccurate: non-finite Newton step" on the baldy TextGrid at --constraint 10; if it ever solves
-    it, this test only checks the success path.)"""
+def test_solver_failure_is_a_one_line_error_without_output(tmp_path, monkeypatch, capsys):
+    """A status other than optimal/relaxed is not a result: exit 3, one line, no output. No real input
+    makes the solver stop early now, so this one runs main() in-process with solver.solve returning
+    its real result marked "max_iterations"."""
+    import dataclasses
+
+    from viseme_editor import cli as cli_module
+
+    real = solver.solve
+
+    def stopped(problem, **kw):
+        return dataclasses.replace(real(problem, **kw), status=solver.MAX_ITERATIONS, message="iteration limit reached")
+
+    monkeypatch.setattr(solver, "solve", stopped)
     out = tmp_path / "out.json"
-    proc = cli(DATA / "mfa_my_name_is_not_baldy.TextGrid", "--constraint", "10", "-o", out)
-    if proc.returncode == 0:
-        assert json.loads(out.read_text())["status"] in ("optimal", "relaxed")
-        return
-    assert proc.returncode == 3
-    one_line_error(proc, "mfa_my_name_is_not_baldy.TextGrid", "solver")
+    src = DATA / "mfa_my_name_is_not_baldy.TextGrid"
+    assert cli_module.main([str(src), "-o", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("viseme-solve: error: ")
+    assert str(src) in err and "max_iterations" in err and "iteration limit reached" in err
     assert only_files(tmp_path) == []
+
+
+def test_tight_constraints_still_give_a_result(tmp_path):
+    proc = cli(DATA / "mfa_my_name_is_not_baldy.TextGrid", "--constraint", "10", "-o", tmp_path / "out.json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((tmp_path / "out.json").read_text())
+    assert doc["status"] in ("optimal", "relaxed")
+    if doc["status"] == "relaxed":
+        assert proc.stderr.startswith("viseme-solve: warning: ") and proc.stderr.count("\n") == 1
 
 
 def test_help_and_exit_codes():

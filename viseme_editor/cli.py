@@ -197,9 +197,13 @@ def _fail(message: str, code: int) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    # library warnings (g2p guesses ...) go into the output's notes, not raw onto stderr
-    logging.getLogger("viseme_editor").addHandler(logging.NullHandler())
-    logging.getLogger("viseme_editor").propagate = False
+    # library warnings (g2p guesses ...) go into the output's notes, not raw onto stderr; restored after,
+    # so that calling main() in a process that logs (tests, the editor) changes nothing there
+    logger = logging.getLogger("viseme_editor")
+    quiet = logging.NullHandler()
+    was_propagating = logger.propagate
+    logger.addHandler(quiet)
+    logger.propagate = False
     progress = _Progress(sys.stderr)
     try:
         return _main(argv, progress)
@@ -226,6 +230,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(f"internal error ({type(e).__name__}: {e}); set VISEME_SOLVE_DEBUG=1 for details", EXIT_INTERNAL)
     finally:
         progress.close()
+        logger.removeHandler(quiet)
+        logger.propagate = was_propagating
 
 
 def _main(argv: Sequence[str] | None, progress: _Progress) -> int:

@@ -25,15 +25,6 @@ Steps and what they report
    viseme it resolved to and its word.
 
 Every bad input ends in :class:`viseme_editor.errors.InputError` (naming the file and the problem).
-
-A workaround lives here (see ``solve_problem``): ``solver.solve`` raises AssertionError("row layout:
-...") when, with a rest pose, a target's range row, a value bound or a velocity constraint falls
-entirely on the pinned rest frames (the first two and last two frames) - for instance a Rhubarb or
-Papagayo track, keyed at the shape's onset, whose first shape starts at 0 s. Those rows cannot change
-anything (the solver switches them off itself), so on exactly that error the problem is solved again
-without them; the result is what the solver gives once fixed, and a note says so. (Only if the rest
-poses themselves then conflict with the physical limits, and the solver lets them give way elastically,
-would those few limits have mattered.)
 """
 
 from __future__ import annotations
@@ -63,7 +54,6 @@ TIMINGS = (ALIGN, DISTRIBUTE)
 MAX_TRANSCRIPT_BYTES = 1 << 20
 # A miss smaller than this (parameter units) is round-off, not a missed viseme.
 MISS_TOLERANCE = 1e-4
-_KNOWN_SOLVER_BUG = "row layout: block rows must be hard and the others soft"
 
 Progress = Callable[[str, str], None]  # (stage, message): called when a stage starts
 
@@ -325,52 +315,14 @@ def build(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: 
 
 
 def solve_problem(problem: Any, *, cancel: Callable[[], bool] | None = None) -> tuple[Any, tuple[str, ...]]:
-    """``solver.solve`` with the workaround described in the module docstring. Returns (result, notes);
-    raises SolveFailed when the solver gives no usable result."""
+    """``solver.solve``; returns (result, notes). Raises SolveFailed when the solver gives no usable
+    result (a status other than optimal / relaxed)."""
     import solver
 
-    notes: tuple[str, ...] = ()
-    try:
-        result = solver.solve(problem, cancel=cancel)
-    except AssertionError as e:
-        if _KNOWN_SOLVER_BUG not in str(e):
-            raise
-        trimmed, dropped = _without_dead_rows(problem)
-        result = solver.solve(trimmed, cancel=cancel)
-        notes = (f"solver workaround: {dropped} limit(s) that lie on the pinned rest frames at the clip's ends "
-                 f"were left out (they cannot change the result; solver.solve raised {str(e)!r} on them)",)
+    result = solver.solve(problem, cancel=cancel)
     if result.status not in (solver.OPTIMAL, solver.RELAXED):
         raise SolveFailed(result.status, result.message)
-    return result, notes
-
-
-def _without_dead_rows(problem: Any) -> tuple[Any, int]:
-    """The problem without range rows, value bounds and velocity constraints that only touch the
-    pinned rest frames (targets keep their place and weight: only their sigma is dropped)."""
-    from solver.assemble import sample_position
-
-    n, fps = problem.n_frames, problem.fps
-    dropped = 0
-
-    def dead(t: float, par: Any, velocity: bool) -> bool:
-        k, f = sample_position(t, fps, n)
-        at_start = par.rest_start is not None and (k == 0 or (k == 1 and f == 0.0 and not velocity))
-        at_end = par.rest_end is not None and k >= n - 2
-        return at_start or at_end
-
-    params = []
-    for par in problem.parameters:
-        targets = []
-        for t in par.targets:
-            if t.sigma is not None and par.range_sigmas is not None and dead(t.time, par, False):
-                t = dataclasses.replace(t, sigma=None)
-                dropped += 1
-            targets.append(t)
-        bounds = tuple(b for b in par.value_bounds if not dead(b.time, par, False))
-        vels = tuple(v for v in par.velocity_constraints if not dead(v.time, par, True))
-        dropped += len(par.value_bounds) - len(bounds) + len(par.velocity_constraints) - len(vels)
-        params.append(dataclasses.replace(par, targets=tuple(targets), value_bounds=bounds, velocity_constraints=vels))
-    return dataclasses.replace(problem, parameters=tuple(params)), dropped
+    return result, ()
 
 
 def track_entries(alignment: Alignment, viseme_set: Any, problem: Any) -> tuple[TrackEntry, ...]:
