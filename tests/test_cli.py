@@ -408,6 +408,11 @@ BAD_CASES = {
     "missing-audio-option": lambda d, vs: ([DATA / "simple_my_name_is_not_baldy.csv", "--audio", d / "none.wav"],
                                            ["none.wav"]),
     "no-input": lambda d, vs: ([], ["INPUT"]),
+    "text-and-text-file": lambda d, vs: ([DEMO / "demo.wav", "--text", "hi", "--text-file", DEMO / "demo.txt"],
+                                         ["--text-file", "--text"]),
+    "distribute-without-transcript": lambda d, vs: ([DEMO / "demo.wav", "--distribute"], ["--distribute"]),
+    "audio-and-other-audio": lambda d, vs: ([DEMO / "demo.wav", "--text", "hi", "--audio", silent_wav(d)],
+                                            [DEMO / "demo.wav", "--audio"]),
     # pipes must be refused, not opened (reading one blocks until a writer comes)
     "fifo-input": lambda d, vs: ([fifo(d / "pipe.lab")], ["pipe.lab"]),
     "fifo-audio": lambda d, vs: ([DATA / "simple_my_name_is_not_baldy.csv", "--audio", fifo(d / "pipe.wav")],
