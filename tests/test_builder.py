@@ -309,26 +309,11 @@ def test_empty_track_builds_a_rest_problem(vs):
     p = build_problem(Alignment(phones=()), vs, audio_duration=0.5)
     assert p.duration >= 0.75 - 1e-9
     assert all(not par.targets for par in p.parameters)
-    r = solve(p)
+    r = solver.solve(p)
     assert r.success and np.allclose(r.trajectory, [list(vs.rest_pose.values())], atol=1e-6)
 
 
 # ----------------------------------------------------------------------------- solved
-
-
-KNOWN_SOLVER_BUG = "row layout: block rows must be hard and the others soft"
-
-
-def solve(problem):
-    """solver.solve, turning only the known solver bug into an xfail (reported to the lead): with a
-    rest pose, a target or value bound within the first 1/fps seconds (the pinned rest frames) makes
-    solver/ipm.py raise AssertionError("row layout: ..."). Any other failure still fails the test."""
-    try:
-        return solver.solve(problem)
-    except AssertionError as e:
-        if KNOWN_SOLVER_BUG in str(e):
-            pytest.xfail(f"known solver bug: {e}")
-        raise
 
 
 def at(result, name: str, t: float) -> float:
@@ -338,7 +323,7 @@ def at(result, name: str, t: float) -> float:
 def solve_rows(vs, rows, **kw):
     al = alignment(rows)
     problem = build_problem(al, vs, BuildSettings(**kw))
-    result = solve(problem)
+    result = solver.solve(problem)
     assert result.success, (result.status, result.message)
     return al, problem, result
 
@@ -402,7 +387,7 @@ def test_dominance_slider_changes_the_curve_under_a_tight_constraint(vs):
     jaw = []
     for scale in (0.1, 1.0):
         p = build_problem(al, vs, BuildSettings(constraint=3.0, dominance_overrides={aa: scale}))
-        r = solve(p)
+        r = solver.solve(p)
         assert r.success
         jaw.append(at(r, "jaw_open", p.parameter("jaw_open").targets[aa].time))
     assert jaw[1] > jaw[0] + 0.02
@@ -451,7 +436,7 @@ DATA = sorted((Path(__file__).parent / "data" / "alignments").glob("*my_name_is_
 def test_imported_alignments_of_baldy_build_and_solve(vs, path):
     al = _read_alignment()(path)
     problem = build_problem(al, vs)
-    r = solve(problem)
+    r = solver.solve(problem)
     assert r.success, (r.status, r.message)
     closures = problem.parameter("lip_aperture").value_bounds
     assert len(closures) == 3  # m(y), (na)me, b(aldy)
@@ -475,7 +460,7 @@ def test_settings_hash_and_builds_are_deterministic(vs, baldy):
 
 # ----------------------------------------------------------------------------- property tests
 
-from hypothesis import HealthCheck, given, reject, settings as hsettings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given, settings as hsettings, strategies as st  # noqa: E402
 
 _LABELS = {
     ARPABET: sorted(set(load_viseme_set().labels(ARPABET)) - {""}) + ["AA1", "IY0", "UW2", "QQ"],
@@ -498,7 +483,7 @@ def tracks(draw):
     return alignment(rows, label_set=label_set)
 
 
-@hsettings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@hsettings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(al=tracks(), fps=st.sampled_from([24.0, 30.0, 60.0]), constraint=st.sampled_from([0.0, 0.5, 1.0, 3.0]),
        audio=st.one_of(st.none(), st.floats(0.0, 8.0)))
 def test_random_tracks_build_valid_problems_and_solve(al, fps, constraint, audio):
@@ -511,11 +496,6 @@ def test_random_tracks_build_valid_problems_and_solve(al, fps, constraint, audio
     assert Problem.from_dict(problem.to_dict()) == problem
     for par in problem.parameters:
         assert len(par.targets) >= len(al.phones)
-    try:
-        r = solver.solve(problem)
-    except AssertionError as e:
-        if KNOWN_SOLVER_BUG not in str(e):
-            raise
-        reject()  # the known solver bug (see solve()): test the other examples; the xfails above show it
+    r = solver.solve(problem)
     assert r.success, (r.status, r.message)
     assert np.all(np.isfinite(r.trajectory))
