@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from viseme_editor.mouth import CLOSED_APERTURE, PARAMETER_NAMES, REST, MouthTrack, mouth_pose, polygon_area
-from viseme_editor.mouth.track import sample_trajectory
+from viseme_editor.mouth.track import intervals_from_keys, sample_trajectory
 from viseme_editor.visemes import load_viseme_set
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -139,3 +139,20 @@ def test_mouth_track_samples_as_the_solver_does():
         MouthTrack(traj, 10.0, ("jaw_open",))
     with pytest.raises(ValueError, match="fps"):
         MouthTrack(traj, 0.0, ("jaw_open", "lip_aperture"))
+
+
+def test_mouth_track_labels_from_editor_keys():
+    assert intervals_from_keys([(0.5, "AA"), (0.1, "M"), (0.9, "sil")], end=1.2) == (
+        (0.0, 0.3, "M"), (0.3, 0.7, "AA"), (0.7, 1.2, "sil"))
+
+    class Result:
+        trajectory = np.zeros((13, 1))
+        fps = 10.0
+        parameter_names = ("jaw_open",)
+
+    class Key:
+        def __init__(self, time, label):
+            self.time, self.label = time, label
+
+    track = MouthTrack.from_result(Result(), keys=[Key(0.2, "P"), Key(0.6, "IY")])
+    assert track.label_at(0.1) == "P" and track.label_at(0.5) == "IY" and track.label_at(1.2) == "IY"

@@ -7,7 +7,7 @@
 """
 
 from .pose import CLOSED_APERTURE, PARAMETER_NAMES, REST, MouthPose, as_vector, mouth_pose, polygon_area, view_box
-from .track import MouthTrack, sample_trajectory
+from .track import MouthTrack, intervals_from_keys, sample_trajectory
 
 __all__ = ["CLOSED_APERTURE", "PARAMETER_NAMES", "REST", "MouthPose", "MouthTrack", "as_vector", "mouth_pose",
-           "polygon_area", "sample_trajectory", "view_box"]
+           "polygon_area", "intervals_from_keys", "sample_trajectory", "view_box"]

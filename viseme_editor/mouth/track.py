@@ -16,7 +16,7 @@ import numpy as np
 
 from .pose import MouthPose, mouth_pose
 
-__all__ = ["MouthTrack", "sample_trajectory"]
+__all__ = ["MouthTrack", "intervals_from_keys", "sample_trajectory"]
 
 
 def sample_trajectory(trajectory: np.ndarray, fps: float, t: float) -> np.ndarray:
@@ -68,9 +68,15 @@ class MouthTrack:
         object.__setattr__(self, "_starts", [s for s, _, _ in labels])
 
     @classmethod
-    def from_result(cls, result: Any, phones: Iterable[Any] = ()) -> "MouthTrack":
-        """From a ``solver.SolveResult`` (``.trajectory``, ``.fps``, ``.parameter_names``)."""
-        return cls(result.trajectory, result.fps, tuple(result.parameter_names), tuple(phones))
+    def from_result(cls, result: Any, phones: Iterable[Any] = (), keys: Iterable[Any] | None = None) -> "MouthTrack":
+        """From a ``solver.SolveResult`` (``.trajectory``, ``.fps``, ``.parameter_names``).
+
+        Labels come from ``phones`` (intervals: .start .end .label) or from ``keys`` (the editor's
+        track: .time .label, see :func:`intervals_from_keys`).
+        """
+        n = result.trajectory.shape[0]
+        labels = tuple(phones) if keys is None else intervals_from_keys(keys, end=(n - 1) / result.fps)
+        return cls(result.trajectory, result.fps, tuple(result.parameter_names), labels)
 
     @property
     def n_frames(self) -> int:
@@ -107,3 +113,23 @@ def _interval(x: Any) -> tuple[float, float, str]:
     else:
         s, e, lab = x.start, x.end, x.label
     return float(s), float(e), str(lab)
+
+
+def intervals_from_keys(keys: Iterable[Any], end: float | None = None) -> tuple[tuple[float, float, str], ...]:
+    """Label intervals from keys at times (objects with .time .label, or (time, label) pairs).
+
+    Each key's label holds from the midpoint with the previous key to the midpoint with the next;
+    the first from 0 (or its own time if negative), the last to ``end`` (default: its own time).
+    """
+    pts = []
+    for k in keys:
+        t, lab = (k.time, k.label) if hasattr(k, "time") else k
+        pts.append((float(t), str(lab)))
+    pts.sort(key=lambda p: p[0])
+    out = []
+    for i, (t, lab) in enumerate(pts):
+        a = min(0.0, t) if i == 0 else 0.5 * (pts[i - 1][0] + t)
+        b = (max(t, end) if end is not None else t) if i == len(pts) - 1 else 0.5 * (t + pts[i + 1][0])
+        if b > a or i == len(pts) - 1:
+            out.append((a, b, lab))
+    return tuple(out)
