@@ -141,7 +141,8 @@ def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float]
         if a == b:
             continue
         same_limits = all(getattr(a, k) == getattr(b, k) for k in
-                          ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end"))
+                          ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
+                           "value_min", "value_max"))
         if not same_limits:
             return None
         times = _differing_times(a.targets, b.targets) + _differing_times(a.velocity_constraints,

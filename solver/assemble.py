@@ -15,8 +15,25 @@ import numpy as np
 from .problem import Parameter, Problem
 
 # Row kinds (codes stored per row; names used in reports and warm-start keys).
-ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND = range(7)
-KIND_NAMES = ("accel", "velocity", "range", "rest_start", "rest_end", "velocity", "value_bound")
+ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND, VALUE_LIMIT = range(8)
+KIND_NAMES = ("accel", "velocity", "range", "rest_start", "rest_end", "velocity", "value_bound", "value_limit")
+
+# The regular blocks of hard rows, in layout order: name, stencil over consecutive frames, row kind.
+# A block has n - len(stencil) + 1 rows per parameter, laid out (n_params, rows per parameter).
+BLOCK_STENCILS = {"d2": (1.0, -2.0, 1.0), "d1": (-1.0, 1.0), "d0": (1.0,)}
+
+
+@dataclass(frozen=True)
+class Block:
+    """One regular block of hard rows: `start` is its first row, `per_param` its rows per parameter."""
+
+    name: str
+    start: int
+    per_param: int
+
+    @property
+    def stencil(self) -> tuple[float, ...]:
+        return BLOCK_STENCILS[self.name]
 SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
 
 # Tiny ridge (scaled units) toward the parameter's offset: keeps Q positive definite when a
@@ -55,10 +72,9 @@ class Stacked:
     const: float
     # smoothing part of Q's bands, kept separately to report the term
     s_diag_coef: float  # 2 * lambda * fps^3 per parameter (same for all)
-    # constraint rows: first n_d2 regular second-difference rows laid out (n_params, n - 2), then
-    # n_d1 first-difference rows laid out (n_params, n - 1), then the irregular rows
-    n_d2: int
-    n_d1: int
+    # constraint rows: first the regular blocks of hard rows (acceleration, velocity, value limits),
+    # each laid out (n_params, rows per parameter), then the irregular (soft) rows grouped by parameter
+    blocks: tuple[Block, ...]
     idx0: np.ndarray
     c: np.ndarray  # (R, 3)
     lo: np.ndarray
@@ -72,6 +88,11 @@ class Stacked:
     fixed: np.ndarray  # bool per variable
     fixed_values: np.ndarray  # scaled, where fixed
 
+    @property
+    def n_hard(self) -> int:
+        """Rows in the regular blocks (all hard); the rows after them are soft."""
+        return sum(len(self.params) * b.per_param for b in self.blocks)
+
 
 def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarray]:
     """The system restricted to the parameter positions `keep` (sorted), with the indices of its
@@ -81,12 +102,12 @@ def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarr
     new_pos = np.full(P, -1, np.int64)
     new_pos[keep] = np.arange(len(keep))
     var_idx = (keep[:, None] * n + np.arange(n)).ravel()
-    H = st.n_d2 + st.n_d1
-    blocks = []
-    if st.n_d2:
-        blocks.append((keep[:, None] * (n - 2) + np.arange(n - 2)).ravel())
-    if st.n_d1:
-        blocks.append(st.n_d2 + (keep[:, None] * (n - 1) + np.arange(n - 1)).ravel())
+    H = st.n_hard
+    blocks = [b.start + (keep[:, None] * b.per_param + np.arange(b.per_param)).ravel() for b in st.blocks]
+    new_blocks, start = [], 0
+    for b in st.blocks:
+        new_blocks.append(Block(b.name, start, b.per_param))
+        start += len(keep) * b.per_param
     generic = H + np.flatnonzero(new_pos[st.param_row[H:]] >= 0)
     row_idx = np.concatenate(blocks + [generic]).astype(np.int64)
     prow = st.param_row[row_idx]
@@ -94,8 +115,7 @@ def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarr
         n=n, params=[st.params[j] for j in keep], frame_lo=st.frame_lo, offset=st.offset[keep],
         scale=st.scale[keep], q_diag=st.q_diag[var_idx], q_off1=st.q_off1[var_idx], q_off2=st.q_off2[var_idx],
         q=st.q[var_idx], const=st.const, s_diag_coef=st.s_diag_coef,
-        n_d2=len(keep) * (n - 2) if st.n_d2 else 0, n_d1=len(keep) * (n - 1) if st.n_d1 else 0,
-        idx0=st.idx0[row_idx] - prow * n + new_pos[prow] * n, c=st.c[row_idx], lo=st.lo[row_idx],
+        blocks=tuple(new_blocks), idx0=st.idx0[row_idx] - prow * n + new_pos[prow] * n, c=st.c[row_idx], lo=st.lo[row_idx],
         hi=st.hi[row_idx], soft=st.soft[row_idx], rho=st.rho[row_idx], kind=st.kind[row_idx],
         param_row=new_pos[prow], item=st.item[row_idx], time=st.time[row_idx], fixed=st.fixed[var_idx],
         fixed_values=st.fixed_values[var_idx],
@@ -106,7 +126,7 @@ def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarr
 def parameter_scale(par: Parameter) -> tuple[float, float]:
     """Offset and scale that map the parameter's values to about -1..1."""
     _, means, _, _ = target_arrays(par)
-    extra = [v for v in (par.rest_start, par.rest_end) if v is not None]
+    extra = [v for v in (par.rest_start, par.rest_end, par.value_min, par.value_max) if v is not None]
     for b in par.value_bounds:
         extra.extend(x for x in (b.min, b.max) if x is not None)
     values = np.concatenate([means, np.asarray(extra, float)])
@@ -221,9 +241,15 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     q_off2 = np.zeros(N + 2)
     q = np.zeros(N + 2)
     const = 0.0
-    d2_rows, d1_rows, rows = _RowBuffer(), _RowBuffer(), _RowBuffer()
-    with_d1 = any(problem.parameters[pi].rise_limit is not None or problem.parameters[pi].fall_limit is not None
-                  for pi in params)
+    rows = _RowBuffer()
+    sel = [problem.parameters[pi] for pi in params]
+    # which regular blocks this system needs (d2 always: it carries the acceleration limits)
+    wanted = ["d2"]
+    if any(p.rise_limit is not None or p.fall_limit is not None for p in sel):
+        wanted.append("d1")
+    if any(p.value_min is not None or p.value_max is not None for p in sel):
+        wanted.append("d0")
+    block_rows = {name: _RowBuffer() for name in wanted}
     fixed = np.zeros(N, bool)
     fixed_values = np.zeros(N)
 
@@ -237,16 +263,19 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
         _add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
         q_diag[base:base + n] += RIDGE
         const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, q_diag, q_off1, q, rows, elastic_penalty)
-        _add_difference_rows(par, j, base, frame_lo, n, fps, s, d2_rows, d1_rows if with_d1 else None)
+        _add_block_rows(par, j, base, frame_lo, n, fps, o, s, block_rows)
         _add_limits(par, j, base, frame_lo, n, n_total, fps, o, s, rows, elastic_penalty, not pin_rest)
         for (pp, frame), value in pins.items():
             if pp == pi and frame_lo <= frame <= frame_hi:
                 fixed[base + frame - frame_lo] = True
                 fixed_values[base + frame - frame_lo] = (value - o) / s
 
-    n_d2 = d2_rows.count()
-    n_d1 = d1_rows.count()
-    r = _RowBuffer.concatenate([d2_rows, d1_rows, rows])
+    blocks, start = [], 0
+    for name in wanted:
+        per_param = n - len(BLOCK_STENCILS[name]) + 1
+        blocks.append(Block(name, start, per_param))
+        start += per_param * n_sel
+    r = _RowBuffer.concatenate([block_rows[name] for name in wanted] + [rows])
     c = np.stack([r["c0"], r["c1"], r["c2"]], axis=1) if len(r["idx0"]) else np.zeros((0, 3))
     # rows over pinned frames only cannot change: keep their place (regular layout) but switch them off
     dead = ~_rows_with_free_variables(r["idx0"], c, fixed)
@@ -261,7 +290,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     return Stacked(
         n=n, params=params, frame_lo=frame_lo, offset=offset, scale=scale,
         q_diag=q_diag[:N], q_off1=q_off1[:N], q_off2=q_off2[:N], q=q[:N], const=const, s_diag_coef=smooth,
-        n_d2=n_d2, n_d1=n_d1, idx0=r["idx0"], c=c, lo=r["lo"], hi=r["hi"], soft=r["soft"],
+        blocks=tuple(blocks), idx0=r["idx0"], c=c, lo=r["lo"], hi=r["hi"], soft=r["soft"],
         rho=r["rho"], kind=r["kind"], param_row=r["param"], item=r["item"],
         time=r["time"], fixed=fixed, fixed_values=fixed_values,
     )
@@ -333,21 +362,26 @@ def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_tot
     return float(weights @ (m * m))
 
 
-def _add_difference_rows(par: Parameter, j: int, base: int, frame_lo: int, n: int, fps: float, s: float,
-                         d2_rows: _RowBuffer, d1_rows: _RowBuffer | None) -> None:
-    """The physical limits, one row per frame: present (unbounded) even without a limit, so that
-    every parameter has the same regular layout."""
+def _add_block_rows(par: Parameter, j: int, base: int, frame_lo: int, n: int, fps: float, o: float, s: float,
+                    block_rows: dict[str, _RowBuffer]) -> None:
+    """The hard limits, one row per frame and block: present (unbounded) even where this parameter
+    has no such limit, so that every parameter has the same regular layout."""
     a = np.inf if par.accel_limit is None else par.accel_limit / fps ** 2 / s
     ks = np.arange(1, n - 1)
-    d2_rows.add(idx0=base + ks - 1, c0=1.0, c1=-2.0, c2=1.0, lo=-a, hi=a, soft=False, rho=0.0,
-                kind=ACCEL, param=j, item=0, time=(ks + frame_lo) / fps)
-    if d1_rows is None:
-        return
-    hi = np.inf if par.rise_limit is None else par.rise_limit / fps / s
-    lo = -np.inf if par.fall_limit is None else -par.fall_limit / fps / s
-    ks = np.arange(0, n - 1)
-    d1_rows.add(idx0=base + ks, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
-                kind=VELOCITY, param=j, item=0, time=(ks + frame_lo) / fps)
+    block_rows["d2"].add(idx0=base + ks - 1, c0=1.0, c1=-2.0, c2=1.0, lo=-a, hi=a, soft=False, rho=0.0,
+                         kind=ACCEL, param=j, item=0, time=(ks + frame_lo) / fps)
+    if "d1" in block_rows:
+        hi = np.inf if par.rise_limit is None else par.rise_limit / fps / s
+        lo = -np.inf if par.fall_limit is None else -par.fall_limit / fps / s
+        ks = np.arange(0, n - 1)
+        block_rows["d1"].add(idx0=base + ks, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
+                             kind=VELOCITY, param=j, item=0, time=(ks + frame_lo) / fps)
+    if "d0" in block_rows:
+        lo = -np.inf if par.value_min is None else (par.value_min - o) / s
+        hi = np.inf if par.value_max is None else (par.value_max - o) / s
+        ks = np.arange(0, n)
+        block_rows["d0"].add(idx0=base + ks, c0=1.0, c1=0.0, c2=0.0, lo=lo, hi=hi, soft=False, rho=0.0,
+                             kind=VALUE_LIMIT, param=j, item=0, time=(ks + frame_lo) / fps)
 
 
 def _add_limits(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_total: int, fps: float,

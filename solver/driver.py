@@ -37,7 +37,7 @@ def _iterate(st: Stacked, state: IpmState, tol: float, max_iter: int, cancel) ->
     """Interior point with per-parameter convergence: parameters that have converged leave the
     stacked system, so each iteration costs only what the unfinished ones need."""
     full = state.copy()
-    H_full = st.n_d2 + st.n_d1
+    H_full = st.n_hard
     cur_st, cur = st, state
     var_map, row_map = np.arange(len(state.x)), np.arange(len(st.idx0))
     used = 0
@@ -50,13 +50,13 @@ def _iterate(st: Stacked, state: IpmState, tol: float, max_iter: int, cancel) ->
                               message=out.message)
         remaining = np.setdiff1d(np.arange(len(cur_st.params)), out.converged)
         sub, vi, ri = asm.subset(cur_st, remaining)
-        cur = _gather(out.state, vi, ri, cur_st.n_d2 + cur_st.n_d1, sub.n_d2 + sub.n_d1)
+        cur = _gather(out.state, vi, ri, cur_st.n_hard, sub.n_hard)
         cur_st, var_map, row_map = sub, var_map[vi], row_map[ri]
 
 
 def _scatter(full: IpmState, part: IpmState, part_st: Stacked, var_map: np.ndarray, row_map: np.ndarray,
              H_full: int) -> None:
-    H = part_st.n_d2 + part_st.n_d1
+    H = part_st.n_hard
     full.x[var_map] = part.x
     full.sh[:, row_map[:H]] = part.sh
     full.zh[:, row_map[:H]] = part.zh

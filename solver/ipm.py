@@ -81,8 +81,8 @@ class Rows:
         self.n = st.n
         self.N = self.P * self.n
         self.R = len(st.idx0)
-        self.n_d2, self.n_d1 = st.n_d2, st.n_d1
-        g0 = self.n_d2 + self.n_d1
+        self.blocks = st.blocks
+        g0 = st.n_hard
         self.g0 = g0
         i0 = st.idx0[g0:]
         c = st.c[g0:]
@@ -96,13 +96,18 @@ class Rows:
         self.cc_off2 = self.c0 * self.c2
         self.n_generic = len(i0)
 
+    def _block(self, v: np.ndarray, b) -> np.ndarray:
+        return v[b.start:b.start + self.P * b.per_param].reshape(self.P, b.per_param)
+
     def mul(self, x: np.ndarray) -> np.ndarray:
         out = np.empty(self.R)
         X = x.reshape(self.P, self.n)
-        if self.n_d2:
-            out[:self.n_d2].reshape(self.P, self.n - 2)[:] = X[:, :-2] - 2.0 * X[:, 1:-1] + X[:, 2:]
-        if self.n_d1:
-            out[self.n_d2:self.g0].reshape(self.P, self.n - 1)[:] = X[:, 1:] - X[:, :-1]
+        for b in self.blocks:
+            m = b.per_param
+            dst = self._block(out, b)
+            dst[:] = 0.0
+            for a, ca in enumerate(b.stencil):
+                dst += ca * X[:, a:a + m]
         if self.n_generic:
             xp = np.concatenate([x, [0.0, 0.0]])
             out[self.g0:] = self.c0 * xp[self.i0] + self.c1 * xp[self.i1] + self.c2 * xp[self.i2]
@@ -110,37 +115,25 @@ class Rows:
 
     def tmul(self, v: np.ndarray) -> np.ndarray:
         Y = np.zeros((self.P, self.n))
-        if self.n_d2:
-            V = v[:self.n_d2].reshape(self.P, self.n - 2)
-            Y[:, :-2] += V
-            Y[:, 1:-1] -= 2.0 * V
-            Y[:, 2:] += V
-        if self.n_d1:
-            V = v[self.n_d2:self.g0].reshape(self.P, self.n - 1)
-            Y[:, 1:] += V
-            Y[:, :-1] -= V
+        for b in self.blocks:
+            V, m = self._block(v, b), b.per_param
+            for a, ca in enumerate(b.stencil):
+                Y[:, a:a + m] += ca * V
         y = Y.reshape(-1)
         if self.n_generic:
             y += np.bincount(self.idx3, weights=self.c3 * np.tile(v[self.g0:], 3), minlength=self.N + 2)[:self.N]
         return y
 
     def gram_bands(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Lower bands (diagonal, first, second) of C^T diag(d) C."""
         P, n, N = self.P, self.n, self.N
-        diag, off1, off2 = np.zeros((P, n)), np.zeros((P, n)), np.zeros((P, n))
-        if self.n_d2:
-            D = d[:self.n_d2].reshape(P, n - 2)
-            diag[:, :-2] += D
-            diag[:, 1:-1] += 4.0 * D
-            diag[:, 2:] += D
-            off1[:, :-2] -= 2.0 * D
-            off1[:, 1:-1] -= 2.0 * D
-            off2[:, :-2] += D
-        if self.n_d1:
-            D = d[self.n_d2:self.g0].reshape(P, n - 1)
-            diag[:, :-1] += D
-            diag[:, 1:] += D
-            off1[:, :-1] -= D
-        diag, off1, off2 = diag.reshape(-1), off1.reshape(-1), off2.reshape(-1)
+        bands = [np.zeros((P, n)) for _ in range(3)]
+        for b in self.blocks:
+            D, m, c = self._block(d, b), b.per_param, b.stencil
+            for a in range(len(c)):
+                for off in range(len(c) - a):
+                    bands[off][:, a:a + m] += (c[a] * c[a + off]) * D
+        diag, off1, off2 = (band.reshape(-1) for band in bands)
         if self.n_generic:
             dg = d[self.g0:]
             diag += np.bincount(self.idx3, weights=self.cc_diag * np.tile(dg, 3), minlength=N + 2)[:N]
@@ -209,7 +202,7 @@ def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
     unconstrained minimiser x_u that keeps every hard row strictly inside its bounds (theta = the
     fraction of the way to x_u). Starting inside the physical limits saves the interior point the
     slow crawl out of a far infeasible start."""
-    P, n, H = len(st.params), st.n, st.n_d2 + st.n_d1
+    P, n, H = len(st.params), st.n, st.n_hard
     if H == 0:
         return x_u
     d0, d1, d2 = np.zeros(P * n), np.zeros(P * n), np.zeros(P * n)
@@ -234,14 +227,7 @@ def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
         t_hi = np.where(inside & (a > hi_m), (hi_m - b) / np.where(diff != 0, diff, 1.0), 1.0)
         t_lo = np.where(inside & (a < lo_m), (lo_m - b) / np.where(diff != 0, diff, 1.0), 1.0)
     theta_row = np.clip(np.minimum(t_hi, t_lo), 0.0, 1.0)
-    theta = np.ones(P)
-    sizes = []
-    if st.n_d2:
-        sizes.append(theta_row[:st.n_d2].reshape(P, n - 2).min(axis=1))
-    if st.n_d1:
-        sizes.append(theta_row[st.n_d2:H].reshape(P, n - 1).min(axis=1))
-    for m in sizes:
-        theta = np.minimum(theta, m)
+    theta = np.minimum(1.0, _PerParameter(st).min(theta_row[None]))
     # only where x_u breaks the physical limits by an order of magnitude or more: elsewhere x_u is
     # the better start (measured: 6-18 iterations from x_u against up to 91 from the blend when
     # theta > 0.1; 22-32 from the blend against 44-79 from x_u when theta < 0.05)
@@ -273,7 +259,7 @@ class _Constants:
     """Per-solve arrays that do not change between iterations."""
 
     def __init__(self, st: Stacked) -> None:
-        H = st.n_d2 + st.n_d1
+        H = st.n_hard
         self.H = H
         if st.soft[:H].any() or not st.soft[H:].all():
             raise AssertionError("row layout: block rows must be hard and the others soft")
@@ -317,45 +303,40 @@ def initial_state(st: Stacked, rows: Rows, x0: np.ndarray, warm: dict | None = N
 
 class _PerParameter:
     """Reductions over each parameter's rows and expansions back: the parameters are independent
-    problems solved in lockstep, so each takes its own step length and centring."""
+    problems solved in lockstep, so each takes its own step length, centring and convergence test."""
 
-    def __init__(self, st: Stacked, k: "_Constants") -> None:
-        self.P, self.n, self.H = len(st.params), st.n, k.H
-        self.n_d2, self.n_d1 = st.n_d2, st.n_d1
-        self.prow = st.param_row[k.H:]
-        self.n_comp = np.maximum(self.sum(k.mh, k.ms), 1.0)
+    def __init__(self, st: Stacked) -> None:
+        self.P, self.n, self.H = len(st.params), st.n, st.n_hard
+        self.blocks = st.blocks
+        self.prow = st.param_row[self.H:]
 
-    def _blocks(self, a: np.ndarray):
-        P, n = self.P, self.n
-        if self.n_d2:
-            yield a[:, :self.n_d2].reshape(a.shape[0], P, n - 2)
-        if self.n_d1:
-            yield a[:, self.n_d2:].reshape(a.shape[0], P, n - 1)
+    def _blocks(self, h: np.ndarray):
+        """Each regular block of a (k, H) array as (k, P, rows per parameter)."""
+        for b in self.blocks:
+            yield h[:, b.start:b.start + self.P * b.per_param].reshape(h.shape[0], self.P, b.per_param)
 
-    def sum(self, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+    def sum(self, h: np.ndarray, s: np.ndarray | None = None) -> np.ndarray:
         out = np.zeros(self.P)
         for blk in self._blocks(h):
             out += blk.sum(axis=(0, 2))
-        if s.shape[1]:
+        if s is not None and s.shape[1]:
             out += np.bincount(self.prow, weights=s.sum(axis=0), minlength=self.P)
         return out
 
-    def min(self, h: np.ndarray, s: np.ndarray) -> np.ndarray:
+    def min(self, h: np.ndarray, s: np.ndarray | None = None) -> np.ndarray:
         out = np.full(self.P, np.inf)
         for blk in self._blocks(h):
             out = np.minimum(out, blk.min(axis=(0, 2), initial=np.inf))
-        if s.shape[1]:
+        if s is not None and s.shape[1]:
             np.minimum.at(out, self.prow, s.min(axis=0))
         return out
 
+    def max(self, h: np.ndarray, s: np.ndarray | None = None) -> np.ndarray:
+        return -self.min(-h, None if s is None else -s)
+
     def expand(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-parameter values as per-variable, per-hard-row and per-soft-row vectors."""
-        parts = []
-        if self.n_d2:
-            parts.append(np.repeat(v, self.n - 2))
-        if self.n_d1:
-            parts.append(np.repeat(v, self.n - 1))
-        h = np.concatenate(parts) if parts else np.zeros(0)
+        h = np.concatenate([np.repeat(v, b.per_param) for b in self.blocks]) if self.blocks else np.zeros(0)
         return np.repeat(v, self.n), h, v[self.prow]
 
 
@@ -374,24 +355,12 @@ def _max_abs(v: np.ndarray) -> float:
     return float(np.abs(v).max(initial=0.0))
 
 
-def _per_parameter_converged(st: Stacked, k: "_Constants", rph, rps, r_dx, r_de, szh, szs, dual_scale: float,
+def _per_parameter_converged(pp: _PerParameter, rph, rps, r_dx, r_de, szh, szs, dual_scale: float,
                              tol: float) -> np.ndarray:
     """Which parameters meet the convergence test on their own rows and variables."""
-    P, n, H = len(st.params), st.n, k.H
-    prim = np.zeros(P)
-    gap = np.zeros(P)
-    if st.n_d2:
-        prim = np.maximum(prim, np.abs(rph[:, :st.n_d2]).reshape(2, P, n - 2).max(axis=(0, 2)))
-        gap += szh[:, :st.n_d2].reshape(2, P, n - 2).sum(axis=(0, 2))
-    if st.n_d1:
-        prim = np.maximum(prim, np.abs(rph[:, st.n_d2:]).reshape(2, P, n - 1).max(axis=(0, 2)))
-        gap += szh[:, st.n_d2:].reshape(2, P, n - 1).sum(axis=(0, 2))
-    if len(k.g):
-        prow = st.param_row[H:]
-        np.maximum.at(prim, prow, np.abs(rps).max(axis=0))
-        np.maximum.at(prim, prow, np.abs(r_de))
-        gap += np.bincount(prow, weights=szs.sum(axis=0), minlength=P)
-    dual = np.abs(r_dx).reshape(P, n).max(axis=1) / dual_scale
+    prim = pp.max(np.abs(rph), np.vstack([np.abs(rps), np.abs(r_de)[None]]))
+    gap = pp.sum(szh, szs)
+    dual = np.abs(r_dx).reshape(pp.P, pp.n).max(axis=1) / dual_scale
     return (prim < tol) & (dual < tol) & (gap < tol)
 
 
@@ -401,7 +370,8 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
     all parameters have converged, so the caller can drop them and go on with a smaller system."""
     rows = Rows(st)
     k = _Constants(st)
-    pp = _PerParameter(st, k)
+    pp = _PerParameter(st)
+    n_comp_p = np.maximum(pp.sum(k.mh, k.ms), 1.0)
     H, mh, ms, g, free = k.H, k.mh, k.ms, k.g, k.free
     cur = state.copy()
     residual = np.inf
@@ -442,7 +412,7 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         # parameters converge at their own pace: one that is done must leave before its barrier
         # weights grow past what the shared factorisation can carry
         if split and len(st.params) > 1:
-            done = _per_parameter_converged(st, k, rph, rps, r_dx, r_de, szh, szs, dual_scale, tol)
+            done = _per_parameter_converged(pp, rph, rps, r_dx, r_de, szh, szs, dual_scale, tol)
             if done.any():
                 return IpmOutcome(state=cur, status="partial", iterations=it - 1, residual=float(residual),
                                   message="some parameters converged", converged=np.flatnonzero(done))
@@ -483,14 +453,14 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         alpha = np.minimum(1.0, pp.min(np.minimum(_ratios(sh, dsh), _ratios(zh, dzh)),
                                        np.minimum(_ratios(ss, dss), _ratios(zs, dzs))))
         _, a_h, a_s = pp.expand(alpha)
-        mu_p = pp.sum(szh, szs) / pp.n_comp
-        mu_aff = pp.sum((sh + a_h * dsh) * (zh + a_h * dzh), (ss + a_s * dss) * (zs + a_s * dzs)) / pp.n_comp
+        mu_p = pp.sum(szh, szs) / n_comp_p
+        mu_aff = pp.sum((sh + a_h * dsh) * (zh + a_h * dzh), (ss + a_s * dss) * (zs + a_s * dzs)) / n_comp_p
         with np.errstate(divide="ignore", invalid="ignore"):
             sigma = np.where(mu_p > 0, np.minimum(1.0, (mu_aff / np.where(mu_p > 0, mu_p, 1.0)) ** 3), 0.0)
         # corrector with centring, same factor
         # centring target floored near the tolerance: pushing complementarity far below it only
         # inflates the barrier weights and spoils the dual residual through round-off
-        _, sm_h, sm_s = pp.expand(np.maximum(sigma * mu_p, MU_FLOOR * tol / pp.n_comp))
+        _, sm_h, sm_s = pp.expand(np.maximum(sigma * mu_p, MU_FLOOR * tol / n_comp_p))
         dx, de, dsh, dzh, dss, dzs = newton(szh + dsh * dzh - mh * sm_h, szs + dss * dzs - ms * sm_s)
         if not (np.isfinite(dx).all() and np.isfinite(dzh).all() and np.isfinite(dzs).all()):
             status, message = "inaccurate", "non-finite Newton step"

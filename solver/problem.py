@@ -23,7 +23,7 @@ DEFAULT_RANGE_SIGMAS = 3.0
 _PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}
 _PARAMETER_KEYS = {
     "name", "targets", "accel_limit", "range_sigmas", "rise_limit", "fall_limit",
-    "rest_start", "rest_end", "velocity_constraints", "value_bounds",
+    "rest_start", "rest_end", "velocity_constraints", "value_bounds", "value_min", "value_max",
 }
 _TARGET_KEYS = {"time", "mean", "sigma", "weight", "label"}
 _VELOCITY_KEYS = {"time", "min", "max"}
@@ -69,6 +69,8 @@ class Parameter:
     accel_limit: |S''| bound in units/s^2 at every interior frame (None: no bound).
     rise_limit / fall_limit: bounds on S' > 0 and S' < 0 in units/s (None: no bound).
     rest_start / rest_end: value held with zero velocity at the first / last frame.
+    value_min / value_max: hard bounds on the value at every frame (a 0..1 parameter cannot leave 0..1:
+    lips cannot be closer than touching).
     """
 
     name: str
@@ -81,6 +83,8 @@ class Parameter:
     rest_end: float | None = None
     velocity_constraints: tuple[VelocityConstraint, ...] = ()
     value_bounds: tuple[ValueBound, ...] = ()
+    value_min: float | None = None
+    value_max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -198,7 +202,7 @@ def _parameter_from_dict(raw: Any, index: int) -> Parameter:
         for i, v in enumerate(_list(raw.get("value_bounds", []), f"{where} value_bounds"))
     )
     opt = {k: _optional_number(raw.get(k), f"{where} {k}") for k in
-           ("accel_limit", "rise_limit", "fall_limit", "rest_start", "rest_end")}
+           ("accel_limit", "rise_limit", "fall_limit", "rest_start", "rest_end", "value_min", "value_max")}
     range_sigmas = _optional_number(raw.get("range_sigmas", DEFAULT_RANGE_SIGMAS), f"{where} range_sigmas")
     return Parameter(name=name, targets=targets, range_sigmas=range_sigmas,
                      velocity_constraints=velocities, value_bounds=bounds, **opt)
@@ -234,7 +238,8 @@ def _interval_from_dict(raw: Any, where: str, keys: set[str], cls: type) -> Any:
 
 def _parameter_to_dict(p: Parameter) -> dict[str, Any]:
     out: dict[str, Any] = {"name": p.name}
-    for key in ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end"):
+    for key in ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
+                "value_min", "value_max"):
         value = getattr(p, key)
         if value is not None or key == "range_sigmas":
             out[key] = value
@@ -306,8 +311,15 @@ def _validate_parameter(par: Parameter, where: str, duration: float) -> None:
         _check_finite(value, f"{where} {key}")
         if value is not None and value < 0:
             raise ValueError(f"{where} {key}: must be >= 0, got {value:g}")
-    for key in ("rest_start", "rest_end"):
+    for key in ("rest_start", "rest_end", "value_min", "value_max"):
         _check_finite(getattr(par, key), f"{where} {key}")
+    if par.value_min is not None and par.value_max is not None and par.value_min >= par.value_max:
+        raise ValueError(f"{where} value_min: {par.value_min:g} must be below value_max {par.value_max:g}")
+    for key in ("rest_start", "rest_end"):
+        rest = getattr(par, key)
+        if rest is not None and ((par.value_min is not None and rest < par.value_min)
+                                 or (par.value_max is not None and rest > par.value_max)):
+            raise ValueError(f"{where} {key}: {rest:g} is outside value_min .. value_max")
     _check_finite(par.range_sigmas, f"{where} range_sigmas")
     if par.range_sigmas is not None and par.range_sigmas < 0:
         raise ValueError(f"{where} range_sigmas: must be >= 0, got {par.range_sigmas:g}")

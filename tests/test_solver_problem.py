@@ -84,3 +84,17 @@ def test_non_object_inputs():
         Problem.from_dict([1, 2])
     with pytest.raises(ValueError, match=r"parameters\[0\]: expected an object"):
         Problem.from_dict({"fps": 60, "n_frames": 10, "parameters": ["jaw"]})
+
+
+@pytest.mark.parametrize("extra,words", [
+    ({"value_min": 1.0, "value_max": 0.0}, ["lip_aperture", "value_min", "below value_max"]),
+    ({"value_min": 0.2}, ["lip_aperture", "rest_start", "outside value_min"]),
+    ({"value_max": math.nan}, ["lip_aperture", "value_max", "finite"]),
+])
+def test_value_limits_are_validated(extra, words):
+    d = copy.deepcopy(BASE)
+    d["parameters"][1].update(extra)
+    with pytest.raises(ValueError) as err:
+        Problem.from_dict(d)
+    for word in words:
+        assert word in str(err.value)

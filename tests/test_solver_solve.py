@@ -251,3 +251,33 @@ def test_target_on_a_pinned_rest_frame_is_accepted():
     assert r.curve("p")[0] == pytest.approx(0.1)
     assert [(v.kind, v.index) for v in r.violations] == [("range", 0)]
     assert r.target_violations[0][0] == pytest.approx(0.5 - 0.1 - 0.03)
+
+
+def test_value_limits_hold_at_every_frame_where_the_curve_would_overshoot():
+    # lips closed at 0.1 s and 0.3 s, wide open at 0.4 s: to be fast enough at 0.3 s the curve winds
+    # up below closed in between, unless the value limits forbid it (as lips touching must)
+    targets = [{"time": 0.1, "mean": 0.0, "sigma": 0.005}, {"time": 0.3, "mean": 0.0, "sigma": 0.005},
+               {"time": 0.4, "mean": 1.0, "sigma": 0.05}]
+    free = solver.solve(one_parameter(targets, accel_limit=300.0, rest_start=0.0, rest_end=0.0))
+    assert free.curve("p").min() < -0.02  # the overshoot the limits are for
+    bounded = solver.solve(one_parameter(targets, accel_limit=300.0, rest_start=0.0, rest_end=0.0,
+                                         value_min=0.0, value_max=1.0))
+    x = bounded.curve("p")
+    assert bounded.success
+    assert x.min() >= -1e-7 and x.max() <= 1.0 + 1e-7
+    assert abs(x[18]) <= 0.015 + 1e-6  # the closure still holds within its 3 sigma
+    assert np.abs(x[:-2] - 2 * x[1:-1] + x[2:]).max() * 3600 <= 300.0 * (1 + 1e-6)
+
+
+def test_value_limits_with_rise_fall_limits_and_a_window_solve():
+    targets = [{"time": t, "mean": m, "sigma": 0.05} for t, m in [(0.1, 0.9), (0.25, 0.0), (0.4, 1.0), (0.6, 0.0),
+                                                                  (0.8, 0.95)]]
+    p = one_parameter(targets, accel_limit=300.0, rise_limit=8.0, fall_limit=9.0, value_min=0.0, value_max=1.0,
+                      rest_start=0.3, rest_end=0.3)
+    r = solver.solve(p)
+    x = r.curve("p")
+    assert r.success and x.min() >= -1e-7 and x.max() <= 1 + 1e-7
+    assert np.diff(x).max() * 60 <= 8.0 + 1e-6 and np.diff(x).min() * 60 >= -9.0 - 1e-6
+    moved = _move_target(p, 0, 2, 1 / 60)
+    win = solver.solve_window(moved, r, 0.4, 0.4 + 1 / 60)
+    assert win.success and win.trajectory.min() >= -1e-7 and win.trajectory.max() <= 1 + 1e-7
