@@ -277,7 +277,7 @@ def mouth_pose(values: Mapping[str, float] | Sequence[float] | np.ndarray,
     lower_teeth = _rounded_rect(-LOWER_TEETH_HALF_WIDTH, LOWER_TEETH_HALF_WIDTH, y_lt, y_lt + TEETH_HEIGHT, 0.06, 0.02)
 
     # tongue: a tip hump (tongue_tip, tongue_out) and a broad dorsum (tongue_back), filled down to the floor
-    floor = y_lt + TEETH_HEIGHT + 0.9
+    floor = max(y_lt + TEETH_HEIGHT, float(lower_outer.max())) + 0.05   # hidden below the lower lip
     tx = np.linspace(-0.75, 0.75, 21)
     tip_top = _lerp(y_lt + 0.14, 0.04, tip)
     tip_top = _lerp(tip_top, 0.5 * (0.0 + y_lt), out) if out > 0 else tip_top

@@ -68,10 +68,13 @@ class MouthPaths:
         self.lower_teeth = _path(pose.lower_teeth)
         self.tongue = _path(pose.tongue)
         self.jaw = _path(pose.jaw, closed=False)
-        left, top, width, height = view_box()
+        # the skin ring only needs to cover what the teeth and the tongue could show outside the lips
+        stuff = np.vstack([pose.upper_teeth, pose.lower_teeth, pose.tongue, pose.outer])
+        x0, y0 = stuff.min(axis=0) - 0.02
+        x1, y1 = stuff.max(axis=0) + 0.02
         skin = QPainterPath()
         skin.setFillRule(Qt.FillRule.OddEvenFill)
-        skin.addRect(QRectF(left, top, width, height))   # outside the view box there is only skin (fillRect)
+        skin.addRect(QRectF(float(x0), float(y0), float(x1 - x0), float(y1 - y0)))
         skin.addPath(self.outer)
         self.skin = skin
         self.closed_line = _poly_path(ui, closed=False)
