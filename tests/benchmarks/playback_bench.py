@@ -170,9 +170,14 @@ def demo_track(fps: float = 60.0):
 
 
 def paint_costs(app, track, frames: int, size: tuple[int, int]) -> dict:
+    from PySide6.QtCore import QRectF
+    from PySide6.QtGui import QImage, QPainter
     from viseme_editor.mouth import mouth_pose
-    from viseme_editor.mouth.render import MouthPaths
+    from viseme_editor.mouth.render import MouthPaths, paint_mouth
     from viseme_editor.widgets.mouth_preview import MouthPreview
+
+    image = QImage(size[0], size[1], QImage.Format.Format_ARGB32_Premultiplied)
+    raster_t = []
 
     preview = MouthPreview()
     preview.resize(*size)
@@ -189,10 +194,15 @@ def paint_costs(app, track, frames: int, size: tuple[int, int]) -> dict:
         a = time.perf_counter()
         pose = mouth_pose(params, track.parameter_names)
         b = time.perf_counter()
-        MouthPaths(pose)
+        paths = MouthPaths(pose)
         c = time.perf_counter()
         pose_t.append(b - a)
         paths_t.append(c - b)
+        c = time.perf_counter()
+        qp = QPainter(image)
+        paint_mouth(qp, paths, QRectF(0, 0, size[0], size[1]))
+        qp.end()
+        raster_t.append(time.perf_counter() - c)
         d = time.perf_counter()
         preview.set_time(t)
         e = time.perf_counter()
@@ -203,6 +213,7 @@ def paint_costs(app, track, frames: int, size: tuple[int, int]) -> dict:
     preview.close()
     ms = lambda v: (1000 * statistics.median(v), 1000 * pct(v, 95), 1000 * max(v))  # noqa: E731
     return {"pose": ms(pose_t), "paths": ms(paths_t), "paint": ms(paint_t), "total": ms(total_t), "set": ms(set_t),
+            "raster": ms(raster_t),
             "updates": preview.update_requests}
 
 
@@ -304,14 +315,18 @@ def main(argv=None) -> int:
             print()
     track = demo_track(60.0)
     print(f"## Preview paint cost per frame ({args.frames} frames of the demo at 60 fps, offscreen raster)\n")
-    print("| size | pose function p50 / p95 / max (ms) | QPainterPaths p50 / p95 / max (ms) "
-          "| preview.set_time (pose + paths) p50 / p95 / max (ms) | paintEvent p50 / p95 / max (ms) "
-          "| set_time + repaint p50 / p95 / max (ms) |")
-    print("|---|---|---|---|---|---|")
+    print("Columns: the pure pose function; building its QPainterPaths; painting prepared paths into a QImage "
+          "(raster only); the widget's set_time (samples the curves, compares, update()); its paintEvent (builds the "
+          "pose and paths of a changed pose, then paints); set_time + a synchronous repaint (the whole frame). "
+          "p50 / p95 / max in ms.\n")
+    print("| size | pose function | QPainterPaths | paint_mouth on a QImage | preview.set_time | paintEvent "
+          "| set_time + repaint |")
+    print("|---|---|---|---|---|---|---|")
     for size in ((320, 240), (640, 480)):
         r = paint_costs(app, track, args.frames, size)
         f = lambda v: f"{v[0]:.3f} / {v[1]:.3f} / {v[2]:.3f}"  # noqa: E731
-        print(f"| {size[0]}x{size[1]} | {f(r['pose'])} | {f(r['paths'])} | {f(r['set'])} | {f(r['paint'])} | {f(r['total'])} |")
+        print(f"| {size[0]}x{size[1]} | {f(r['pose'])} | {f(r['paths'])} | {f(r['raster'])} | {f(r['set'])} "
+              f"| {f(r['paint'])} | {f(r['total'])} |")
     print(f"\n## Sustained 60 fps: playhead timer at 16 ms, preview 480x360 following, {args.sustain:g} s per run\n")
     print("| run | paints/s | interval p50 / p95 / max (ms) | intervals > 25 ms | paintEvent p50 / p95 (ms) "
           "| solves in the thread (median s) |")
