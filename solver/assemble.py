@@ -126,7 +126,8 @@ def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarr
 def parameter_scale(par: Parameter) -> tuple[float, float]:
     """Offset and scale that map the parameter's values to about -1..1."""
     _, means, _, _ = target_arrays(par)
-    extra = [v for v in (par.rest_start, par.rest_end, par.value_min, par.value_max) if v is not None]
+    # value limits stay out: they bound the motion, they do not say where it happens
+    extra = [v for v in (par.rest_start, par.rest_end) if v is not None]
     for b in par.value_bounds:
         extra.extend(x for x in (b.min, b.max) if x is not None)
     values = np.concatenate([means, np.asarray(extra, float)])

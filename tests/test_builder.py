@@ -310,7 +310,9 @@ def test_empty_track_builds_a_rest_problem(vs):
     assert p.duration >= 0.75 - 1e-9
     assert all(not par.targets for par in p.parameters)
     r = solver.solve(p)
-    assert r.success and np.allclose(r.trajectory, [list(vs.rest_pose.values())], atol=1e-6)
+    # with nothing pulling (no targets) the objective is flat, and the interior point leaves a curve
+    # near a value limit up to a few 1e-4 inside it: far below what a viewer sees
+    assert r.success and np.allclose(r.trajectory, [list(vs.rest_pose.values())], atol=1e-3)
 
 
 # ----------------------------------------------------------------------------- solved
@@ -499,3 +501,25 @@ def test_random_tracks_build_valid_problems_and_solve(al, fps, constraint, audio
     r = solver.solve(problem)
     assert r.success, (r.status, r.message)
     assert np.all(np.isfinite(r.trajectory))
+
+
+def test_built_problems_keep_every_parameter_inside_0_1():
+    """Value limits at every frame: an acceleration-limited curve would otherwise overshoot (the
+    lips closer than touching before a bilabial, or a spread past full)."""
+    import glob
+
+    import solver
+    from viseme_editor.io.alignment import read_alignment
+    from viseme_editor.visemes import BuildSettings, build_problem, load_viseme_set
+
+    vs = load_viseme_set()
+    files = sorted(glob.glob(str(Path(__file__).parent / "data" / "alignments" / "*my_name_is_not_baldy*")))
+    assert files
+    for path in files:
+        problem = build_problem(read_alignment(path), vs, BuildSettings(fps=60))
+        assert all(p.value_min == -0.005 and p.value_max == 1.005 for p in problem.parameters)
+        result = solver.solve(problem)
+        assert result.success, (path, result.message)
+        assert result.trajectory.min() >= -0.005 - 1e-7 and result.trajectory.max() <= 1.005 + 1e-7, path
+    free = build_problem(read_alignment(files[0]), vs, BuildSettings(fps=60, value_limits=False))
+    assert all(p.value_min is None and p.value_max is None for p in free.parameters)

@@ -47,6 +47,11 @@ TARGET_TIMES = (CENTRE, ONSET)
 # settings.shape_target_time; phone label sets (ARPAbet, Oculus) use settings.target_time.
 SHAPE_LABEL_SETS = (RHUBARB, PRESTON_BLAIR)
 GAP_LABEL = "(gap)"
+# Every parameter of a space is normalised to 0..1 (resources/visemes/parameters.json); the hard value
+# limits sit a hair outside it, so that a rest value of exactly 0 or 1 is not on a bound: an interior
+# point leaves a curve that rests on a bound with nothing pulling it (no targets) floating up to a
+# few 1e-3 inside, where the lips must read as exactly closed.
+PARAMETER_RANGE = (-0.005, 1.005)
 LIP_APERTURE = "lip_aperture"
 # The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
 # phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
@@ -71,6 +76,8 @@ class BuildSettings:
         {track index: {parameter: value}} sets that phone's dominance on the named parameters
         (values in [0, 1]). Results are clipped to [0, 1]. For the editor's dominance sliders.
     rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame.
+    value_limits: keep every parameter inside its normalised range 0..1 at every frame (lips cannot be
+        closer than touching); without it an acceleration-limited curve can overshoot the range.
     gap_rest: stretches of at least this many seconds without a phone get a rest target (the
         set's silence viseme) at their centre; None: no gap targets.
     tail: seconds of clip after the last phone (or the audio end) for the mouth to return to rest.
@@ -89,6 +96,7 @@ class BuildSettings:
     onset_offset: float = 0.0
     dominance_overrides: Mapping[int, DominanceOverride] = field(default_factory=dict)
     rest_pose: bool = True
+    value_limits: bool = True
     gap_rest: float | None = 0.1
     tail: float = 0.25
     bilabial_closure: bool = True
@@ -267,6 +275,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
             rest_end=spec.rest if settings.rest_pose else None,
             velocity_constraints=velocities,
             value_bounds=bounds,
+            value_min=PARAMETER_RANGE[0] if settings.value_limits else None,
+            value_max=PARAMETER_RANGE[1] if settings.value_limits else None,
         ))
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
                    smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
