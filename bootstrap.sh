@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One-step set-up for a fresh Debian machine, then run the main job or the tests.
-#   ./bootstrap.sh demo   set up, then run the product on the bundled demo
+#   ./bootstrap.sh demo   set up, then open the editor on the bundled demo utterance
 #   ./bootstrap.sh test   set up, then run the whole test suite (extra args go to pytest)
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -53,8 +53,12 @@ install_debian_packages
 setup_venv
 case "$cmd" in
   demo)
-    mkdir -p out
-    .venv/bin/python -m solver resources/problems/demo_problem.json -o out/demo_solution.json "$@"
+    # the editor on the bundled demo utterance (or on FILE: ./bootstrap.sh demo FILE)
+    if [ -z "${DISPLAY:-}" ] && [ -z "${WAYLAND_DISPLAY:-}" ]; then
+      echo "bootstrap: no display; starting the editor on a virtual screen (xvfb-run)" >&2
+      exec xvfb-run -a -s "-screen 0 1600x1000x24" .venv/bin/viseme-editor "$@"
+    fi
+    exec .venv/bin/viseme-editor "$@"
     ;;
   test)
     export QT_QPA_PLATFORM=${QT_QPA_PLATFORM:-offscreen}
