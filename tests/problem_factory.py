@@ -15,7 +15,8 @@ every hard limit is built first (a Gaussian-smoothed step curve through the mean
 rest poses and shrunk until it satisfies the acceleration limit), and each sigma band is widened
 where needed so that it contains y (the drawn sigma is kept where it already does). With
 `extras=True`, rise/fall velocity limits, a few one-sided velocity constraints and value bounds are
-added, all chosen so that y satisfies them.
+added, all chosen so that y satisfies them, and hard value limits (value_min/value_max) just outside
+the range of the means (at most 0.05 outside 0..1) on some parameters.
 
 `infeasible=True` makes the relaxed case on purpose: a tight acceleration limit with tight sigmas
 (0.02..0.04) on every target and no widening. (The caller should still check with the phase-1 LP
@@ -168,6 +169,7 @@ def random_problem(seed: int, *, n_frames: int, n_params: int, fps: float = 60.0
         )
 
         rise = fall = None
+        vlimits: dict[str, float] = {}
         vcons: tuple[VelocityConstraint, ...] = ()
         bounds: tuple[ValueBound, ...] = ()
         if extras:
@@ -198,10 +200,14 @@ def random_problem(seed: int, *, n_frames: int, n_params: int, fps: float = 60.0
                 vb.append(ValueBound(time=float(tt), min=here - m1 if kind != 1 else None,
                                      max=here + m2 if kind != 0 else None))
             bounds = tuple(vb)
+            if rng.uniform() < 0.6:
+                lo_y, hi_y = float(np.min(y)), float(np.max(y))
+                vlimits = {"value_min": min(lo_y, 0.0) - float(rng.uniform(0.0, 0.05)),
+                           "value_max": max(hi_y, 1.0) + float(rng.uniform(0.0, 0.05))}
 
         params.append(Parameter(name=f"p{j}", targets=targets, accel_limit=float(accel), rise_limit=rise,
                                 fall_limit=fall, rest_start=rest_start, rest_end=rest_end,
-                                velocity_constraints=vcons, value_bounds=bounds))
+                                velocity_constraints=vcons, value_bounds=bounds, **vlimits))
     kwargs = {} if smoothing is None else {"smoothing": smoothing}
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(params), **kwargs)
 
@@ -229,5 +235,6 @@ def move_target(problem: Problem, param: int | None, index: int, dt: float) -> P
     pars[param] = Parameter(name=par.name, targets=tuple(targets), accel_limit=par.accel_limit,
                             range_sigmas=par.range_sigmas, rise_limit=par.rise_limit, fall_limit=par.fall_limit,
                             rest_start=par.rest_start, rest_end=par.rest_end,
-                            velocity_constraints=par.velocity_constraints, value_bounds=par.value_bounds)
+                            velocity_constraints=par.velocity_constraints, value_bounds=par.value_bounds,
+                            **{k: getattr(par, k) for k in ("value_min", "value_max") if hasattr(par, k)})
     return Problem(fps=problem.fps, n_frames=problem.n_frames, parameters=tuple(pars), smoothing=problem.smoothing)

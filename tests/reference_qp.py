@@ -5,7 +5,7 @@ the solver package (only the `Problem` data class is shared):
 
   variables  x (n_frames per parameter, stacked parameter-major) and v >= 0 (one per soft row)
   minimise   sum_i w_i (sample(t_i) - mean_i)^2 + smoothing fps^3 sum_k (D2 x)_k^2 + sum_j rho_j v_j
-  hard       |D2 x| <= accel/fps^2,   -fall/fps <= D1 x <= rise/fps
+  hard       |D2 x| <= accel/fps^2,   -fall/fps <= D1 x <= rise/fps,   value_min <= x <= value_max
   soft       lo_j - v_j <= g_j x <= hi_j + v_j
 
 with rho_j = elastic_penalty * scale * importance_j (importance 0.1 + w_i for a target's range,
@@ -18,7 +18,7 @@ importance per unit of scaled violation, the same optimum.
 Choices where the docstring leaves room (resolved as the implementation in solver/assemble.py does,
 checked by tests/test_solver_reference.py::test_reference_conventions_match_solver):
   * scale = half the spread of the parameter's values, "values" being target means, rest values
-    and value-bound limits; if they are all equal, max(1, |value|) (1 for no values / value 0).
+    and value-bound limits (not the hard value_min/value_max, as solver/assemble.py); if they are all equal, max(1, |value|) (1 for no values / value 0).
   * rest poses: since commit cc027eb the docstring pins them (x_0 = x_1 = rest_start, x_{n-1} = x_{n-2} =
     rest_end as hard rows, REST_ROWS = "pinned"), and re-solves them as soft rows only when they conflict
     with the physical limits. The soft form is "value_velocity": x_0 = rest (value) and x_1 - x_0 = 0
@@ -52,8 +52,8 @@ OTHER_IMPORTANCE = 1.1
 REST_ROWS = "pinned"
 
 # row kinds
-ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND = (
-    "accel", "velocity", "range", "rest_start", "rest_end", "velocity_at", "value_bound")
+ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND, VALUE_LIMIT = (
+    "accel", "velocity", "range", "rest_start", "rest_end", "velocity_at", "value_bound", "value_limit")
 SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
 
 
@@ -160,6 +160,11 @@ def parameter_rows(par: Parameter, fps: float, n: int, offset: float, scale: flo
         hi = math.inf if par.rise_limit is None else par.rise_limit / fps / s
         lo = -math.inf if par.fall_limit is None else -par.fall_limit / fps / s
         rows.add(np.arange(0, n - 1), (-1.0, 1.0, 0.0), lo, hi, VELOCITY, 0)
+    vmin, vmax = getattr(par, "value_min", None), getattr(par, "value_max", None)
+    if vmin is not None or vmax is not None:  # hard value limits at every frame (Parameter.value_min/max)
+        lo = -math.inf if vmin is None else (vmin - o) / s
+        hi = math.inf if vmax is None else (vmax - o) / s
+        rows.add(np.arange(0, n), (1.0, 0.0, 0.0), lo, hi, VALUE_LIMIT, 0)
     if par.range_sigmas is not None:
         for i, t in enumerate(par.targets):
             if t.sigma is None:
@@ -475,6 +480,8 @@ class RefResult:
 
 CLARABEL_TIGHT = dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_ktratio=1e-9, max_iter=500)
 OSQP_TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=1_000_000, polish_refine_iter=10)
+# a tight Clarabel solve sometimes stops with InsufficientProgress / AlmostSolved (DESIGN.md): retry here
+CLARABEL_RETRY = dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-8, max_iter=500)
 PIQP_TIGHT = dict(eps_abs=1e-10, eps_rel=1e-11, max_iter=500)
 
 
@@ -644,6 +651,10 @@ def solve_reference(problem: Problem, solver: str = "clarabel", *, qp: QP | None
     qp = build_qp(problem, elastic_penalty=elastic_penalty, rest_rows=rest_rows) if qp is None else qp
     obj = SETUP[solver](qp, settings)
     z, status, ok, dt, it = run(qp, solver, obj)
+    if solver == "clarabel" and settings is None and not ok:
+        z2, status2, ok2, dt2, it2 = run(qp, solver, SETUP[solver](qp, CLARABEL_RETRY))
+        if ok2:
+            z, status, ok, dt, it = z2, f"{status2} (retry at 1e-10 after {status})", ok2, dt2, it2
     if polished and ok:
         z, accepted = polish(qp, z)
         if accepted:
