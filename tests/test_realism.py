@@ -168,19 +168,12 @@ def test_rounding_starts_at_least_100_ms_before_the_vowel(utterances):
     assert not late, f"rounding onset less than 100 ms before the vowel (lead in ms): {late}"
 
 
-RANGE_TOLERANCE = 0.05
+RANGE_TOLERANCE = 0.01
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "not an issue-3 bullet, found while measuring the others: with default settings the curves leave the "
-    "normalised 0..1 range by up to ~0.4. Measured min/max on these 4 sentences: lip_press down to -0.39, "
-    "tongue_tip -0.41..1.28, tongue_out down to -0.41, lower_lip_tuck -0.29..1.10, lip_aperture -0.16..1.06, "
-    "jaw_open down to -0.12, lip_protrusion up to 1.05; on resources/demo/demo_alignment.csv lip_aperture "
-    "reaches -0.42 at 0.233 s just before the M of 'my' (the closure bound holds only at the M's target "
-    "instant; the curve dips between frames to gain speed for the release). The builder adds value "
-    "bounds only at bilabial instants (lip_aperture <= 0.02); nothing keeps a curve inside 0..1 between "
-    "targets, although parameters.json defines 0 as lips touching (solver.ValueBound at every frame could)."))
 def test_curves_stay_inside_the_parameter_range(utterances):
+    """Not an issue-3 bullet; found while measuring the others (curves reached -0.42..1.28 before the
+    builder's hard value limits, fb7eef0). Every parameter is normalised 0..1 (0 = lips touching)."""
     out = []
     for text, run in utterances:
         r = run.result
