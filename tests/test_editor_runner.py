@@ -37,6 +37,7 @@ def test_solves_off_the_gui_thread_and_latest_wins(qtbot, setup):
         doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
     assert solution.result is not None and solution.result.status == "optimal"
     assert runner.solve_thread_ids and threading.get_ident() not in runner.solve_thread_ids
+    assert runner.solve_pids and os.getpid() not in runner.solve_pids  # solved in the solver process
     # a burst of edits: only the last one's result is applied
     applied = []
     runner.applied.connect(lambda o: applied.append(o.request.id))
@@ -45,8 +46,7 @@ def test_solves_off_the_gui_thread_and_latest_wins(qtbot, setup):
             doc.set_dominance([3], float(v))
     assert applied[-1] == runner.latest_id
     assert all(i == runner.latest_id for i in applied), "a stale result was applied"
-    assert solution.result_problem.parameters[0].targets[3].weight == pytest.approx(
-        min(1.0, doc.viseme_set.viseme_for(doc.track[3].label).dominance[solution.result_problem.parameter_names[0]]))
+    assert runner.last_outcome.request.state == doc.state  # the applied result is the latest edit
 
 
 def test_window_solve_during_gesture_then_full(qtbot, setup):
@@ -63,6 +63,27 @@ def test_window_solve_during_gesture_then_full(qtbot, setup):
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.end_gesture()
     assert runner.last_outcome.mode == "full" and solution.result.window is None
+
+
+def test_in_process_engine_gives_the_same_curves(qtbot, qapp):
+    from viseme_editor.model.document import Document
+    from viseme_editor.model.solution import Solution
+    from viseme_editor.services.solve_runner import SolveRunner
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
+    curves = []
+    for in_process in (True, False):
+        doc, solution = Document(), Solution()
+        runner = SolveRunner(doc, solution, in_process=in_process)
+        try:
+            with qtbot.waitSignal(runner.applied, timeout=15000):
+                doc.load(state)
+            curves.append(solution.result.trajectory)
+            assert (os.getpid() in runner.solve_pids) == in_process
+        finally:
+            runner.shutdown()
+    assert np.array_equal(curves[0], curves[1])
 
 
 def test_undo_restores_exact_curves_from_cache(qtbot, setup):

@@ -1,14 +1,14 @@
-"""What the views draw of the solve: the latest problem built from the document and the latest result.
+"""What the views draw of the solve: the targets of the latest applied problem and its result.
 
 The solve runner writes here on the GUI thread; the curve plots and the track read from here.
+`targets` (services.solve_runner.Targets) holds per parameter the target times, means and +- ranges
+in track order; `result` is a solver.SolveResult whose trajectory belongs to those targets.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from PySide6.QtCore import QObject, Signal
-
-from solver import Problem, SolveResult
 
 # A target missed by more than this (in the parameter's 0..1 units) marks its viseme as relaxed.
 RELAXED_TOLERANCE = 1e-4
@@ -21,20 +21,17 @@ class Solution(QObject):
 
     def __init__(self, parent: QObject | None = None) -> None:
         super().__init__(parent)
-        self.problem: Problem | None = None
-        self.result: SolveResult | None = None
-        self.result_problem: Problem | None = None
-        self.overlay: SolveResult | None = None
+        self.targets = None
+        self.result = None
+        self.overlay = None
         self.status = ""
-        self.error: str | None = None
 
-    def set_problem(self, problem: Problem | None, error: str | None = None) -> None:
-        self.problem = problem
-        self.error = error
+    def set_targets(self, targets) -> None:
+        self.targets = targets
         self.problem_changed.emit()
 
-    def set_result(self, problem: Problem, result: SolveResult, overlay: SolveResult | None) -> None:
-        self.result_problem = problem
+    def set_result(self, targets, result, overlay) -> None:
+        self.targets = targets
         self.result = result
         self.overlay = overlay
         self.result_changed.emit()
@@ -46,13 +43,12 @@ class Solution(QObject):
     def relaxed(self, n_keys: int) -> dict[int, list[tuple[str, float, float]]]:
         """Keys the solver could not meet: {key index: [(parameter, missed by, allowed range)]}."""
         out: dict[int, list[tuple[str, float, float]]] = {}
-        r, p = self.result, self.result_problem
-        if r is None or p is None:
+        r, tg = self.result, self.targets
+        if r is None or tg is None:
             return out
-        for j, par in enumerate(p.parameters):
+        for j, name in enumerate(r.parameter_names):
             tv = r.target_violations[j]
+            ranges = tg.ranges[tg.names.index(name)] if name in tg.names else np.zeros(len(tv))
             for i in np.flatnonzero(tv[:n_keys] > RELAXED_TOLERANCE):
-                t = par.targets[i]
-                allowed = (par.range_sigmas or 0.0) * (t.sigma or 0.0)
-                out.setdefault(int(i), []).append((par.name, float(tv[i]), allowed))
+                out.setdefault(int(i), []).append((name, float(tv[i]), float(ranges[i]) if i < len(ranges) else 0.0))
         return out

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
-from PySide6.QtGui import QColor, QPen
+from PySide6.QtGui import QColor, QPainterPath, QPen, QPolygonF
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
@@ -35,18 +35,48 @@ def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
 
 
 class TargetsItem(pg.GraphicsObject):
-    """Targets as a dot at the mean and a bar of +- range, drawn in device pixels (visible ones only);
-    relaxed targets in the warning colour."""
+    """Targets as a dot at the mean and a bar of +- range; relaxed targets in the warning colour.
+
+    The geometry is built once per data change (a path of bars in data coordinates, polygons of dots)
+    and painted with cosmetic pens, so a repaint costs a few Qt calls however many targets there are."""
 
     def __init__(self) -> None:
         super().__init__()
         self.times = self.means = self.ranges = np.zeros(0)
         self.relaxed: list[bool] = []
         self._rect = QRectF(0, 0, 1, 1)
+        self._bars = [QPainterPath(), QPainterPath()]
+        self._dots = [QPolygonF(), QPolygonF()]
+        self._pens = []
+        for color, width in ((TARGET, 1.0), (WARNING, 2.0)):
+            bar = QPen(color)
+            bar.setCosmetic(True)
+            bar.setWidthF(width)
+            dot = QPen(color)
+            dot.setCosmetic(True)
+            dot.setWidthF(7.0)
+            dot.setCapStyle(Qt.PenCapStyle.RoundCap)
+            self._pens.append((bar, dot))
 
     def set_data(self, times, means, ranges, relaxed) -> None:
-        self.times, self.means, self.ranges = np.asarray(times), np.asarray(means), np.asarray(ranges)
+        self.times, self.means, self.ranges = np.asarray(times, float), np.asarray(means, float), np.asarray(ranges, float)
         self.relaxed = list(relaxed)
+        rel = np.zeros(len(self.times), bool)
+        rel[:len(self.relaxed)] = self.relaxed[:len(self.times)]
+        for k, mask in enumerate((~rel, rel)):
+            t, m, r = self.times[mask], self.means[mask], self.ranges[mask]
+            if len(t):
+                xs = np.repeat(t, 2)
+                ys = np.empty(2 * len(t))
+                ys[0::2], ys[1::2] = m - r, m + r
+                self._bars[k] = pg.arrayToQPath(xs, ys, connect="pairs")
+            else:
+                self._bars[k] = QPainterPath()
+            poly = pg.functions.create_qpolygonf(len(t))
+            if len(t):
+                xy = pg.functions.ndarray_from_qpolygonf(poly)
+                xy[:, 0], xy[:, 1] = t, m
+            self._dots[k] = poly
         if len(self.times):
             lo, hi = float((self.means - self.ranges).min()), float((self.means + self.ranges).max())
             rect = QRectF(float(self.times.min()), lo, max(1e-3, float(np.ptp(self.times))), max(1e-3, hi - lo))
@@ -61,26 +91,12 @@ class TargetsItem(pg.GraphicsObject):
         return self._rect.adjusted(-0.05, -0.05, 0.05, 0.05)
 
     def paint(self, p, *args) -> None:
-        vb = self.getViewBox()
-        if vb is None or not len(self.times):
-            return
-        (x0, x1), _ = vb.viewRange()
-        tr = p.transform()
-        p.resetTransform()
-        normal, warn = QPen(TARGET), QPen(WARNING)
-        normal.setWidthF(1.0)
-        warn.setWidthF(2.0)
-        for i in np.flatnonzero((self.times >= x0) & (self.times <= x1)):
-            t, m, r = float(self.times[i]), float(self.means[i]), float(self.ranges[i])
-            rel = i < len(self.relaxed) and self.relaxed[i]
-            pen = warn if rel else normal
-            p.setPen(pen)
-            top, mid, bot = tr.map(QPointF(t, m + r)), tr.map(QPointF(t, m)), tr.map(QPointF(t, m - r))
-            p.drawLine(top, bot)
-            p.drawLine(QPointF(top.x() - 3, top.y()), QPointF(top.x() + 3, top.y()))
-            p.drawLine(QPointF(bot.x() - 3, bot.y()), QPointF(bot.x() + 3, bot.y()))
-            p.setBrush(WARNING if rel else TARGET)
-            p.drawEllipse(mid, 3.5, 3.5)
+        for k in (0, 1):
+            bar, dot = self._pens[k]
+            p.setPen(bar)
+            p.drawPath(self._bars[k])
+            p.setPen(dot)
+            p.drawPoints(self._dots[k])
 
 
 class ParameterPlot:
@@ -286,20 +302,16 @@ class TimelineWidget(QWidget):
         self.wave_plot.setXRange(c - half, c + half, padding=0)
 
     def _update_targets(self) -> None:
-        problem = self._solution.problem
+        targets = self._solution.targets
         relaxed = self.track.relaxed
+        n = len(self._doc.track)
         for name in self.visible:
             plot = self.param_plots[name]
-            if problem is None or name not in problem.parameter_names:
+            if targets is None or name not in targets.names:
                 plot.set_targets(np.zeros(0), np.zeros(0), np.zeros(0), [])
                 continue
-            par = problem.parameter(name)
-            n = len(self._doc.track)
-            targets = par.targets[:n]
-            times = np.array([t.time for t in targets])
-            means = np.array([t.mean for t in targets])
-            ranges = np.array([(t.sigma or 0.0) * (par.range_sigmas or 0.0) for t in targets])
-            rel = [any(m[0] == name for m in relaxed.get(i, ())) for i in range(len(targets))]
+            times, means, ranges = (a[:n] for a in targets.of(name))
+            rel = [any(m[0] == name for m in relaxed.get(i, ())) for i in range(len(times))]
             plot.set_targets(times, means, ranges, rel)
 
     def _update_curves(self) -> None:
