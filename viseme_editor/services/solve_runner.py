@@ -15,7 +15,7 @@ Flow (napari's _layer_slicer pattern):
    `SolveEngine`, which builds the problem and solves it: during a drag `solver.solve_window` over
    `solver.changed_region(base problem, new problem)` on top of the applied result; otherwise (and
    when the gesture ends) a full `solver.solve` warm-started from the applied result; the baseline
-   models through `solver.solve_model`. By default the engine runs in a child process (spawned once),
+   models through `solver.solve_model`. By default the engine runs in a child Python process (model/solve_engine.py, started once),
    so the solver's Python work never competes with painting for the GIL; `in_process=True` runs it
    in the worker thread itself (same code, no pickling).
 4. The outcome comes back to the GUI thread through a queued signal; it is applied to the `Solution`
@@ -27,218 +27,17 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import multiprocessing as mp
 import os
 import threading
-import time
 from collections import OrderedDict
-from dataclasses import dataclass
-from typing import Any, Hashable
+from typing import Hashable
 
-import numpy as np
 from PySide6.QtCore import QObject, Signal
 
-FULL = "full"
-WINDOW = "window"
-CANCELLED_ERROR = "cancelled"
-CACHE_SIZE = 32  # exact full results kept for undo / redo (GUI side)
-ENGINE_CACHE = 12  # problems and warm-start results kept by the engine
-# Drag previews: a window of 5 visemes each side and a looser tolerance (the full solve on release is
-# exact); measured on a 60 s clip: ~30% faster than the defaults, within 1e-3 of them.
-WINDOW_OPTIONS = {"margin_targets": 5, "margin_seconds": 0.2, "tol": 1e-6}
+from viseme_editor.model.solve_engine import (CACHE_SIZE, CANCELLED_ERROR, FULL, WINDOW, ProcessEngine, SolveEngine,
+                                              SolveOutcome, SolveRequest, Targets)
 
-
-@dataclass(frozen=True)
-class SolveRequest:
-    """Everything a solve needs, frozen on the GUI thread (all immutable, picklable data)."""
-
-    id: int
-    state: Any  # DocumentState
-    audio_duration: float | None
-    model: str
-    mode: str  # FULL | WINDOW (WINDOW falls back to FULL when changed_region says so)
-    previous_id: int | None = None  # the applied result to warm-start from / window on
-    base_state: Any = None  # the state that result belongs to
-    overlay: str | None = None
-    cache_key: Hashable = None
-
-
-@dataclass(frozen=True)
-class Targets:
-    """What the plots draw of the problem: per parameter, target times, means and +- ranges (key order)."""
-
-    names: tuple[str, ...]
-    times: tuple[np.ndarray, ...]
-    means: tuple[np.ndarray, ...]
-    ranges: tuple[np.ndarray, ...]
-
-    def of(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        j = self.names.index(name)
-        return self.times[j], self.means[j], self.ranges[j]
-
-
-@dataclass(frozen=True)
-class SolveOutcome:
-    request: SolveRequest
-    result: Any  # SolveResult (without its warm-start memo) | None
-    overlay: Any
-    thread_id: int  # the thread that ran the request (the worker thread)
-    elapsed: float
-    error: str | None = None
-    targets: Targets | None = None
-    mode: str = FULL  # what actually ran
-    pid: int = 0  # the process that solved
-
-
-# ----------------------------------------------------------------------------- the engine (no Qt)
-
-
-class SolveEngine:
-    """Builds problems and solves requests; keeps the last problems and results for warm starts."""
-
-    def __init__(self) -> None:
-        self._sets: dict[str | None, Any] = {}
-        self._problems: OrderedDict[Hashable, Any] = OrderedDict()
-        self._results: OrderedDict[int, Any] = OrderedDict()
-
-    def _viseme_set(self, text_json: str | None):
-        vs = self._sets.get(text_json)
-        if vs is None:
-            import json
-
-            from viseme_editor.visemes import load_viseme_set, parse_viseme_set
-
-            vs = load_viseme_set() if text_json is None else parse_viseme_set(json.loads(text_json), "project viseme set")
-            self._sets[text_json] = vs
-        return vs
-
-    def problem(self, state, audio_duration):
-        from viseme_editor.model.problem import build_document_problem
-
-        key = (state, audio_duration)
-        p = self._problems.get(key)
-        if p is None:
-            p = build_document_problem(state, self._viseme_set(state.viseme_set_json), audio_duration)
-            self._problems[key] = p
-            while len(self._problems) > ENGINE_CACHE:
-                self._problems.popitem(last=False)
-        else:
-            self._problems.move_to_end(key)
-        return p
-
-    def run(self, req: SolveRequest, cancel) -> dict:
-        import solver
-        from viseme_editor.errors import InputError
-
-        t0 = time.perf_counter()
-        out: dict[str, Any] = {"pid": os.getpid(), "mode": FULL}
-        try:
-            problem = self.problem(req.state, req.audio_duration)
-        except (InputError, ValueError) as e:
-            out.update(error=f"Cannot solve: {e}", elapsed=time.perf_counter() - t0)
-            return out
-        previous = self._results.get(req.previous_id) if req.previous_id is not None else None
-        if previous is not None and previous.trajectory.shape != (problem.n_frames, len(problem.parameters)):
-            previous = None
-        try:
-            change = None
-            if req.mode == WINDOW and previous is not None and req.base_state is not None:
-                base = self.problem(req.base_state, req.audio_duration)
-                if base.parameter_names == problem.parameter_names:
-                    change = solver.changed_region(base, problem)
-            if change is not None and not change[0]:
-                result, mode = previous, WINDOW  # nothing the solver sees changed
-            elif change is not None:
-                names, start, end = change
-                result = solver.solve_window(problem, previous, start, end, parameters=list(names), cancel=cancel,
-                                             **WINDOW_OPTIONS)
-                mode = WINDOW
-            elif req.model == "spacetime":
-                result, mode = solver.solve(problem, warm_start=previous, cancel=cancel), FULL
-            else:
-                result, mode = solver.solve_model(problem, req.model), FULL
-            overlay = None
-            if req.overlay is not None and mode == FULL and not cancel():
-                overlay = solver.solve_model(problem, req.overlay)
-        except Exception as e:  # noqa: BLE001 - a solver failure is reported, never fatal
-            out.update(error=f"Solver error: {type(e).__name__}: {e}", elapsed=time.perf_counter() - t0)
-            return out
-        if result.status == solver.CANCELLED:
-            out.update(error=CANCELLED_ERROR, elapsed=time.perf_counter() - t0)
-            return out
-        self._results[req.id] = result
-        while len(self._results) > ENGINE_CACHE:
-            self._results.popitem(last=False)
-        out.update(result=dataclasses.replace(result, warm=None),
-                   overlay=None if overlay is None else dataclasses.replace(overlay, warm=None),
-                   targets=_targets(problem), mode=mode, elapsed=time.perf_counter() - t0)
-        return out
-
-
-def _targets(problem) -> Targets:
-    times, means, ranges = [], [], []
-    for par in problem.parameters:
-        times.append(np.array([t.time for t in par.targets]))
-        means.append(np.array([t.mean for t in par.targets]))
-        rs = par.range_sigmas or 0.0
-        ranges.append(np.array([(t.sigma or 0.0) * rs for t in par.targets]))
-    return Targets(tuple(problem.parameter_names), tuple(times), tuple(means), tuple(ranges))
-
-
-def _child_main(conn, cancel_id, stop) -> None:
-    """The solver process: requests in, plain results out; `cancel_id` names the request to abandon."""
-    engine = SolveEngine()
-    while True:
-        try:
-            req = conn.recv()
-        except (EOFError, OSError):
-            return
-        if req is None:
-            return
-        cancel = lambda: cancel_id.value == req.id or stop.value == 1  # noqa: E731
-        try:
-            conn.send(engine.run(req, cancel))
-        except (BrokenPipeError, OSError):
-            return
-
-
-class _ProcessEngine:
-    """The engine in a spawned child process (spawned once; Qt is never imported there)."""
-
-    def __init__(self) -> None:
-        ctx = mp.get_context("spawn")
-        self._conn, child = ctx.Pipe()
-        self._cancel_id = ctx.Value("q", 0, lock=False)
-        self._stop = ctx.Value("b", 0, lock=False)
-        self._proc = ctx.Process(target=_child_main, args=(child, self._cancel_id, self._stop),
-                                 name="viseme-solver-process", daemon=True)
-        self._proc.start()
-        child.close()
-
-    def run(self, req: SolveRequest, cancelled) -> dict:
-        self._conn.send(req)
-        while not self._conn.poll(0.01):
-            if cancelled():
-                self._cancel_id.value = req.id
-            if not self._proc.is_alive():
-                return {"error": "Solver error: the solver process ended", "elapsed": 0.0, "pid": 0}
-        return self._conn.recv()
-
-    def cancel(self, rid: int) -> None:
-        self._cancel_id.value = rid
-
-    def close(self) -> None:
-        self._stop.value = 1
-        try:
-            self._conn.send(None)
-        except (BrokenPipeError, OSError):
-            pass
-        self._proc.join(3.0)
-        if self._proc.is_alive():
-            self._proc.terminate()
-            self._proc.join(2.0)
-        self._conn.close()
-
+__all__ = ["SolveRunner", "SolveRequest", "SolveOutcome", "Targets", "FULL", "WINDOW"]
 
 class _Worker:
     """The one worker thread and its one-slot mailbox."""
@@ -253,7 +52,7 @@ class _Worker:
         self.dropped = 0
         self.cancelled = 0
         self._engine = SolveEngine() if in_process else None
-        self._process = None if in_process else _ProcessEngine()
+        self._process = None if in_process else ProcessEngine()
         self._thread = threading.Thread(target=self._loop, name="viseme-solver", daemon=True)
         self._thread.start()
 

@@ -1,0 +1,253 @@
+"""The solve engine: document state in, solver result out. Pure Python (numpy, the solver), no Qt.
+
+`SolveEngine.run(request, cancel)` builds the `solver.Problem` of a frozen `SolveRequest` and solves
+it (window or full, see services/solve_runner.py). `ProcessEngine` runs an engine in a child Python
+process started with subprocess (not multiprocessing's spawn, which re-imports the caller's main
+script): requests, results and cancel ids travel as pickles over three pipes. The child imports
+only this module, the solver and the viseme data; it exits when its pipes close.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from typing import Any, Hashable
+
+import numpy as np
+
+FULL = "full"
+WINDOW = "window"
+CANCELLED_ERROR = "cancelled"
+CACHE_SIZE = 32  # exact full results kept for undo / redo (GUI side)
+ENGINE_CACHE = 12  # problems and warm-start results kept by the engine
+# Drag previews: a window of 5 visemes each side and a looser tolerance (the full solve on release is
+# exact); measured on a 60 s clip: ~30% faster than the defaults, within 1e-3 of them.
+WINDOW_OPTIONS = {"margin_targets": 5, "margin_seconds": 0.2, "tol": 1e-6}
+
+
+@dataclass(frozen=True)
+class SolveRequest:
+    """Everything a solve needs, frozen on the GUI thread (all immutable, picklable data)."""
+
+    id: int
+    state: Any  # DocumentState
+    audio_duration: float | None
+    model: str
+    mode: str  # FULL | WINDOW (WINDOW falls back to FULL when changed_region says so)
+    previous_id: int | None = None  # the applied result to warm-start from / window on
+    base_state: Any = None  # the state that result belongs to
+    overlay: str | None = None
+    cache_key: Hashable = None
+
+
+@dataclass(frozen=True)
+class Targets:
+    """What the plots draw of the problem: per parameter, target times, means and +- ranges (key order)."""
+
+    names: tuple[str, ...]
+    times: tuple[np.ndarray, ...]
+    means: tuple[np.ndarray, ...]
+    ranges: tuple[np.ndarray, ...]
+
+    def of(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        j = self.names.index(name)
+        return self.times[j], self.means[j], self.ranges[j]
+
+
+@dataclass(frozen=True)
+class SolveOutcome:
+    request: SolveRequest
+    result: Any  # SolveResult (without its warm-start memo) | None
+    overlay: Any
+    thread_id: int  # the thread that ran the request (the worker thread)
+    elapsed: float
+    error: str | None = None
+    targets: Targets | None = None
+    mode: str = FULL  # what actually ran
+    pid: int = 0  # the process that solved
+
+
+# ----------------------------------------------------------------------------- the engine (no Qt)
+
+
+class SolveEngine:
+    """Builds problems and solves requests; keeps the last problems and results for warm starts."""
+
+    def __init__(self) -> None:
+        self._sets: dict[str | None, Any] = {}
+        self._problems: OrderedDict[Hashable, Any] = OrderedDict()
+        self._results: OrderedDict[int, Any] = OrderedDict()
+
+    def _viseme_set(self, text_json: str | None):
+        vs = self._sets.get(text_json)
+        if vs is None:
+            import json
+
+            from viseme_editor.visemes import load_viseme_set, parse_viseme_set
+
+            vs = load_viseme_set() if text_json is None else parse_viseme_set(json.loads(text_json), "project viseme set")
+            self._sets[text_json] = vs
+        return vs
+
+    def problem(self, state, audio_duration):
+        from viseme_editor.model.problem import build_document_problem
+
+        key = (state, audio_duration)
+        p = self._problems.get(key)
+        if p is None:
+            p = build_document_problem(state, self._viseme_set(state.viseme_set_json), audio_duration)
+            self._problems[key] = p
+            while len(self._problems) > ENGINE_CACHE:
+                self._problems.popitem(last=False)
+        else:
+            self._problems.move_to_end(key)
+        return p
+
+    def run(self, req: SolveRequest, cancel) -> dict:
+        import solver
+        from viseme_editor.errors import InputError
+
+        t0 = time.perf_counter()
+        out: dict[str, Any] = {"pid": os.getpid(), "mode": FULL}
+        try:
+            problem = self.problem(req.state, req.audio_duration)
+        except (InputError, ValueError) as e:
+            out.update(error=f"Cannot solve: {e}", elapsed=time.perf_counter() - t0)
+            return out
+        previous = self._results.get(req.previous_id) if req.previous_id is not None else None
+        if previous is not None and previous.trajectory.shape != (problem.n_frames, len(problem.parameters)):
+            previous = None
+        try:
+            change = None
+            if req.mode == WINDOW and previous is not None and req.base_state is not None:
+                base = self.problem(req.base_state, req.audio_duration)
+                if base.parameter_names == problem.parameter_names:
+                    change = solver.changed_region(base, problem)
+            if change is not None and not change[0]:
+                result, mode = previous, WINDOW  # nothing the solver sees changed
+            elif change is not None:
+                names, start, end = change
+                result = solver.solve_window(problem, previous, start, end, parameters=list(names), cancel=cancel,
+                                             **WINDOW_OPTIONS)
+                mode = WINDOW
+            elif req.model == "spacetime":
+                result, mode = solver.solve(problem, warm_start=previous, cancel=cancel), FULL
+            else:
+                result, mode = solver.solve_model(problem, req.model), FULL
+            overlay = None
+            if req.overlay is not None and mode == FULL and not cancel():
+                overlay = solver.solve_model(problem, req.overlay)
+        except Exception as e:  # noqa: BLE001 - a solver failure is reported, never fatal
+            out.update(error=f"Solver error: {type(e).__name__}: {e}", elapsed=time.perf_counter() - t0)
+            return out
+        if result.status == solver.CANCELLED:
+            out.update(error=CANCELLED_ERROR, elapsed=time.perf_counter() - t0)
+            return out
+        self._results[req.id] = result
+        while len(self._results) > ENGINE_CACHE:
+            self._results.popitem(last=False)
+        out.update(result=dataclasses.replace(result, warm=None),
+                   overlay=None if overlay is None else dataclasses.replace(overlay, warm=None),
+                   targets=_targets(problem), mode=mode, elapsed=time.perf_counter() - t0)
+        return out
+
+
+def _targets(problem) -> Targets:
+    times, means, ranges = [], [], []
+    for par in problem.parameters:
+        times.append(np.array([t.time for t in par.targets]))
+        means.append(np.array([t.mean for t in par.targets]))
+        rs = par.range_sigmas or 0.0
+        ranges.append(np.array([(t.sigma or 0.0) * rs for t in par.targets]))
+    return Targets(tuple(problem.parameter_names), tuple(times), tuple(means), tuple(ranges))
+
+
+def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
+    """The child process: requests in, plain results out; ids on the cancel pipe abandon a request."""
+    requests = Connection(request_fd, writable=False)
+    results = Connection(result_fd, readable=False)
+    cancels = Connection(cancel_fd, writable=False)
+    engine = SolveEngine()
+    cancelled: set[int] = set()
+    stop = [False]
+
+    def drain() -> None:
+        try:
+            while cancels.poll():
+                rid = cancels.recv()
+                if rid is None:
+                    stop[0] = True
+                else:
+                    cancelled.add(rid)
+        except (EOFError, OSError):
+            stop[0] = True
+
+    while True:
+        try:
+            req = requests.recv()
+        except (EOFError, OSError):
+            return
+        if req is None:
+            return
+        drain()
+
+        def cancel(rid=req.id) -> bool:
+            drain()
+            return rid in cancelled or stop[0]
+
+        out = engine.run(req, cancel)
+        cancelled.discard(req.id)
+        try:
+            results.send(out)
+        except (BrokenPipeError, OSError):
+            return
+
+
+class ProcessEngine:
+    """An engine in a child process (started once)."""
+
+    def __init__(self) -> None:
+        r_req, w_req = os.pipe()
+        r_res, w_res = os.pipe()
+        r_can, w_can = os.pipe()
+        code = ("import sys; from viseme_editor.model.solve_engine import _serve; "
+                "_serve(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))")
+        self._proc = subprocess.Popen([sys.executable, "-c", code, str(r_req), str(w_res), str(r_can)],
+                                      pass_fds=(r_req, w_res, r_can), stdin=subprocess.DEVNULL)
+        for fd in (r_req, w_res, r_can):
+            os.close(fd)
+        self._requests = Connection(w_req, readable=False)
+        self._results = Connection(r_res, writable=False)
+        self._cancels = Connection(w_can, readable=False)
+        self.pid = self._proc.pid
+
+    def run(self, req: SolveRequest, cancelled) -> dict:
+        self._requests.send(req)
+        sent_cancel = False
+        while not self._results.poll(0.01):
+            if cancelled() and not sent_cancel:
+                self._cancels.send(req.id)
+                sent_cancel = True
+            if self._proc.poll() is not None:
+                return {"error": "Solver error: the solver process ended", "elapsed": 0.0, "pid": 0}
+        return self._results.recv()
+
+    def close(self) -> None:
+        for conn, msg in ((self._cancels, None), (self._requests, None)):
+            try:
+                conn.send(msg)
+            except (BrokenPipeError, OSError):
+                pass
+        try:
+            self._proc.wait(3.0)
+        except subprocess.TimeoutExpired:
+            self._proc.terminate()
+            self._proc.wait(2.0)
+        for conn in (self._requests, self._results, self._cancels):
+            conn.close()
