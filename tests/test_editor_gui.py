@@ -333,3 +333,49 @@ def test_recovery_after_a_simulated_crash(qtbot, isolated_settings, tmp_path):
     second.document.undo_stack.setClean()
     second.close()
     assert not [f for f in os.listdir(rec) if f.endswith(".vproj")]
+
+
+def _wheel(widget, pos: QPoint, ctrl: bool) -> None:
+    from PySide6.QtGui import QWheelEvent
+    from PySide6.QtWidgets import QApplication
+
+    mods = Qt.KeyboardModifier.ControlModifier if ctrl else Qt.KeyboardModifier.NoModifier
+    ev = QWheelEvent(QPointF(pos), QPointF(widget.mapToGlobal(pos)), QPoint(0, 0), QPoint(0, 240),
+                     Qt.MouseButton.NoButton, mods, Qt.ScrollPhase.NoScrollPhase, False)
+    QApplication.sendEvent(widget, ev)
+
+
+def test_ctrl_wheel_zooms_time_plain_wheel_does_not(qtbot, editor):
+    ed = editor
+    vp = ed.window.timeline.view.viewport()
+    vb = ed.window.timeline.wave_plot.vb
+    before = vb.viewRange()[0]
+    _wheel(vp, track_pos(ed, 0.8), ctrl=False)
+    qtbot.wait(20)
+    assert vb.viewRange()[0] == before
+    _wheel(vp, track_pos(ed, 0.8), ctrl=True)
+    qtbot.wait(20)
+    after = vb.viewRange()[0]
+    assert after[1] - after[0] < before[1] - before[0]
+    # every time plot follows (one shared x axis)
+    for plot in ed.window.timeline.param_plots.values():
+        assert plot.plot.vb.viewRange()[0] == pytest.approx(after)
+
+
+def test_open_audio_offers_transcript_and_aligns_in_background(qtbot, editor):
+    ed = editor
+    ed.prompter.answer("text", "my name is not baldy")
+    with qtbot.waitSignal(ed.session.alignment_finished, timeout=60000) as blocker:
+        assert ed.session.open_audio(os.path.join(DEMO, "demo.wav"))
+        assert len(ed.document.track) == 0  # the window is usable while the aligner runs
+    assert blocker.args == [True]
+    ed.session.wait_alignment()
+    labels = [k.label for k in ed.document.track]
+    assert "B" in labels and "M" in labels
+    assert ed.document.undo_stack.count() == 1  # the alignment is one undo step
+    # re-running it on an edited track asks first; "no" keeps the edits
+    ed.document.set_dominance([2], 0.2)
+    edited = ed.document.state
+    ed.prompter.answer("yes_no", False)
+    assert not ed.session.auto_align("my name is not baldy")
+    assert ed.document.state == edited

@@ -124,6 +124,8 @@ def drag_latency(app, ed, seconds: float, steps: int) -> list[float]:
     QTest.mouseMove(vp, p0 + QPoint(8, 0))  # starts the drag
     pump(app, lambda: not runner._deferred and runner.last_outcome.request.id == runner.latest_id, 30)
     out = []
+    engine = []
+    runner.applied.connect(lambda o: engine.append(o.elapsed))
     last_move = time.perf_counter()
     for s in range(steps):
         dx = 8 + (s % 10) * 2 - 9  # wiggle within the neighbours
@@ -140,7 +142,8 @@ def drag_latency(app, ed, seconds: float, steps: int) -> list[float]:
             out.append(time.perf_counter() - t0)
     QTest.mouseRelease(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
     pump(app, lambda: not runner.busy, 60)
-    return out
+    runner.applied.disconnect()
+    return out, engine[:-1]
 
 
 def stall_during_drags(app, ed, seconds: float = 60.0, duration: float = 2.0) -> tuple[float, int, int]:
@@ -221,10 +224,12 @@ def main() -> None:
     ed = make_editor(app, tmp)
     rows = []
     for seconds, goal in ((10.0, 16.0), (60.0, 50.0)):
-        lat = np.array(drag_latency(app, ed, seconds, args.steps)) * 1000
+        lat, engine = drag_latency(app, ed, seconds, args.steps)
+        lat, engine = np.array(lat) * 1000, np.array(engine) * 1000
         n_frames = ed.solution.result.trajectory.shape[0]
         rows.append((f"drag -> redrawn curves, {seconds:g} s ({n_frames} frames x 12, {len(ed.document.track)} visemes)",
-                     f"median {np.median(lat):6.1f} ms, p95 {np.percentile(lat, 95):6.1f} ms (n={len(lat)})",
+                     f"median {np.median(lat):6.1f} ms, p95 {np.percentile(lat, 95):6.1f} ms (n={len(lat)}); "
+                     f"build+window solve in the solver process: median {np.median(engine):.1f} ms",
                      f"<= {goal:g} ms", "yes" if np.percentile(lat, 95) <= goal else "no"))
     stall, moves, applied = stall_during_drags(app, ed)
     rows.append((f"longest GUI stall, stream of drags on 60 s ({moves} moves, {applied} results applied)",
@@ -235,10 +240,10 @@ def main() -> None:
     ed.document.undo_stack.setClean()
     ed.close()
     w = max(len(r[0]) for r in rows)
-    print(f"| {'measure':<{w}} | {'result':<40} | goal       | met |")
-    print(f"|{'-' * (w + 2)}|{'-' * 42}|------------|-----|")
+    print(f"| {'measure':<{w}} | {'result':<100} | goal       | met |")
+    print(f"|{'-' * (w + 2)}|{'-' * 102}|------------|-----|")
     for r in rows:
-        print(f"| {r[0]:<{w}} | {r[1]:<40} | {r[2]:<10} | {r[3]:<3} |")
+        print(f"| {r[0]:<{w}} | {r[1]:<100} | {r[2]:<10} | {r[3]:<3} |")
     import shutil
 
     shutil.rmtree(tmp, ignore_errors=True)

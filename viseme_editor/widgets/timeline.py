@@ -185,6 +185,7 @@ class TimelineWidget(QWidget):
         self._layout_rows([])
 
         self.view.scene().sigMouseClicked.connect(self._scene_clicked)
+        self.view.viewport().installEventFilter(self)
         document.reset.connect(self._on_reset)
         document.settings_changed.connect(self._place_legend)
         document.audio_changed.connect(self._on_audio)
@@ -330,6 +331,18 @@ class TimelineWidget(QWidget):
                     plot.plot.setYRange(min(-0.12, float(y.min()) - 0.05), max(1.12, float(y.max()) + 0.05), padding=0)
             plot.set_overlay(t, ov.curve(name) if ov is not None and name in ov.parameter_names else None)
         self._update_targets()
+
+    def eventFilter(self, obj, ev) -> bool:  # noqa: N802
+        """Ctrl+wheel zooms time (pyqtgraph's own wheel zoom); a plain wheel scrolls the plots."""
+        from PySide6.QtCore import QEvent
+
+        if ev.type() == QEvent.Type.Wheel and not ev.modifiers() & Qt.KeyboardModifier.ControlModifier:
+            scroll = self.parentWidget().parentWidget() if self.parentWidget() is not None else None
+            bar = getattr(scroll, "verticalScrollBar", None)
+            if bar is not None:
+                bar().setValue(bar().value() - ev.angleDelta().y() // 2)
+            return True
+        return False
 
     def _scene_clicked(self, ev) -> None:
         vb = self.wave_plot.vb
