@@ -16,18 +16,44 @@ import pytest
 _org = itertools.count(1)
 
 
+def _child_processes() -> set[int]:
+    """Live child processes of this one (Linux /proc; empty elsewhere)."""
+    import os
+
+    me, out = os.getpid(), set()
+    try:
+        names = os.listdir("/proc")
+    except OSError:
+        return out
+    for name in names:
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as f:
+                fields = f.read().rsplit(b")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == me and fields[0] != b"Z":
+            out.add(int(name))
+    return out
+
+
 @pytest.fixture(autouse=True)
 def no_thread_leaks():
+    """Fails a test that leaves a Python thread (or a child process: the solver process) running."""
     before = set(threading.enumerate())
+    children = _child_processes()
     yield
-    deadline = time.monotonic() + 2.0
+    deadline = time.monotonic() + 3.0
     while True:
         leaked = [t for t in threading.enumerate() if t not in before and t.is_alive()
                   and not isinstance(t, threading._DummyThread)]
-        if not leaked or time.monotonic() > deadline:
+        procs = _child_processes() - children
+        if (not leaked and not procs) or time.monotonic() > deadline:
             break
         time.sleep(0.02)
     assert not leaked, f"test leaked thread(s): {[t.name for t in leaked]}"
+    assert not procs, f"test leaked child process(es): {sorted(procs)}"
 
 
 @pytest.fixture

@@ -69,6 +69,24 @@ class Autosaver(QObject):
 
 
 def find_recovery_files(directory: str) -> list[str]:
-    """Recovery files left by editors that did not exit cleanly, newest first."""
-    files = glob.glob(os.path.join(directory, "*" + RECOVERY_SUFFIX))
+    """Recovery files left by editors that did not exit cleanly, newest first (files of other editors
+    that are still running are not offered)."""
+    files = [f for f in glob.glob(os.path.join(directory, "*" + RECOVERY_SUFFIX)) if not _owner_running(f)]
     return sorted(files, key=os.path.getmtime, reverse=True)
+
+
+def _owner_running(path: str) -> bool:
+    name = os.path.basename(path)
+    try:
+        pid = int(name.split("-")[1])
+    except (IndexError, ValueError):
+        return False
+    if pid == os.getpid():
+        return False  # this process: an earlier editor object in it is gone (tests simulate crashes so)
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
