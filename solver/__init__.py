@@ -33,7 +33,17 @@ from .problem import (
 )
 from .result import CANCELLED, INACCURATE, MAX_ITERATIONS, OPTIMAL, RELAXED, SolveResult, Violation
 from .api import changed_region, solve, solve_window, window_frames
-from .baselines import MODELS, cohen_massaro, cubic_spline, solve_model
+
+_BASELINES = ("MODELS", "cohen_massaro", "cubic_spline", "solve_model")
+
+
+def __getattr__(name: str):
+    # the baselines pull in scipy.interpolate (~0.3 s): load them on first use only
+    if name in _BASELINES:
+        from . import baselines
+
+        return getattr(baselines, name)
+    raise AttributeError(f"module 'solver' has no attribute {name!r}")
 
 __all__ = [
     "DEFAULT_RANGE_SIGMAS", "DEFAULT_SMOOTHING", "Parameter", "Problem", "Target", "ValueBound",

@@ -128,6 +128,9 @@ def load_audio(path: str | os.PathLike[str]) -> Audio:
         raise InputError(path_str, "audio file not found")
     if os.path.isdir(path_str):
         raise InputError(path_str, "is a directory, not an audio file")
+    if not os.path.isfile(path_str):
+        # a pipe or device would block the read (or never end)
+        raise InputError(path_str, "is not a regular file (a pipe or a device?)")
     try:
         size = os.path.getsize(path_str)
         with open(path_str, "rb"):

@@ -284,6 +284,9 @@ def bundled_path(name: str) -> Any:
 
 
 def _read_json(source: Any, label: str) -> Any:
+    if isinstance(source, (str, os.PathLike)) and os.path.exists(source) and not os.path.isdir(source) \
+            and not os.path.isfile(source):
+        raise InputError(label, "is not a regular file (a pipe or a device?)")  # reading it would block
     try:
         data = source.read_bytes()
     except FileNotFoundError:
