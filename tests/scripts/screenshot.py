@@ -49,7 +49,7 @@ def shoot(out: str) -> None:
     from viseme_editor.app import build_editor
 
     editor = build_editor(recovery_dir=os.path.join(tmp, "recovery"), show=False)
-    editor.window.resize(1500, 940)
+    editor.window.resize(1500, 1000)
     editor.window.show()
     editor.open(None)
     deadline = time.monotonic() + 10
@@ -59,6 +59,7 @@ def shoot(out: str) -> None:
     editor.selection.set([11])  # B of "baldy"
     editor.document.set_settings(overlay="cohen_massaro", text="Overlay")
     editor.playhead.set_time(1.05)
+    editor.window.timeline.set_spectrogram(True)
     editor.document.undo_stack.setClean()
     deadline = time.monotonic() + 3
     while time.monotonic() < deadline:

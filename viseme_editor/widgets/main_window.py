@@ -125,6 +125,8 @@ class MainWindow(QMainWindow):
         self._action(m, "Zoom &In", lambda: self.timeline.zoom(2.0), S.ZoomIn, "Zoom in on time (Ctrl+wheel)")
         self._action(m, "Zoom &Out", lambda: self.timeline.zoom(0.5), S.ZoomOut, "Zoom out")
         self._action(m, "&Fit", self.timeline.fit, "Ctrl+0", "Show the whole utterance")
+        self._action(m, "&Spectrogram", self.timeline.set_spectrogram, None,
+                     "Show a spectrogram of the recording under the waveform", checkable=True)
         pm = m.addMenu("&Parameters")
         self.parameter_actions = {}
         for name in doc.viseme_set.parameter_names:

@@ -91,12 +91,16 @@ class TargetsItem(pg.GraphicsObject):
         return self._rect.adjusted(-0.05, -0.05, 0.05, 0.05)
 
     def paint(self, p, *args) -> None:
+        tr = p.transform()
         for k in (0, 1):
-            bar, dot = self._pens[k]
+            bar, _ = self._pens[k]
             p.setPen(bar)
             p.drawPath(self._bars[k])
+        p.resetTransform()  # dots in device pixels: round whatever the zoom
+        for k in (0, 1):
+            _, dot = self._pens[k]
             p.setPen(dot)
-            p.drawPoints(self._dots[k])
+            p.drawPoints(tr.map(self._dots[k]))
 
 
 class ParameterPlot:
@@ -178,6 +182,16 @@ class TimelineWidget(QWidget):
         self.track_plot.addItem(self.track)
         self.track_plot.vb.setMouseEnabled(x=True, y=False)
 
+        self.spec_plot = _plot("spectrogram")
+        self.spec_plot.setLabel("left", "spectrum")
+        self.spec_plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.spec_plot.getAxis("left").setTicks([[]])
+        self.spec_image = pg.ImageItem()
+        self.spec_image.setColorMap(pg.colormap.get("viridis"))
+        self.spec_plot.addItem(self.spec_image)
+        self.spectrogram_on = False
+        self._spec_for = None
+
         self.param_plots: dict[str, ParameterPlot] = {}
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
@@ -202,9 +216,10 @@ class TimelineWidget(QWidget):
         for line in self.playhead_lines:
             line.getViewBox() and line.getViewBox().removeItem(line)
         self.playhead_lines = []
-        rows: list[tuple[pg.PlotItem, int]] = [(self.wave_plot, ROW_HEIGHTS["wave"]),
-                                                (self.words_plot, ROW_HEIGHTS["words"]),
-                                                (self.track_plot, ROW_HEIGHTS["track"])]
+        rows: list[tuple[pg.PlotItem, int]] = [(self.wave_plot, ROW_HEIGHTS["wave"])]
+        if self.spectrogram_on:
+            rows.append((self.spec_plot, ROW_HEIGHTS["wave"]))
+        rows += [(self.words_plot, ROW_HEIGHTS["words"]), (self.track_plot, ROW_HEIGHTS["track"])]
         for n in names:
             if n not in self.param_plots:
                 self.param_plots[n] = ParameterPlot(n)
@@ -248,8 +263,8 @@ class TimelineWidget(QWidget):
         if not self.visible:
             return
         first = self.param_plots[self.visible[0]]
-        legend = pg.LegendItem(offset=(-8, 2), labelTextSize="8pt", brush=pg.mkBrush(255, 255, 255, 210),
-                               pen=pg.mkPen(200, 200, 200))
+        legend = pg.LegendItem(offset=(-8, 2), labelTextSize="8pt", brush=pg.mkBrush(255, 255, 255, 220),
+                               pen=pg.mkPen(200, 200, 200), labelTextColor=QColor(40, 40, 40))
         legend.setParentItem(first.plot.vb)
         s = self._doc.settings
         legend.addItem(first.curve, MODEL_TITLES[s.model])
@@ -257,6 +272,32 @@ class TimelineWidget(QWidget):
             legend.addItem(first.overlay, f"{MODEL_TITLES[s.overlay]} (compare)")
         legend.addItem(first.targets_legend, "target: mean +- 3 sigma")
         self.legend = legend
+
+    def set_spectrogram(self, on: bool) -> None:
+        """Show or hide the spectrogram row (computed once per recording, on first show)."""
+        self.spectrogram_on = bool(on)
+        if on:
+            self._update_spectrogram()
+        x_range = self.wave_plot.vb.viewRange()[0]
+        self._layout_rows(self.visible)
+        self.wave_plot.setXRange(*x_range, padding=0)
+
+    def _update_spectrogram(self) -> None:
+        from viseme_editor.widgets.waveform import spectrogram
+
+        a = self._doc.audio
+        if a is None:
+            self.spec_image.clear()
+            self._spec_for = None
+            return
+        if self._spec_for is a:
+            return
+        db, duration, top = spectrogram(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
+        hi = float(db.max())
+        self.spec_image.setImage(db, levels=(hi - 80.0, hi))
+        self.spec_image.setRect(QRectF(0.0, 0.0, duration, top))
+        self.spec_plot.setYRange(0, top, padding=0)
+        self._spec_for = a
 
     def set_visible_parameters(self, names) -> None:
         known = self._doc.viseme_set.parameter_names
@@ -278,6 +319,8 @@ class TimelineWidget(QWidget):
         self.fit()
 
     def _on_audio(self) -> None:
+        if self.spectrogram_on:
+            self._update_spectrogram()
         a = self._doc.audio
         if a is None:
             self.waveform.set_audio(None, None)
