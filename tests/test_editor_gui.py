@@ -379,3 +379,26 @@ def test_open_audio_offers_transcript_and_aligns_in_background(qtbot, editor):
     ed.prompter.answer("yes_no", False)
     assert not ed.session.auto_align("my name is not baldy")
     assert ed.document.state == edited
+
+
+def test_build_editor_plugs_in_player_and_preview(qtbot, isolated_settings, tmp_path):
+    from viseme_editor.app import build_editor
+    from qt_conftest import RecordingPrompter
+
+    ed = build_editor(prompter=RecordingPrompter(), recovery_dir=str(tmp_path), show=False)
+    qtbot.addWidget(ed.window)
+    try:
+        ed.window.show()
+        with qtbot.waitSignal(ed.runner.applied, timeout=15000):
+            ed.open(None)
+        assert ed.window.preview_dock.widget() is ed.preview and ed.preview.track is not None
+        ed.playhead.set_time(0.5)
+        qtbot.waitUntil(lambda: abs(ed.preview.pose_time - 0.5) < 1e-6 or ed.preview.pose_time != ed.preview.pose_time,
+                        timeout=2000)
+        ed.window.play_toggled.emit()  # Space
+        assert ed.player.is_playing
+        ed.window.play_toggled.emit()
+        assert not ed.player.is_playing
+    finally:
+        ed.document.undo_stack.setClean()
+        ed.close()

@@ -14,15 +14,15 @@ Who owns what
 Plugging in playback and the mouth preview (issue 5)
 ----------------------------------------------------
     editor = Editor(...)
-    editor.install_player(player)        # player: QObject with toggle() (play/pause); it drives
+    editor.install_player(player)        # player: is_playing, play(), pause(), set_audio(audio)
+                                         # [status_message(str), stop()]; it drives
                                          # editor.playhead.set_time(t) from its clock while playing
-    editor.install_preview(widget)       # widget goes into the "Mouth preview" dock; it should follow
+    editor.install_preview(widget)       # widget goes into the "Mouth preview" dock; it follows
                                          # editor.playhead.time_changed and editor.solution.result_changed
                                          # (editor.solution.result.trajectory, .parameter_names, .fps)
-`install_player` connects Space (MainWindow.play_toggled) to player.toggle(); the audio is
-`editor.document.audio` (samples, sample_rate), re-sent on `document.audio_changed`; if the player
-has `set_audio(audio)` it is called then. If `viseme_editor.services.playback.create_player` and
-`viseme_editor.widgets.mouth_preview.create_preview` exist, `build_editor` installs them itself.
+Space (MainWindow.play_toggled) plays / pauses; the audio is `editor.document.audio`, re-sent on
+`document.audio_changed`. `build_editor` (what `main` uses) installs issue 5's `Player` and
+`MouthPreview` this way (`_install_optional`); `Editor` alone (tests) has neither.
 """
 
 from __future__ import annotations
@@ -79,11 +79,22 @@ class Editor:
             self.window.show()
 
     def install_player(self, player) -> None:
+        """player: is_playing, play() (from the playhead), pause(), set_audio(audio); optional
+        status_message(str) and stop(). Space toggles it; it drives self.playhead itself."""
         self.player = player
-        self.window.play_toggled.connect(player.toggle)
-        if hasattr(player, "set_audio"):
-            player.set_audio(self.document.audio)
-            self.document.audio_changed.connect(lambda: player.set_audio(self.document.audio))
+        self.window.play_toggled.connect(self._toggle_play)
+        player.set_audio(self.document.audio)
+        self.document.audio_changed.connect(lambda: player.set_audio(self.document.audio))
+        if hasattr(player, "status_message"):
+            player.status_message.connect(lambda text: self.window.statusBar().showMessage(text, 5000))
+
+    def _toggle_play(self) -> None:
+        if self.player is None:
+            self.window.statusBar().showMessage("No player installed", 3000)
+        elif self.player.is_playing:
+            self.player.pause()
+        else:
+            self.player.play()
 
     def install_preview(self, widget) -> None:
         self.preview = widget
@@ -102,6 +113,11 @@ class Editor:
             return
         self._closed = True
         self.autosaver.stop()
+        if self.player is not None and hasattr(self.player, "stop"):
+            try:
+                self.player.stop()
+            except RuntimeError:  # its Qt objects are gone already
+                pass
         if not self.document.dirty:
             self.autosaver.discard()
         self.session.wait_alignment(5.0)
@@ -109,21 +125,28 @@ class Editor:
 
 
 def _install_optional(editor: Editor) -> None:
-    """Issue 5's player and preview, when they exist (they are built by a colleague)."""
+    """Issue 5's player and mouth preview (services/playback.py, widgets/mouth_preview.py), when present."""
     try:
-        from viseme_editor.services import playback  # type: ignore[attr-defined]
-
-        if hasattr(playback, "create_player"):
-            editor.install_player(playback.create_player(editor.playhead, editor.document))
-    except Exception:  # noqa: BLE001 - the editor works without playback
-        pass
+        from viseme_editor.services.playback import Player
+    except ImportError:
+        Player = None  # noqa: N806
+    if Player is not None:
+        editor.install_player(Player(editor.playhead))
     try:
-        from viseme_editor.widgets import mouth_preview  # type: ignore[attr-defined]
+        from viseme_editor.mouth.track import MouthTrack
+        from viseme_editor.widgets.mouth_preview import MouthPreview
+    except ImportError:
+        return
+    preview = MouthPreview()
+    preview.follow(editor.playhead)
 
-        if hasattr(mouth_preview, "create_preview"):
-            editor.install_preview(mouth_preview.create_preview(editor.playhead, editor.solution))
-    except Exception:  # noqa: BLE001
-        pass
+    def show_result() -> None:
+        r = editor.solution.result
+        preview.set_track(None if r is None else MouthTrack.from_result(r, keys=editor.document.track))
+        preview.set_time(editor.playhead.time)
+
+    editor.solution.result_changed.connect(show_result)
+    editor.install_preview(preview)
 
 
 def build_editor(**kwargs) -> Editor:
