@@ -43,6 +43,13 @@ def test_shift_is_bounded_by_unselected_neighbours():
     assert [k.time for k in moved[1:]] == [0.2, 0.3, 0.4]
 
 
+def test_snap_puts_the_grabbed_key_on_a_frame():
+    track = tuple(VisemeKey(t, "AA") for t in (0.1, 0.21, 0.4))
+    moved = tr.moved_to(track, track, [1, 2], 0.013, end=2.0, snap_fps=30.0)
+    assert moved[1].time * 30 == pytest.approx(round(moved[1].time * 30))
+    assert moved[2].time - moved[1].time == pytest.approx(0.19)  # the group keeps its spacing
+
+
 def test_insert_keeps_order_and_spacing():
     track = tuple(VisemeKey(t, "AA") for t in (0.1, 0.2))
     new, i = tr.inserted(track, VisemeKey(0.2, "M"))

@@ -97,3 +97,20 @@ def test_undo_restores_exact_curves_from_cache(qtbot, setup):
     assert not np.array_equal(before, solution.result.trajectory)
     doc.undo_stack.undo()  # the cache answers at once, on the GUI thread, exactly
     assert np.array_equal(before, solution.result.trajectory)
+
+
+def test_a_dead_solver_process_is_replaced(qtbot, setup):
+    doc, solution, runner = setup
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    with qtbot.waitSignal(runner.applied, timeout=15000):
+        doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
+    old = runner._worker._process
+    old._proc.kill()
+    old._proc.wait(5)
+    with qtbot.waitSignal(runner.applied, timeout=15000, check_params_cb=lambda o: o.request.id == runner.latest_id):
+        doc.set_settings(constraint=2.0)
+    if runner.last_outcome.request.id != runner.latest_id or solution.result is None:
+        with qtbot.waitSignal(runner.applied, timeout=15000):
+            doc.set_settings(constraint=2.5)
+    assert runner._worker._process is not old and runner._worker._process.alive
+    assert solution.status.startswith("Spacetime")

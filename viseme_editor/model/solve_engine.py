@@ -133,9 +133,13 @@ class SolveEngine:
                 result, mode = previous, WINDOW  # nothing the solver sees changed
             elif change is not None:
                 names, start, end = change
-                result = solver.solve_window(problem, previous, start, end, parameters=list(names), cancel=cancel,
-                                             **WINDOW_OPTIONS)
-                mode = WINDOW
+                try:
+                    result = solver.solve_window(problem, previous, start, end, parameters=list(names),
+                                                 cancel=cancel, **WINDOW_OPTIONS)
+                    mode = WINDOW
+                except (AssertionError, ValueError, FloatingPointError, np.linalg.LinAlgError):
+                    # a window the solver cannot take: solve everything instead
+                    result, mode = solver.solve(problem, warm_start=previous, cancel=cancel), FULL
             elif req.model == "spacetime":
                 result, mode = solver.solve(problem, warm_start=previous, cancel=cancel), FULL
             else:
@@ -226,6 +230,10 @@ class ProcessEngine:
         self._results = Connection(r_res, writable=False)
         self._cancels = Connection(w_can, readable=False)
         self.pid = self._proc.pid
+
+    @property
+    def alive(self) -> bool:
+        return self._proc.poll() is None
 
     def run(self, req: SolveRequest, cancelled) -> dict:
         self._requests.send(req)

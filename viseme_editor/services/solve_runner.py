@@ -89,6 +89,9 @@ class _Worker:
             cancelled = lambda: req.id in self._cancelled or self._stop  # noqa: E731
             try:
                 if self._process is not None:
+                    if not self._process.alive:  # the solver process died: start another
+                        self._process.close()
+                        self._process = ProcessEngine()
                     out = self._process.run(req, cancelled)
                 else:
                     out = self._engine.run(req, cancelled)
