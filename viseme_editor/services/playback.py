@@ -890,3 +890,9 @@ class Player(QObject):
             self._grain_source.close()
             self._grain_source.deleteLater()
             self._grain_source = None
+
+
+def create_player(playhead: Any, document: Any = None) -> Player:
+    """The editor's player, following `playhead` (the composition root passes the audio on with
+    set_audio and connects status_message to the status bar)."""
+    return Player(playhead)

@@ -173,3 +173,24 @@ class MouthPreview(QWidget):
     def _request_update(self) -> None:
         self.update_requests += 1
         self.update()
+
+
+def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthPreview:
+    """The editor's preview: follows `playhead`, redraws from `solution.result` whenever a solve is
+    applied, labelled with the viseme keys of `document.track` when a document is given."""
+    preview = MouthPreview()
+    preview.follow(playhead)
+
+    def refresh() -> None:
+        result = getattr(solution, "result", None)
+        if result is None:
+            preview.set_track(None)
+            return
+        keys = list(document.track) if document is not None else None
+        preview.set_track(MouthTrack.from_result(result, keys=keys))
+
+    solution.result_changed.connect(refresh)
+    if document is not None:
+        document.track_changed.connect(refresh)
+    refresh()
+    return preview
