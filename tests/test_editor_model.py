@@ -143,3 +143,34 @@ def test_atomic_save_keeps_old_file_when_writing_fails(tmp_path, doc, monkeypatc
     with pytest.raises(OSError):
         project_io.save_project(str(path), replace(doc.state, transcript="changed"), None)
     assert path.read_bytes() == old
+
+
+def test_engine_and_track_logic_import_no_qt():
+    import subprocess
+    import sys
+
+    code = ("import sys; import viseme_editor.model.track, viseme_editor.model.problem, "
+            "viseme_editor.model.solve_engine; "
+            "print([m for m in sys.modules if m.startswith('PySide6')])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"
+
+
+def test_engine_solves_a_window_then_full_without_qt(tmp_path):
+    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
+    engine = SolveEngine()
+    first = engine.run(SolveRequest(1, state, 1.786, "spacetime", FULL), lambda: False)
+    assert first["result"].status == "optimal" and first["mode"] == FULL
+    moved = replace(state, track=tr.shifted(state.track, [8], 0.02, 2.0))
+    win = engine.run(SolveRequest(2, moved, 1.786, "spacetime", WINDOW, 1, state), lambda: False)
+    assert win["mode"] == WINDOW and win["result"].window is not None
+    full = engine.run(SolveRequest(3, moved, 1.786, "spacetime", FULL, 2, moved), lambda: False)
+    assert full["mode"] == FULL
+    import numpy as np
+
+    assert np.abs(full["result"].trajectory - win["result"].trajectory).max() < 0.02
+    cancelled = engine.run(SolveRequest(4, state, 1.786, "spacetime", FULL), lambda: True)
+    assert cancelled["error"] == "cancelled"
