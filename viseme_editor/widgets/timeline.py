@@ -43,7 +43,7 @@ class TargetsItem(pg.GraphicsObject):
     def __init__(self) -> None:
         super().__init__()
         self.times = self.means = self.ranges = np.zeros(0)
-        self.relaxed: list[bool] = []
+        self.relaxed = np.zeros(0, bool)
         self._rect = QRectF(0, 0, 1, 1)
         self._bars = [QPainterPath(), QPainterPath()]
         self._dots = [QPolygonF(), QPolygonF()]
@@ -60,7 +60,7 @@ class TargetsItem(pg.GraphicsObject):
 
     def set_data(self, times, means, ranges, relaxed) -> None:
         self.times, self.means, self.ranges = np.asarray(times, float), np.asarray(means, float), np.asarray(ranges, float)
-        self.relaxed = list(relaxed)
+        self.relaxed = np.asarray(relaxed, bool)
         rel = np.zeros(len(self.times), bool)
         rel[:len(self.relaxed)] = self.relaxed[:len(self.times)]
         for k, mask in enumerate((~rel, rel)):
@@ -347,7 +347,10 @@ class TimelineWidget(QWidget):
 
     def _update_targets(self) -> None:
         targets = self._solution.targets
-        relaxed = self.track.relaxed
+        by_name: dict[str, list[int]] = {}
+        for i, misses in self.track.relaxed.items():
+            for m in misses:
+                by_name.setdefault(m[0], []).append(i)
         n = len(self._doc.track)
         for name in self.visible:
             plot = self.param_plots[name]
@@ -355,7 +358,9 @@ class TimelineWidget(QWidget):
                 plot.set_targets(np.zeros(0), np.zeros(0), np.zeros(0), [])
                 continue
             times, means, ranges = (a[:n] for a in targets.of(name))
-            rel = [any(m[0] == name for m in relaxed.get(i, ())) for i in range(len(times))]
+            rel = np.zeros(len(times), bool)
+            hit = [i for i in by_name.get(name, ()) if i < len(times)]
+            rel[hit] = True
             plot.set_targets(times, means, ranges, rel)
 
     def _update_curves(self) -> None:
