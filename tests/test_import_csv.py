@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_csv
 
@@ -57,15 +58,7 @@ def test_label_set_is_found_from_the_labels(tmp_path, labels, label_set):
 
 
 def _err(path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        read_csv(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(read_csv, path, *words, line=line)
 
 
 def test_errors_name_the_line(tmp_path):

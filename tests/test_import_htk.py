@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_htk
 
@@ -60,15 +61,7 @@ def test_decimal_times_are_read_as_seconds_with_a_note(tmp_path):
 
 
 def _err(path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        read_htk(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(read_htk, path, *words, line=line)
 
 
 def test_two_columns_have_no_times(tmp_path):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_pg2, read_pgo
 
@@ -113,15 +114,7 @@ def test_several_voices_read_the_first_with_a_note(tmp_path):
 
 
 def _err(reader, path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        reader(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(reader, path, *words, line=line)
 
 
 def test_pgo_truncated(tmp_path):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_pocketsphinx_json
 
@@ -62,15 +63,7 @@ def test_pretty_printed_by_jq(tmp_path):
 
 
 def _err(path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        read_pocketsphinx_json(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(read_pocketsphinx_json, path, *words, line=line)
 
 
 def test_word_alignment_without_phones(tmp_path):

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import (
     read_alignment,
@@ -60,15 +61,7 @@ def test_readme_json_example(tmp_path):
 
 
 def _err(reader, path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        reader(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(reader, path, *words, line=line)
 
 
 XXE = ('<?xml version="1.0"?>\n<!DOCTYPE r [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>\n'

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from alignment_support import expect_input_error
 from viseme_editor.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_textgrid
 
@@ -115,15 +116,7 @@ def test_several_tiers_without_a_phones_tier_is_an_error(tmp_path):
 
 
 def _assert_error(path: Path, *words: str, line: int | None = None) -> InputError:
-    with pytest.raises(InputError) as e:
-        read_textgrid(path)
-    msg = str(e.value)
-    assert msg.startswith(str(path)), msg
-    for w in words:
-        assert w in msg, msg
-    if line is not None:
-        assert e.value.line == line, msg
-    return e.value
+    return expect_input_error(read_textgrid, path, *words, line=line)
 
 
 def test_missing_file(tmp_path):
