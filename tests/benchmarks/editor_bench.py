@@ -8,6 +8,7 @@
    was applied to the curves. Median and 95th percentile. Goals: <= 16 ms (10 s), <= 50 ms (60 s).
 2. Longest GUI-thread stall during a stream of drags (a move every 16 ms for 2 s on the 60 s
    utterance): the largest gap between ticks of a 2 ms QTimer, minus its interval. Goal < 50 ms.
+   (The editor here has no mouth preview or player; all 12 parameter plots are shown.)
 3. Time to first paint of a 10-minute 48 kHz mono file: from `Session.open_audio` (read, min/max
    pyramid, views) to the first paint of the waveform. Goal <= 1 s.
 """
@@ -220,6 +221,11 @@ def main() -> None:
     from PySide6.QtWidgets import QApplication
 
     app = QApplication.instance() or QApplication([])
+    try:
+        with open("/proc/loadavg") as f:
+            load_before = " ".join(f.read().split()[:3])
+    except OSError:
+        load_before = "?"
     tmp = tempfile.mkdtemp(prefix="viseme-bench-")
     ed = make_editor(app, tmp)
     rows = []
@@ -244,6 +250,11 @@ def main() -> None:
     print(f"|{'-' * (w + 2)}|{'-' * 102}|------------|-----|")
     for r in rows:
         print(f"| {r[0]:<{w}} | {r[1]:<100} | {r[2]:<10} | {r[3]:<3} |")
+    try:
+        with open("/proc/loadavg") as f:
+            print(f"load average before/after: {load_before} / {' '.join(f.read().split()[:3])} on {os.cpu_count()} cores")
+    except OSError:
+        pass
     import shutil
 
     shutil.rmtree(tmp, ignore_errors=True)
