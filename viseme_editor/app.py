@@ -5,8 +5,10 @@ Who owns what
 -------------
 - `Document` (model/document.py): the truth (track, words, settings, viseme set) and the QUndoStack.
 - `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time.
-- `Solution` (model/solution.py): the latest problem and the latest applied solve result.
-- `SolveRunner` (services/solve_runner.py): the worker thread; document changes in, Solution out.
+- `Solution` (model/solution.py): the targets and the result of the latest applied solve.
+- `SolveRunner` (services/solve_runner.py): the one worker thread and the latest-wins logic;
+  document changes in, Solution out. The solving itself (`model/solve_engine.py`, no Qt) runs in
+  a child process behind that thread, so it never competes with painting for the GIL.
 - `Session` (model/session.py): open / save / import / recover / close, with an injected prompter.
 - `Autosaver` (model/autosave.py): the recovery file while there are unsaved changes.
 - `MainWindow` (widgets/): menus and views; thin.
