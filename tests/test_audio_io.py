@@ -151,3 +151,24 @@ def test_fuzz_only_input_errors(tmp_path, data, cut, flips):
             assert os.fspath(path) in str(exc)
         else:
             assert a.n_frames > 0 and np.isfinite(a.samples).all()
+
+
+def test_resampling_matches_a_polyphase_filter_and_keeps_event_times():
+    from scipy.signal import resample_poly
+
+    rng = np.random.default_rng(3)
+    sr = 22050
+    t = np.arange(int(1.5 * sr)) / sr
+    x = 0.3 * np.sin(2 * np.pi * 440 * t) + 0.2 * np.sin(2 * np.pi * 3000 * t) + 0.01 * rng.standard_normal(t.size)
+    x[int(0.5 * sr)] += 1.0  # a click at 0.5 s
+    a = Audio(x.astype(np.float32)[:, None], sr)
+    for rate in (16000, 48000, 44100):
+        b = a.resampled(rate)
+        up, down = rate // np.gcd(rate, sr), sr // np.gcd(rate, sr)
+        ref = resample_poly(x, up, down)
+        assert b.n_frames == ref.size
+        middle = slice(rate // 10, -rate // 10)
+        err = np.abs(b.samples[middle, 0] - ref[middle])
+        assert np.median(err) < 2e-3 and err.max() < 0.05, (rate, np.median(err), err.max())
+        click = np.argmax(np.abs(b.samples[:, 0] - np.median(b.samples[:, 0])))
+        assert abs(click / rate - 0.5) <= 1.0 / rate

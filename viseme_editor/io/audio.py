@@ -79,18 +79,45 @@ class Audio:
         rate = int(rate)
         if rate == self.sample_rate:
             return self
-        from scipy.signal import resample_poly
-
         ratio = Fraction(rate, self.sample_rate)
         if self.n_frames == 0:
             y = np.zeros((0, self.channels), np.float32)
         else:
-            y = resample_poly(self.samples.astype(np.float64), ratio.numerator, ratio.denominator, axis=0)
+            y = _resample(self.samples.astype(np.float64), ratio.numerator, ratio.denominator)
         return Audio(y.astype(np.float32), rate, self.path)
 
     def channel(self, index: int = 0) -> np.ndarray:
         """One channel as a 1-D read-only view."""
         return self.samples[:, index]
+
+
+# Up to this many input frames resampling is one FFT (numpy only); longer files use scipy's polyphase
+# filter, whose import (~1 s cold) is then small beside the work.
+FFT_RESAMPLE_MAX = 1 << 22
+
+
+def _resample(x: np.ndarray, up: int, down: int) -> np.ndarray:
+    """(n, channels) at rate * up / down, ceil(n * up / down) frames, zero phase (an event keeps its time)."""
+    n = x.shape[0]
+    n_out = -(-n * up // down)
+    if n > FFT_RESAMPLE_MAX:
+        from scipy.signal import resample_poly
+
+        return resample_poly(x, up, down, axis=0)
+    # zero padding keeps the circular transform from wrapping the end onto the start; the padded
+    # length is a multiple of `down`, so the output grid lands exactly on the new sample times
+    guard = max(256, n // 64)
+    length = -(-(n + guard) // down) * down
+    length_out = length * up // down
+    spectrum = np.fft.rfft(x, n=length, axis=0)
+    keep = min(spectrum.shape[0], length_out // 2 + 1)
+    out = np.zeros((length_out // 2 + 1, x.shape[1]), complex)
+    out[:keep] = spectrum[:keep]
+    if up < down:  # anti-aliasing: roll the top 5% of the kept band off smoothly (less ringing)
+        roll = max(1, keep // 20)
+        out[keep - roll:keep] *= (0.5 + 0.5 * np.cos(np.linspace(0.0, np.pi, roll)))[:, None]
+    y = np.fft.irfft(out, n=length_out, axis=0) * (length_out / length)
+    return y[:n_out]
 
 
 # "data : 44100 (should be 22028)": libsndfile's log when the data chunk is longer than the file.
