@@ -402,3 +402,32 @@ def test_build_editor_plugs_in_player_and_preview(qtbot, isolated_settings, tmp_
     finally:
         ed.document.undo_stack.setClean()
         ed.close()
+
+
+def test_shift_drag_selects_a_range_and_dragging_moves_all_selected(qtbot, editor):
+    ed = editor
+    doc, sel = ed.document, ed.selection
+    vp = ed.window.timeline.view.viewport()
+    a = 0.5 * (doc.track[3].time + doc.track[4].time)
+    b = 0.5 * (doc.track[6].time + doc.track[7].time)
+    start, end = track_pos(ed, a), track_pos(ed, b)
+    from PySide6.QtGui import QMouseEvent
+    from PySide6.QtWidgets import QApplication
+
+    shift = Qt.KeyboardModifier.ShiftModifier
+    qtbot.mousePress(vp, Qt.MouseButton.LeftButton, shift, pos=start)
+    for s in range(1, 9):
+        p = QPointF(start + (end - start) * (s / 8))
+        qtbot.wait(12)
+        # QTest's mouseMove has no modifiers: send the move a hand holding Shift sends
+        QApplication.sendEvent(vp, QMouseEvent(QMouseEvent.Type.MouseMove, p, p, QPointF(vp.mapToGlobal(p.toPoint())),
+                                               Qt.MouseButton.NoButton, Qt.MouseButton.LeftButton, shift))
+    qtbot.mouseRelease(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier, pos=end)
+    assert sel.indices == (4, 5, 6)
+    before = [k.time for k in doc.track]
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, track_pos(ed, doc.track[5].time), track_pos(ed, doc.track[5].time) + QPoint(-12, 0))
+    moved = [doc.track[i].time - before[i] for i in range(len(before))]
+    assert moved[4] < 0 and moved[4] == pytest.approx(moved[5]) == pytest.approx(moved[6])
+    assert moved[3] == 0 and moved[7] == 0
+    assert doc.undo_stack.count() == 1

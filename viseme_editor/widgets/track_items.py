@@ -94,6 +94,7 @@ class VisemeTrackItem(_DeviceItem):
         self.snap = False
         self.relaxed: dict[int, list[tuple[str, float, float]]] = {}
         self._drag = None
+        self._band: tuple[float, float] | None = None
         self.setAcceptHoverEvents(True)
         document.track_changed.connect(self.update)
         selection.changed.connect(self.update)
@@ -130,6 +131,9 @@ class VisemeTrackItem(_DeviceItem):
         top, bottom = tr.map(QPointF(0, 1)).y(), tr.map(QPointF(0, 0)).y()
         y0, y1 = min(top, bottom), max(top, bottom)
         p.resetTransform()
+        if self._band is not None:
+            a, b = (tr.map(QPointF(x, 0)).x() for x in self._band)
+            p.fillRect(QRectF(min(a, b), y0, abs(b - a), y1 - y0), QColor(30, 110, 230, 40))
         p.setFont(self.font)
         fm = QFontMetrics(self.font)
         h = fm.height()
@@ -175,7 +179,7 @@ class VisemeTrackItem(_DeviceItem):
         i = self.index_at(ev.pos().x())
         self.setToolTip(self.tooltip_of(i) if i is not None else
                         "Viseme track: drag a viseme to move it, double-click to insert, "
-                        "Ctrl+click to select several")
+                        "Ctrl+click or Shift+drag to select several")
 
     def mouseClickEvent(self, ev) -> None:  # noqa: N802
         if ev.button() != Qt.MouseButton.LeftButton:
@@ -205,12 +209,25 @@ class VisemeTrackItem(_DeviceItem):
             return
         if ev.isStart():
             i = self.index_at(ev.buttonDownPos().x())
-            if i is None:
+            if i is None and ev.modifiers() & Qt.KeyboardModifier.ShiftModifier:
+                self._band = (ev.buttonDownPos().x(), ev.buttonDownPos().x())  # Shift+drag: select a range
+            elif i is None:
                 ev.ignore()  # the view pans instead
                 return
-            if i not in self._sel.indices:
-                self._sel.set([i])
-            self._drag = (tuple(self._sel.indices), self._doc.track, ev.buttonDownPos().x(), self._doc.begin_gesture())
+            else:
+                if i not in self._sel.indices:
+                    self._sel.set([i])
+                self._drag = (tuple(self._sel.indices), self._doc.track, ev.buttonDownPos().x(), self._doc.begin_gesture())
+        if self._band is not None:
+            ev.accept()
+            x0 = self._band[0]
+            self._band = (x0, ev.pos().x())
+            lo, hi = sorted(self._band)
+            self._sel.set(i for i, k in enumerate(self._doc.track) if lo <= k.time <= hi)
+            if ev.isFinish():
+                self._band = None
+            self.update()
+            return
         if self._drag is None:
             ev.ignore()
             return
