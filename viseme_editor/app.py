@@ -23,8 +23,10 @@ Plugging in playback and the mouth preview (issue 5)
                                          # editor.playhead.time_changed and editor.solution.result_changed
                                          # (editor.solution.result.trajectory, .parameter_names, .fps)
 Space (MainWindow.play_toggled) plays / pauses; the audio is `editor.document.audio`, re-sent on
-`document.audio_changed`. `build_editor` (what `main` uses) installs issue 5's `Player` and
-`MouthPreview` this way (`_install_optional`); `Editor` alone (tests) has neither.
+`document.audio_changed`. `build_editor` (what `main` uses) installs issue 5's player and preview
+this way, from the hooks their modules provide (`services.playback.create_player(playhead, document)`,
+`widgets.mouth_preview.create_preview(playhead, solution, document)`); `Editor` alone (most tests)
+has neither.
 """
 
 from __future__ import annotations
@@ -127,28 +129,23 @@ class Editor:
 
 
 def _install_optional(editor: Editor) -> None:
-    """Issue 5's player and mouth preview (services/playback.py, widgets/mouth_preview.py), when present."""
+    """Issue 5's player and mouth preview, through their modules' hooks
+    (`services.playback.create_player(playhead, document)`,
+    `widgets.mouth_preview.create_preview(playhead, solution, document)`), when present."""
     try:
-        from viseme_editor.services.playback import Player
+        from viseme_editor.services import playback
     except ImportError:
-        Player = None  # noqa: N806
-    if Player is not None:
-        editor.install_player(Player(editor.playhead))
+        playback = None
+    if playback is not None and hasattr(playback, "create_player"):
+        editor.install_player(playback.create_player(editor.playhead, editor.document))
     try:
-        from viseme_editor.mouth.track import MouthTrack
-        from viseme_editor.widgets.mouth_preview import MouthPreview
+        from viseme_editor.widgets import mouth_preview
     except ImportError:
         return
-    preview = MouthPreview()
-    preview.follow(editor.playhead)
-
-    def show_result() -> None:
-        r = editor.solution.result
-        preview.set_track(None if r is None else MouthTrack.from_result(r, keys=editor.document.track))
+    if hasattr(mouth_preview, "create_preview"):
+        preview = mouth_preview.create_preview(editor.playhead, editor.solution, editor.document)
+        editor.install_preview(preview)
         preview.set_time(editor.playhead.time)
-
-    editor.solution.result_changed.connect(show_result)
-    editor.install_preview(preview)
 
 
 def build_editor(**kwargs) -> Editor:
