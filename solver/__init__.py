@@ -14,7 +14,7 @@ x_k = S(k/fps), sample(t) = (1-f) x_k + f x_{k+1} with k = min(floor(t*fps), n-2
              min <= sample(t) <= max                                          value_bounds
 
 Soft limits are elastic: each gets a violation v_j >= 0 with an exact L1 penalty
-rho_j = elastic_penalty * scale * importance_j (importance 0.1 + w_i for a target's range, 1.1 for the
+rho_j = elastic_penalty * scale * importance_j (importance 1 + w_i for a target's range, 2 for the
 others; a velocity row's violation is counted per frame, v / fps). scale is half the spread of the
 parameter's target means, rest values and value-bound limits (not value_min/value_max), at least
 1e-6 * max(1, |lo|, |hi|); when all are equal, max(1, |value|). Internally each parameter is solved in

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
+from collections import Counter
 from typing import Callable, Sequence
 
 import numpy as np
 
 from .assemble import Stacked, assemble
 from .driver import run, unscale
-from .evaluate import DEFAULT_ELASTIC_PENALTY, make_result, window_result
+from .evaluate import DEFAULT_ELASTIC_PENALTY, HARD_TOLERANCE, hard_violation, make_result, window_result
 from .ipm import IpmOutcome
 from .problem import Problem
-from .result import OPTIMAL, RELAXED, SolveResult
+from .result import OPTIMAL, SolveResult
 
 DEFAULT_TOL = 1e-9
 DEFAULT_MAX_ITER = 100
@@ -41,44 +42,67 @@ def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Ca
     if warm_start is not None:
         _check_previous(problem, warm_start)
         # parameters are independent problems: an unchanged one keeps its previous solution exactly
-        unchanged = _unchanged_parameters(problem, warm_start, elastic_penalty)
+        unchanged = set(_unchanged_parameters(problem, warm_start, elastic_penalty, tol))
         if unchanged:
-            trajectory[:, unchanged] = warm_start.trajectory[:, unchanged]
-            params = [j for j in params if j not in set(unchanged)]
+            trajectory[:, sorted(unchanged)] = warm_start.trajectory[:, sorted(unchanged)]
+            params = [j for j in params if j not in unchanged]
     if not params:
         outcome, st = _no_work(warm_start), None
     else:
         st, outcome = _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty)
         trajectory[:, params] = unscale(st, outcome.state.x)
-    result = make_result(problem, trajectory, outcome, st, _time.perf_counter() - start,
-                          previous=warm_start, elastic_penalty=elastic_penalty)
-    return result
+    return make_result(problem, trajectory, outcome, st, _time.perf_counter() - start,
+                       previous=warm_start, elastic_penalty=elastic_penalty, tol=tol)
 
 
 def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult | None, cancel, tol: float,
                    max_iter: int, elastic_penalty: float) -> tuple[Stacked, IpmOutcome]:
-    st = assemble(problem, params=params, elastic_penalty=elastic_penalty)
+    st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=not _rests_conflict(problem, params))
     outcome = run(st, warm_start, cancel, tol, max_iter)
-    if outcome.status not in ("optimal", "cancelled") and st.fixed.any():
-        # the rest poses may conflict with the physical limits: let them give way elastically
-        st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=False)
-        retry = run(st, None, cancel, tol, max_iter)
+    pinned_conflict = st.fixed.any() and hard_violation(problem, params, unscale(st, outcome.state.x)) > HARD_TOLERANCE
+    left = max_iter - outcome.iterations
+    if st.fixed.any() and outcome.status != "cancelled" and left > 0 and \
+            (outcome.status != "optimal" or pinned_conflict):
+        # the rest poses conflict with the physical limits: let them give way elastically
+        soft = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=False)
+        retry = run(soft, None, cancel, tol, left)
         retry.iterations += outcome.iterations
-        outcome = retry
+        if retry.status in ("optimal", "cancelled") or outcome.status != "optimal":
+            st, outcome = soft, retry
     return st, outcome
 
 
-def _unchanged_parameters(problem: Problem, previous: SolveResult, elastic_penalty: float) -> list[int]:
+def _rests_conflict(problem: Problem, params: list[int]) -> bool:
+    """True when two rest values cannot both be held within the physical limits: going from rest to
+    rest over the clip needs |r1 - r0| <= accel_limit * T^2 / 4 (accelerate, then brake) and
+    <= velocity limit * T. Pinning them would leave the interior point nothing feasible to find."""
+    T = max(problem.duration - 3.0 / problem.fps, 1.0 / problem.fps)
+    for pi in params:
+        par = problem.parameters[pi]
+        if par.rest_start is None or par.rest_end is None:
+            continue
+        gap = par.rest_end - par.rest_start
+        vel = par.rise_limit if gap > 0 else par.fall_limit
+        if par.accel_limit is not None and abs(gap) > par.accel_limit * T * T / 4:
+            return True
+        if vel is not None and abs(gap) > vel * T:
+            return True
+    return False
+
+
+def _unchanged_parameters(problem: Problem, previous: SolveResult, elastic_penalty: float, tol: float) -> list[int]:
     memo = previous.warm or {}
     old = memo.get("parameters")
-    if old is None or memo.get("grid") != (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty):
+    if old is None or memo.get("grid") != (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty) \
+            or memo.get("tol", np.inf) > tol:
         return []
     return [j for j, (a, b) in enumerate(zip(old, problem.parameters)) if a is b or a == b]
 
 
 def _no_work(previous: SolveResult) -> IpmOutcome:
-    return IpmOutcome(state=None, status=previous.status if previous.status in (OPTIMAL, RELAXED) else OPTIMAL,
-                      iterations=0, residual=previous.residual, message="nothing changed since the warm start")
+    # only converged results are ever reused (see _warm_memo), so the previous status carries over
+    return IpmOutcome(state=None, status=OPTIMAL, iterations=0, residual=previous.residual,
+                      message="nothing changed since the warm start")
 
 
 def solve_window(problem: Problem, previous: SolveResult, start: float, end: float, *,
@@ -88,14 +112,23 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
                  elastic_penalty: float = DEFAULT_ELASTIC_PENALTY) -> SolveResult:
     """Re-solve only frames near [start, end] s of the named parameters; everything else is `previous`.
 
-    The window grows by `margin_targets` targets (and at least `margin_seconds`) on each side; the two
-    frames beyond each edge are pinned to `previous`, so the curve joins it with matching value and
-    slope. Use it while a drag is under way, then solve() the whole problem when the gesture ends.
+    The window grows by `margin_targets` distinct viseme times (and at least `margin_seconds`) on each
+    side; its first two and last two frames are pinned to `previous` (unless they are the clip's ends),
+    so the curve joins it with matching value and slope. Use it while a drag is under way, then solve()
+    the whole problem when the gesture ends. The status is the window's, or the previous result's
+    when that one had not converged; `cancel` may raise, and its exception propagates.
     """
     _check_options(problem, tol, max_iter, elastic_penalty)
     _check_previous(problem, previous)
+    start, end = _finite(start, "start"), _finite(end, "end")
     if not end >= start:
         raise ValueError(f"end: must be >= start, got start={start!r}, end={end!r}")
+    if isinstance(margin_targets, bool) or not isinstance(margin_targets, (int, np.integer)) or margin_targets < 1:
+        raise ValueError(f"margin_targets: must be an integer >= 1, got {margin_targets!r}")
+    if _finite(margin_seconds, "margin_seconds") < 0:
+        raise ValueError(f"margin_seconds: must be >= 0, got {margin_seconds!r}")
+    if isinstance(parameters, str):
+        raise ValueError("parameters: expected a list of parameter names, got a string")
     names = problem.parameter_names if parameters is None else list(parameters)
     unknown = [n for n in names if n not in problem.parameter_names]
     if unknown:
@@ -121,7 +154,10 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = unscale(st, outcome.state.x)
     result = make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,
-                          elastic_penalty=elastic_penalty, exact=False)
+                         elastic_penalty=elastic_penalty, exact=False, tol=tol)
+    if result.success and not previous.success:
+        result = dataclasses.replace(result, status=previous.status,
+                                     message=f"window solved, but the previous result was {previous.status}")
     return dataclasses.replace(result, window=(lo, hi))
 
 
@@ -158,18 +194,31 @@ def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float]
 
 
 def _differing_times(a: Sequence, b: Sequence) -> list[float]:
-    sa, sb = set(a), set(b)
-    return [x.time for x in sa ^ sb]
+    """Times of the items that differ, counting duplicates and order (indices matter for violations)."""
+    if list(a) == list(b):
+        return []
+    diff = (Counter(a) - Counter(b)) + (Counter(b) - Counter(a))
+    times = [x.time for x in diff]
+    if not times:  # same items in another order
+        times = [x.time for x, y in zip(a, b) if x != y]
+    return times
+
+
+def _finite(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value):
+        raise ValueError(f"{where}: expected a finite number, got {value!r}")
+    return float(value)
 
 
 def _check_options(problem: Problem, tol: float, max_iter: int, elastic_penalty: float) -> None:
     if not isinstance(problem, Problem):
         raise ValueError(f"problem: expected a solver.Problem, got {type(problem).__name__}")
-    if not (np.isfinite(tol) and tol > 0):
+    if not _finite(tol, "tol") > 0:
         raise ValueError(f"tol: must be a positive number, got {tol!r}")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ValueError(f"max_iter: must be an integer >= 1, got {max_iter!r}")
-    if not (np.isfinite(elastic_penalty) and elastic_penalty > 0):
+    if not _finite(elastic_penalty, "elastic_penalty") > 0:
         raise ValueError(f"elastic_penalty: must be a positive number, got {elastic_penalty!r}")
 
 

@@ -41,9 +41,11 @@ SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
 RIDGE = 1e-10
 # Hard rows narrower than this (scaled) are widened symmetrically: an interior must exist.
 MIN_HARD_WIDTH = 1e-9
-# Importance of soft rows in the elastic penalty: targets by their weight, the others as the strongest.
-TARGET_IMPORTANCE_FLOOR = 0.1
-OTHER_IMPORTANCE = 1.1
+# Importance of soft rows in the elastic penalty: targets by their weight, the others above any target.
+# The floor keeps the penalty exact (above the limit's multiplier) even for a weight-0 target: at 0.1 a
+# feasible sigma-0 target of weight 0 against many weighted neighbours came out "relaxed".
+TARGET_IMPORTANCE_FLOOR = 1.0
+OTHER_IMPORTANCE = 2.0
 
 
 @dataclass

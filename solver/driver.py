@@ -24,10 +24,11 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     state = initial_state(st, rows, x0, warm)
     # a warm start that has not converged by WARM_ITERATIONS is not worth more: restart cold
     outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)
-    if warm is not None and outcome.status not in ("optimal", "cancelled"):
-        # a poor warm start must never cost the answer: fall back to a cold start
-        state = initial_state(st, rows, unconstrained_start(st))
-        cold = _iterate(st, state, tol, max_iter, cancel)
+    left = max_iter - outcome.iterations
+    if warm is not None and outcome.status not in ("optimal", "cancelled") and left > 0:
+        # a poor warm start must never cost the answer: fall back to a cold start (within max_iter)
+        state = initial_state(st, rows, feasible_start(st, rows, unconstrained_start(st)))
+        cold = _iterate(st, state, tol, left, cancel)
         cold.iterations += outcome.iterations
         outcome = cold
     return outcome

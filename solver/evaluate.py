@@ -9,10 +9,12 @@ from .assemble import Stacked, sample_position
 from .driver import row_keys
 from .ipm import IpmOutcome
 from .problem import Problem
-from .result import CANCELLED, OPTIMAL, RELAXED, SolveResult, Violation
+from .result import CANCELLED, INACCURATE, OPTIMAL, RELAXED, SolveResult, Violation
 
 # A soft limit missed by more than this (relative to the parameter's scale) makes the result "relaxed".
 VIOLATION_TOLERANCE = 1e-6
+# A hard limit missed by more than this (per frame, relative to the scale) means the result is not a solution.
+HARD_TOLERANCE = 1e-6
 DEFAULT_ELASTIC_PENALTY = 1e3
 
 
@@ -71,19 +73,50 @@ def evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, li
     return objective, smoothing, target_viol, violations
 
 
+def hard_violation(problem: Problem, params: list[int], trajectory: np.ndarray) -> float:
+    """Largest violation of a hard limit (acceleration, velocity, value limits) by the columns of
+    `trajectory` (one per parameter in `params`), relative to each parameter's scale."""
+    fps, worst = problem.fps, 0.0
+    for col, pi in enumerate(params):
+        par, x = problem.parameters[pi], trajectory[:, col]
+        _, scale = asm.parameter_scale(par)
+        misses = []  # (amount by which the limit is exceeded, divisor to one frame's change in value)
+        if par.accel_limit is not None:
+            misses.append((np.abs(x[:-2] - 2 * x[1:-1] + x[2:]) * fps ** 2 - par.accel_limit, fps ** 2))
+        v = np.diff(x) * fps
+        if par.rise_limit is not None:
+            misses.append((v - par.rise_limit, fps))
+        if par.fall_limit is not None:
+            misses.append((-v - par.fall_limit, fps))
+        if par.value_min is not None:
+            misses.append((par.value_min - x, 1.0))
+        if par.value_max is not None:
+            misses.append((x - par.value_max, 1.0))
+        for miss, per_frame in misses:
+            worst = max(worst, miss.max(initial=0.0) / per_frame / scale)
+    return float(worst)
+
+
 def make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, st: Stacked | None,
-                 elapsed: float, previous: SolveResult | None = None,
-                 elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, exact: bool = True) -> SolveResult:
-    trajectory = np.where(np.isfinite(trajectory), trajectory, 0.0)
-    objective, smoothing, target_viol, violations = evaluate(problem, trajectory)
+                elapsed: float, previous: SolveResult | None = None,
+                elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, exact: bool = True,
+                tol: float = 1e-9) -> SolveResult:
     status, message = outcome.status, outcome.message
-    if status == "optimal" and violations:
+    if not np.all(np.isfinite(trajectory)):
+        status, message = INACCURATE, f"the iterate left the finite numbers ({message}); they were set to 0"
+        trajectory = np.where(np.isfinite(trajectory), trajectory, 0.0)
+    objective, smoothing, target_viol, violations = evaluate(problem, trajectory)
+    broken = hard_violation(problem, list(range(len(problem.parameters))), trajectory)
+    if status == OPTIMAL and broken > HARD_TOLERANCE:
+        status, message = INACCURATE, f"a physical limit is missed by {broken:.2g} of the parameter's scale"
+    if status == OPTIMAL and violations:
         status = RELAXED
         message = (f"the limits conflict: {len(violations)} soft limit(s) could not be met; "
                    "the physical limits were kept and the total violation minimised")
     warm = None
     if status != CANCELLED:
-        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact)
+        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact and status in (OPTIMAL, RELAXED))
+        warm["tol"] = tol if status in (OPTIMAL, RELAXED) else np.inf
     return SolveResult(
         trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
         status=status, message=message, iterations=outcome.iterations, objective=float(objective),
@@ -113,6 +146,8 @@ def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previo
     # after a window solve re-solved it)
     if exact:
         solved = problem.parameters
+    elif previous is None and st is not None:
+        solved = None
     else:
         old = (previous.warm or {}).get("parameters") if previous is not None else None
         redone = set(st.params) if st is not None else set()

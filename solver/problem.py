@@ -19,6 +19,11 @@ import numpy as np
 # it; a weight-0.01 target moves ~4e-4). Smaller values cost iterations and conditioning for nothing.
 DEFAULT_SMOOTHING = 5e-9
 DEFAULT_RANGE_SIGMAS = 3.0
+# Sanity bounds: a clip of more than MAX_FRAMES frames, a frame rate above MAX_FPS or values beyond
+# MAX_MAGNITUDE are mistakes (and would overflow the arithmetic), not problems to solve.
+MAX_FRAMES = 10_000_000
+MAX_FPS = 10_000.0
+MAX_MAGNITUDE = 1e12
 
 _PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}
 _PARAMETER_KEYS = {
@@ -99,6 +104,10 @@ class Problem:
     def __post_init__(self) -> None:
         object.__setattr__(self, "parameters", tuple(self.parameters))
         _validate_problem(self)
+        for par in self.parameters:  # lists given by hand become tuples (hashable, comparable)
+            for key in ("targets", "velocity_constraints", "value_bounds"):
+                if not isinstance(getattr(par, key), tuple):
+                    object.__setattr__(par, key, tuple(getattr(par, key)))
 
     @property
     def duration(self) -> float:
@@ -130,7 +139,8 @@ class Problem:
                 raise ValueError(f"problem: missing required field '{key}'")
         fps = _number(d["fps"], "fps")
         n_frames = d["n_frames"]
-        if isinstance(n_frames, bool) or not isinstance(n_frames, (int, float)) or int(n_frames) != n_frames:
+        if isinstance(n_frames, bool) or not isinstance(n_frames, (int, float)) \
+                or (isinstance(n_frames, float) and not math.isfinite(n_frames)) or int(n_frames) != n_frames:
             raise ValueError(f"n_frames: expected an integer, got {n_frames!r}")
         raw_params = d["parameters"]
         if not isinstance(raw_params, Sequence) or isinstance(raw_params, (str, bytes)):
@@ -151,7 +161,7 @@ class Problem:
 
 
 def _reject_unknown(d: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    unknown = sorted(set(d) - allowed)
+    unknown = sorted(set(d) - allowed, key=str)
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(allowed))}")
 
@@ -263,8 +273,14 @@ def _interval_to_dict(v: VelocityConstraint | ValueBound) -> dict[str, float]:
 
 
 def _check_finite(value: float | None, where: str) -> None:
-    if value is not None and not math.isfinite(value):
+    if value is None:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{where}: expected a number, got {value!r}")
+    if not math.isfinite(value):
         raise ValueError(f"{where}: must be finite, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise ValueError(f"{where}: {value:g} is too large (at most {MAX_MAGNITUDE:g} in magnitude)")
 
 
 def _check_time(t: float, where: str, duration: float) -> None:
@@ -284,15 +300,18 @@ def _check_interval(lo: float | None, hi: float | None, where: str) -> None:
 
 def _validate_problem(p: Problem) -> None:
     _check_finite(p.fps, "fps")
-    if not p.fps > 0:
-        raise ValueError(f"fps: must be > 0, got {p.fps!r}")
-    if isinstance(p.n_frames, bool) or int(p.n_frames) != p.n_frames or p.n_frames < 3:
-        raise ValueError(f"n_frames: must be an integer >= 3, got {p.n_frames!r}")
+    if not 0 < p.fps <= MAX_FPS:
+        raise ValueError(f"fps: must be > 0 and at most {MAX_FPS:g}, got {p.fps!r}")
+    if not isinstance(p.n_frames, (int, np.integer)) or isinstance(p.n_frames, bool) or not 3 <= p.n_frames <= MAX_FRAMES:
+        raise ValueError(f"n_frames: must be an integer from 3 to {MAX_FRAMES}, got {p.n_frames!r}")
     _check_finite(p.smoothing, "smoothing")
     if not p.smoothing > 0:
         raise ValueError(f"smoothing: must be > 0 (it makes the problem strictly convex), got {p.smoothing!r}")
     if not p.parameters:
         raise ValueError("parameters: at least one parameter is required")
+    for i, par in enumerate(p.parameters):
+        if not isinstance(par, Parameter):
+            raise ValueError(f"parameters[{i}]: expected a solver.Parameter, got {type(par).__name__}")
     seen: set[str] = set()
     duration = (p.n_frames - 1) / p.fps
     for i, par in enumerate(p.parameters):

@@ -75,7 +75,7 @@ class SolveResult:
             "iterations": self.iterations,
             "objective": self.objective,
             "smoothing_objective": self.smoothing_objective,
-            "residual": self.residual,
+            "residual": self.residual if np.isfinite(self.residual) else None,
             "solve_time": self.solve_time,
             "fps": self.fps,
             "n_frames": int(self.trajectory.shape[0]),

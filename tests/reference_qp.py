@@ -8,8 +8,8 @@ the solver package (only the `Problem` data class is shared):
   hard       |D2 x| <= accel/fps^2,   -fall/fps <= D1 x <= rise/fps,   value_min <= x <= value_max
   soft       lo_j - v_j <= g_j x <= hi_j + v_j
 
-with rho_j = elastic_penalty * scale * importance_j (importance 0.1 + w_i for a target's range,
-1.1 for the other soft rows), violations in the row's own units (units per frame for velocity rows).
+with rho_j = elastic_penalty * scale * importance_j (importance 1 + w_i for a target's range,
+2 for the other soft rows), violations in the row's own units (units per frame for velocity rows).
 
 Internally every parameter is mapped to x~ = (x - offset) / scale (`parameter_scale`), which only
 conditions the QP: the objective is divided by scale^2 and the penalty becomes elastic_penalty *
@@ -47,8 +47,8 @@ from solver import Problem
 from solver.problem import Parameter
 
 DEFAULT_ELASTIC_PENALTY = 1e3
-TARGET_IMPORTANCE_FLOOR = 0.1
-OTHER_IMPORTANCE = 1.1
+TARGET_IMPORTANCE_FLOOR = 1.0
+OTHER_IMPORTANCE = 2.0
 REST_ROWS = "pinned"
 
 # row kinds

@@ -47,7 +47,7 @@ def test_round_trip_through_json():
     (("fps",), -30, ["fps"]),
     (("fps",), math.nan, ["fps", "finite"]),
     (("fps",), "60", ["fps", "number"]),
-    (("n_frames",), 2, ["n_frames", ">= 3"]),
+    (("n_frames",), 2, ["n_frames", "from 3"]),
     (("n_frames",), 10.5, ["n_frames", "integer"]),
     (("n_frames",), KeyError, ["n_frames", "missing"]),
     (("parameters",), [], ["parameters"]),
@@ -98,3 +98,29 @@ def test_value_limits_are_validated(extra, words):
         Problem.from_dict(d)
     for word in words:
         assert word in str(err.value)
+
+
+@pytest.mark.parametrize("path,value,words", [
+    (("n_frames",), math.inf, ["n_frames", "integer"]),
+    (("n_frames",), math.nan, ["n_frames", "integer"]),
+    (("n_frames",), 10 ** 400, ["n_frames", "from 3"]),
+    (("fps",), 1e200, ["fps", "at most"]),
+    (("parameters", 0, "targets", 0, "mean"), 1e308, ["jaw_open", "mean", "too large"]),
+])
+def test_absurd_sizes_are_value_errors(path, value, words):
+    with pytest.raises(ValueError) as err:
+        Problem.from_dict(mutate(path, value))
+    for word in words:
+        assert word in str(err.value)
+
+
+def test_unknown_keys_of_mixed_types_and_wrong_item_types():
+    d = copy.deepcopy(BASE)
+    d[1] = 2
+    d["x"] = 3
+    with pytest.raises(ValueError, match="unknown key"):
+        Problem.from_dict(d)
+    with pytest.raises(ValueError, match="n_frames"):
+        Problem(fps=25, n_frames=50.0, parameters=Problem.from_dict(BASE).parameters)
+    with pytest.raises(ValueError, match=r"parameters\[0\]"):
+        Problem(fps=25, n_frames=50, parameters=("jaw",))

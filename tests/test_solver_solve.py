@@ -281,3 +281,53 @@ def test_value_limits_with_rise_fall_limits_and_a_window_solve():
     moved = _move_target(p, 0, 2, 1 / 60)
     win = solver.solve_window(moved, r, 0.4, 0.4 + 1 / 60)
     assert win.success and win.trajectory.min() >= -1e-7 and win.trajectory.max() <= 1 + 1e-7
+
+
+def test_statuses_are_truthful_after_failures_and_for_conflicting_rests():
+    import json
+
+    # all frames pinned by conflicting rest poses: not "optimal" while the physical limit is broken
+    p = Problem.from_dict({"fps": 25, "n_frames": 4, "parameters": [
+        {"name": "a", "rest_start": 0.0, "rest_end": 1.0, "accel_limit": 1.0}]})
+    r = solver.solve(p)
+    x = r.curve("a")
+    assert r.status != solver.OPTIMAL or np.abs(np.diff(x, 2)).max() * 625 <= 1.0 + 1e-6
+    # an unconverged result is never reused as if it were the answer
+    q = one_parameter([{"time": t, "mean": float(np.sin(7 * t)), "sigma": 0.1} for t in np.arange(0.05, 1.0, 0.1)],
+                      accel_limit=20.0, rest_start=0.0, rest_end=0.0)
+    bad = solver.solve(q, max_iter=2)
+    assert bad.status == solver.MAX_ITERATIONS
+    again = solver.solve(q, warm_start=bad)
+    assert again.iterations > 0 and again.success
+    assert again.objective == pytest.approx(solver.solve(q).objective, rel=1e-6, abs=1e-9)
+    # a window solve on top of a failed result says so
+    win = solver.solve_window(q, bad, 0.4, 0.45)
+    assert not win.success
+    # cancelled results serialise to strict JSON
+    json.dumps(solver.solve(q, cancel=lambda: True).to_dict(), allow_nan=False)
+
+
+def test_bad_window_and_option_arguments_are_value_errors():
+    q = one_parameter([{"time": 0.3, "mean": 0.5}, {"time": 0.6, "mean": 0.1}], accel_limit=50.0)
+    r = solver.solve(q)
+    for kwargs in ({"margin_targets": 0}, {"margin_targets": -1}, {"margin_seconds": float("nan")},
+                   {"parameters": "p"}):
+        with pytest.raises(ValueError):
+            solver.solve_window(q, r, 0.3, 0.35, **kwargs)
+    with pytest.raises(ValueError, match="start"):
+        solver.solve_window(q, r, None, 0.35)
+    for kwargs in ({"tol": "x"}, {"tol": None}, {"elastic_penalty": None}, {"max_iter": True}):
+        with pytest.raises(ValueError):
+            solver.solve(q, **kwargs)
+    assert solver.solve(q, max_iter=np.int64(50)).success
+    assert solver.solve(q, max_iter=3).iterations <= 3
+
+
+def test_changed_region_sees_duplicated_and_reordered_targets():
+    import dataclasses
+
+    problem = _speech_like(n_params=1)
+    par = problem.parameters[0]
+    dup = dataclasses.replace(problem, parameters=(dataclasses.replace(par, targets=par.targets + (par.targets[3],)),))
+    names, start, end = solver.changed_region(problem, dup)
+    assert names == ["p0"] and start == pytest.approx(par.targets[3].time)
