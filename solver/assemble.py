@@ -16,7 +16,6 @@ from .problem import Parameter, Problem
 
 # Row kinds (codes stored per row; names used in reports and warm-start keys).
 ACCEL, VELOCITY, RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND, VALUE_LIMIT = range(8)
-KIND_NAMES = ("accel", "velocity", "range", "rest_start", "rest_end", "velocity", "value_bound", "value_limit")
 
 # The regular blocks of hard rows, in layout order: name, stencil over consecutive frames, row kind.
 # A block has n - len(stencil) + 1 rows per parameter, laid out (n_params, rows per parameter).
@@ -34,7 +33,6 @@ class Block:
     @property
     def stencil(self) -> tuple[float, ...]:
         return BLOCK_STENCILS[self.name]
-SOFT_KINDS = (RANGE, REST_START, REST_END, VELOCITY_AT, VALUE_BOUND)
 
 # Tiny ridge (scaled units) toward the parameter's offset: keeps Q positive definite when a
 # parameter has fewer than two weighted targets. Its effect on values is far below solver tolerance.
@@ -46,17 +44,6 @@ MIN_HARD_WIDTH = 1e-9
 # feasible sigma-0 target of weight 0 against many weighted neighbours came out "relaxed".
 TARGET_IMPORTANCE_FLOOR = 1.0
 OTHER_IMPORTANCE = 2.0
-
-
-@dataclass
-class Window:
-    """Frames lo..hi (inclusive) of the listed parameters; `pins` fixes frames to given values."""
-
-    lo: int
-    hi: int
-    params: list[int]
-    pinned_local: np.ndarray  # bool (n_local * n_sel): variable fixed
-    pinned_values: np.ndarray  # values (unscaled) where pinned
 
 
 @dataclass
@@ -72,8 +59,6 @@ class Stacked:
     q_off2: np.ndarray
     q: np.ndarray
     const: float
-    # smoothing part of Q's bands, kept separately to report the term
-    s_diag_coef: float  # 2 * lambda * fps^3 per parameter (same for all)
     # constraint rows: first the regular blocks of hard rows (acceleration, velocity, value limits),
     # each laid out (n_params, rows per parameter), then the irregular (soft) rows grouped by parameter
     blocks: tuple[Block, ...]
@@ -116,7 +101,7 @@ def subset(st: Stacked, keep: np.ndarray) -> tuple[Stacked, np.ndarray, np.ndarr
     sub = Stacked(
         n=n, params=[st.params[j] for j in keep], frame_lo=st.frame_lo, offset=st.offset[keep],
         scale=st.scale[keep], q_diag=st.q_diag[var_idx], q_off1=st.q_off1[var_idx], q_off2=st.q_off2[var_idx],
-        q=st.q[var_idx], const=st.const, s_diag_coef=st.s_diag_coef,
+        q=st.q[var_idx], const=st.const,
         blocks=tuple(new_blocks), idx0=st.idx0[row_idx] - prow * n + new_pos[prow] * n, c=st.c[row_idx], lo=st.lo[row_idx],
         hi=st.hi[row_idx], soft=st.soft[row_idx], rho=st.rho[row_idx], kind=st.kind[row_idx],
         param_row=new_pos[prow], item=st.item[row_idx], time=st.time[row_idx], fixed=st.fixed[var_idx],
@@ -263,7 +248,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
         offset[j], scale[j] = o, s
         base = j * n
         # smoothing tie-break: smooth * D2^T D2 over this parameter's interior frames
-        _add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
+        add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
         q_diag[base:base + n] += RIDGE
         const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, q_diag, q_off1, q, rows, elastic_penalty)
         _add_block_rows(par, j, base, frame_lo, n, fps, o, s, block_rows)
@@ -292,7 +277,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     r["hi"][narrow] = mid + 0.5 * MIN_HARD_WIDTH
     return Stacked(
         n=n, params=params, frame_lo=frame_lo, offset=offset, scale=scale,
-        q_diag=q_diag[:N], q_off1=q_off1[:N], q_off2=q_off2[:N], q=q[:N], const=const, s_diag_coef=smooth,
+        q_diag=q_diag[:N], q_off1=q_off1[:N], q_off2=q_off2[:N], q=q[:N], const=const,
         blocks=tuple(blocks), idx0=r["idx0"], c=c, lo=r["lo"], hi=r["hi"], soft=r["soft"],
         rho=r["rho"], kind=r["kind"], param_row=r["param"], item=r["item"],
         time=r["time"], fixed=fixed, fixed_values=fixed_values,
@@ -322,7 +307,7 @@ def _rows_with_free_variables(idx0: np.ndarray, c: np.ndarray, fixed: np.ndarray
     return free
 
 
-def _add_second_difference_gram(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray, base: int, n: int,
+def add_second_difference_gram(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray, base: int, n: int,
                                 coef: float) -> None:
     """Add coef * D2^T D2 for one parameter block (rows k-1, k, k+1 for k = 1..n-2)."""
     m = n - 2

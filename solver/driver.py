@@ -22,7 +22,6 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     else:
         x0 = feasible_start(st, rows, unconstrained_start(st))
     state = initial_state(st, rows, x0, warm)
-    # a warm start that has not converged by WARM_ITERATIONS is not worth more: restart cold
     outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)
     left = max_iter - outcome.iterations
     if warm is not None and outcome.status not in ("optimal", "cancelled") and left > 0:

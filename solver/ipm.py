@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 from scipy.linalg import lapack
 
-from .assemble import Stacked
+from .assemble import Stacked, add_second_difference_gram
 
 # Cold start: slacks at least this far from their bounds (scaled units).
 COLD_SLACK_FLOOR = 1e-2
@@ -142,13 +142,18 @@ class Rows:
         return diag, off1, off2
 
 
-def q_mul(st: Stacked, x: np.ndarray) -> np.ndarray:
-    y = st.q_diag * x
-    y[:-1] += st.q_off1[:-1] * x[1:]
-    y[1:] += st.q_off1[:-1] * x[:-1]
-    y[:-2] += st.q_off2[:-2] * x[2:]
-    y[2:] += st.q_off2[:-2] * x[:-2]
+def banded_mul(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """y = A x for the symmetric pentadiagonal A given by its lower bands."""
+    y = diag * x
+    y[:-1] += off1[:-1] * x[1:]
+    y[1:] += off1[:-1] * x[:-1]
+    y[:-2] += off2[:-2] * x[2:]
+    y[2:] += off2[:-2] * x[:-2]
     return y
+
+
+def q_mul(st: Stacked, x: np.ndarray) -> np.ndarray:
+    return banded_mul(st.q_diag, st.q_off1, st.q_off2, x)
 
 
 def band_matrix(st: Stacked, d0: np.ndarray | None = None, d1: np.ndarray | None = None,
@@ -207,13 +212,13 @@ def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
         return x_u
     d0, d1, d2 = np.zeros(P * n), np.zeros(P * n), np.zeros(P * n)
     for j in range(P):
-        _add_gram(d0, d1, d2, j * n, n)
+        add_second_difference_gram(d0, d1, d2, j * n, n, 1.0)
     ab = band_matrix(st, d0 - st.q_diag + 1e-12, d1 - st.q_off1, d2 - st.q_off2)
     held = np.where(st.fixed, st.fixed_values, 0.0)
     factor = factor_banded(ab)
     if factor is None:
         return x_u
-    rhs = np.where(st.fixed, 0.0, -_gram_mul(d0, d1, d2, held))
+    rhs = np.where(st.fixed, 0.0, -banded_mul(d0, d1, d2, held))
     x_c, _ = lapack.dpbtrs(factor, rhs[:, None], lower=1)
     x_c = np.where(st.fixed, st.fixed_values, x_c[:, 0])
     a, b = rows.mul(x_u)[:H], rows.mul(x_c)[:H]
@@ -234,25 +239,6 @@ def feasible_start(st: Stacked, rows: "Rows", x_u: np.ndarray) -> np.ndarray:
     theta = np.where(theta < FEASIBLE_BELOW, theta, 1.0)
     t = np.repeat(theta, n)
     return t * x_u + (1.0 - t) * x_c
-
-
-def _add_gram(d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, base: int, n: int) -> None:
-    """D2^T D2 of one parameter block into band arrays."""
-    m = n - 2
-    for a, ca in enumerate((1.0, -2.0, 1.0)):
-        d0[base + a:base + a + m] += ca * ca
-    d1[base:base + m] -= 2.0
-    d1[base + 1:base + 1 + m] -= 2.0
-    d2[base:base + m] += 1.0
-
-
-def _gram_mul(d0: np.ndarray, d1: np.ndarray, d2: np.ndarray, x: np.ndarray) -> np.ndarray:
-    y = d0 * x
-    y[:-1] += d1[:-1] * x[1:]
-    y[1:] += d1[:-1] * x[:-1]
-    y[:-2] += d2[:-2] * x[2:]
-    y[2:] += d2[:-2] * x[:-2]
-    return y
 
 
 class _Constants:
@@ -343,12 +329,6 @@ class _PerParameter:
 def _ratios(v: np.ndarray, dv: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(dv < 0, -v / dv, np.inf)
-
-
-def _step_to_boundary(v: np.ndarray, dv: np.ndarray) -> float:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = np.where(dv < 0, -v / dv, np.inf)
-    return float(min(1.0, ratios.min(initial=np.inf)))
 
 
 def _max_abs(v: np.ndarray) -> float:
