@@ -103,6 +103,9 @@ class RecordingPrompter:
     def text(self, title: str, label: str, default: str = "") -> str | None:
         return self._next("text", None)
 
+    def directory(self, title: str) -> str | None:
+        return self._next("directory", None)
+
     def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:
         return self._next("item", None)
 

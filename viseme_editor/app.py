@@ -35,6 +35,7 @@ import os
 import sys
 
 from PySide6.QtCore import QCoreApplication, QStandardPaths
+from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QApplication
 
 from viseme_editor.model.autosave import Autosaver
@@ -128,29 +129,50 @@ class Editor:
         self.runner.shutdown()
 
 
-def _install_optional(editor: Editor) -> None:
-    """Issue 5's player and mouth preview, through their modules' hooks
-    (`services.playback.create_player(playhead, document)`,
-    `widgets.mouth_preview.create_preview(playhead, solution, document)`), when present."""
+def _install_playback(editor: Editor) -> None:
+    """Issue 5: the player (audio clock -> playhead), the mouth preview and the PNG-sequence export."""
+    from viseme_editor.services.playback import create_player
+    from viseme_editor.widgets.mouth_preview import create_preview
+
+    editor.install_player(create_player(editor.playhead, editor.document))
+    preview = create_preview(editor.playhead, editor.solution, editor.document)
+    editor.install_preview(preview)
+    preview.set_time(editor.playhead.time)
+    menu = editor.window.file_menu
+    quit_action = menu.actions()[-1]
+    export = QAction("Export Mouth &PNG Sequence...", editor.window)
+    export.setStatusTip("Write the 2D mouth as one PNG per frame at the project frame rate")
+    export.triggered.connect(lambda: export_mouth_sequence(editor))
+    menu.insertAction(quit_action, export)
+    menu.insertSeparator(quit_action)
+
+
+def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
+    """Export the mouth of the current solution into `folder` (asked for when None); the frame count."""
+    from viseme_editor.errors import InputError
+    from viseme_editor.io.png_sequence import export_png_sequence
+    from viseme_editor.mouth import MouthTrack
+
+    result = editor.solution.result
+    if result is None:
+        editor.prompter.error("Export mouth PNG sequence", "There are no curves yet: wait for the solve to finish.")
+        return 0
+    folder = folder or editor.prompter.directory("Export mouth PNG sequence to folder")
+    if not folder:
+        return 0
+    track = MouthTrack.from_result(result, keys=list(editor.document.track))
     try:
-        from viseme_editor.services import playback
-    except ImportError:
-        playback = None
-    if playback is not None and hasattr(playback, "create_player"):
-        editor.install_player(playback.create_player(editor.playhead, editor.document))
-    try:
-        from viseme_editor.widgets import mouth_preview
-    except ImportError:
-        return
-    if hasattr(mouth_preview, "create_preview"):
-        preview = mouth_preview.create_preview(editor.playhead, editor.solution, editor.document)
-        editor.install_preview(preview)
-        preview.set_time(editor.playhead.time)
+        paths = export_png_sequence(track, folder, fps=editor.document.settings.fps)
+    except (OSError, InputError, ValueError) as exc:
+        editor.prompter.error("Export mouth PNG sequence", f"{folder}: cannot write the images ({exc})")
+        return 0
+    editor.window.statusBar().showMessage(f"Exported {len(paths)} mouth frames to {folder}", 5000)
+    return len(paths)
 
 
 def build_editor(**kwargs) -> Editor:
     editor = Editor(**kwargs)
-    _install_optional(editor)
+    _install_playback(editor)
     return editor
 
 

@@ -83,7 +83,7 @@ class MainWindow(QMainWindow):
     def _build_actions(self) -> None:
         S = QKeySequence.StandardKey
         doc, sel, ses = self.document, self.selection, self.session
-        m = self.menuBar().addMenu("&File")
+        m = self.file_menu = self.menuBar().addMenu("&File")
         self._action(m, "&Open...", self.open_dialog, S.Open, "Open a project, a recording or an alignment file")
         self.recent_menu = m.addMenu("Open &Recent")
         self._fill_recent()
