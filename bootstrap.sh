@@ -6,6 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 DEBIAN_PACKAGES=(
+  # the virtual environment itself
+  python3-venv
   # Qt offscreen
   libglib2.0-0 libegl1 libgl1 libx11-6 libdbus-1-3 libfontconfig1 libfreetype6 libxkbcommon0
   # QtMultimedia
