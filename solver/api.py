@@ -148,9 +148,9 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
             if hi < problem.n_frames - 1:
                 pins[(pi, frame)] = float(previous.trajectory[frame, pi])
     st = assemble(problem, params=params, frame_lo=lo, frame_hi=hi, pins=pins, elastic_penalty=elastic_penalty)
-    # a cold start: starting from the previous curve (slacks and duals not centred for the edit) can
-    # make the interior point cycle, and a window is small
-    outcome = run(st, None, cancel, tol, max_iter)
+    # warm: the previous curve with its duals (a start from the curve alone, duals not centred, made
+    # the interior point cycle); run() restarts cold when that does not converge quickly
+    outcome = run(st, previous, cancel, tol, max_iter)
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = unscale(st, outcome.state.x)
     result = make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,

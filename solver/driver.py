@@ -17,7 +17,8 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     rows = Rows(st)
     warm = None
     if warm_start is not None:
-        x0 = ((warm_start.trajectory[:, st.params] - st.offset) / st.scale).T.reshape(-1)
+        frames = slice(st.frame_lo, st.frame_lo + st.n)
+        x0 = ((warm_start.trajectory[frames, st.params] - st.offset) / st.scale).T.reshape(-1)
         warm = _match_duals(st, warm_start.warm)
     else:
         x0 = feasible_start(st, rows, unconstrained_start(st))
