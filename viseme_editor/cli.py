@@ -1,7 +1,12 @@
 """``viseme-solve``: mouth curves from an alignment file, or from audio and its transcript, without the GUI.
 
     viseme-solve INPUT [--audio FILE] [--text TEXT | --text-file FILE] [--distribute]
-                 [--fps N] [--visemes SET.json] [--constraint X] [--format json|csv] [-o OUT] [-v]
+                 [--fps N] [--visemes SET.json] [--constraint X] [--format F] [-o OUT] [-v]
+                 [--shapes rhubarb|preston_blair] [--hold FRAMES] [--twos] [--tolerance X] [--arkit-mapping FILE]
+    viseme-solve batch INPUTS... -o OUTDIR --format F [--jobs N] [...the same options]
+
+``--format`` is json, csv or an export of :mod:`viseme_editor.io.export` (arkit-csv, moho-dat,
+rhubarb-json, textgrid, keys-json). ``batch`` is :mod:`viseme_editor.io.export.batch`.
 
 INPUT is an alignment file of any format ``read_alignment`` reads, or an audio file (told apart by
 content, then extension). Audio needs its transcript (``--text`` or ``--text-file``) and is aligned
@@ -44,7 +49,16 @@ from viseme_editor.errors import InputError
 PROG = "viseme-solve"
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_SOLVER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
 MAX_FPS = 1000.0
-FORMATS = ("json", "csv")
+BASE_FORMATS = ("json", "csv")
+
+
+def _formats() -> tuple[str, ...]:
+    from viseme_editor.io.export import EXPORTERS
+
+    return BASE_FORMATS + tuple(EXPORTERS)
+
+
+FORMATS = _formats()
 
 
 class _UsageError(Exception):
@@ -72,9 +86,36 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--constraint", metavar="X", default="1",
                    help="global physical-limit scale: 1 = the set's limits, larger = tighter (damped), 0 = none")
     p.add_argument("--format", choices=FORMATS, help="output format (default: csv if OUT ends in .csv, else json)")
+    _export_options(p)
     p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
     p.add_argument("-v", "--verbose", action="store_true", help="print the importer's and aligner's notes on stderr")
     return p
+
+
+def _export_options(p: argparse.ArgumentParser) -> None:
+    """Options of the exporters (viseme_editor.io.export); each format uses the ones it needs."""
+    g = p.add_argument_group("export options")
+    g.add_argument("--shapes", choices=("rhubarb", "preston_blair"),
+                   help="moho-dat / rhubarb-json: the mouth drawings (default: preston_blair for moho-dat, "
+                        "rhubarb for rhubarb-json)")
+    g.add_argument("--hold", metavar="FRAMES", default="1", help="moho-dat / rhubarb-json: minimum hold of a drawing")
+    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json: animate on twos")
+    g.add_argument("--tolerance", metavar="X", default="0.01", help="keys-json: largest error of the keys (default 0.01)")
+    g.add_argument("--arkit-mapping", metavar="FILE", help="arkit-csv: parameter to blendshape mapping "
+                                                          "(default: resources/export/arkit_mapping.json)")
+
+
+def export_options(args: argparse.Namespace) -> dict:
+    """The exporter keyword options from parsed arguments (usage errors for bad numbers)."""
+    hold = _number("--hold", args.hold, low=1.0, low_open=False, what=" (frames)")
+    if hold != int(hold):
+        raise _UsageError(f"--hold: expected a whole number of frames, got {args.hold!r}")
+    opts = {"min_hold": int(hold), "on_twos": bool(args.twos),
+            "tolerance": _number("--tolerance", args.tolerance, low=0.0, low_open=True),
+            "arkit_mapping": args.arkit_mapping}
+    if args.shapes:
+        opts["shapes"] = args.shapes
+    return opts
 
 
 def _number(option: str, raw: str, *, low: float, low_open: bool, high: float | None = None, what: str = "") -> float:
@@ -177,10 +218,14 @@ def _write_atomic(path: str, data: str) -> None:
         raise
 
 
-def _render(run, fmt: str) -> str:
+def _render(run, fmt: str, options: dict | None = None) -> str:
     if fmt == "csv":
         return run.to_csv()
-    return json.dumps(run.to_json(), allow_nan=False, separators=(",", ":")) + "\n"
+    if fmt == "json":
+        return json.dumps(run.to_json(), allow_nan=False, separators=(",", ":")) + "\n"
+    from viseme_editor.io.export import ExportData, render
+
+    return render(ExportData.from_pipeline(run), fmt, **(options or {}))
 
 
 # ----------------------------------------------------------------------------- main
@@ -237,6 +282,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
     from viseme_editor import pipeline
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["batch"]:
+        from viseme_editor.io.export.batch import batch_main
+
+        return batch_main(argv[1:], progress)
     parser = _parser()
     try:
         args = parser.parse_args(argv)
@@ -245,6 +295,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
     fps = _number("--fps", args.fps, low=0.0, low_open=True, high=MAX_FPS, what=" (frames per second)")
     constraint = _number("--constraint", args.constraint, low=0.0, low_open=False)
     fmt = args.format or ("csv" if (args.output or "").lower().endswith(".csv") else "json")
+    options = export_options(args)
     if args.output == "":
         raise _UsageError("-o: empty output file name")
 
@@ -277,7 +328,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
         run = dataclasses.replace(run, notes=run.notes + (
             f"{len(numeric)} numeric warning(s) during the solve, first: {_one_line(str(numeric[0].message))}",))
     progress("write", f"writing {args.output or 'stdout'}")
-    data = _render(run, fmt)
+    data = _render(run, fmt, options)
     if args.output is None:
         progress.close()
         try:
