@@ -144,6 +144,10 @@ def _install_playback(editor: Editor) -> None:
     export.setStatusTip("Write the 2D mouth as one PNG per frame at the project frame rate")
     export.triggered.connect(lambda: export_mouth_sequence(editor))
     menu.insertAction(quit_action, export)
+    curves = QAction("&Export...", editor.window)
+    curves.setStatusTip("Write the curves for an animation tool (ARKit CSV, Moho, Rhubarb, TextGrid, keyframes)")
+    curves.triggered.connect(lambda: export_curves(editor))
+    menu.insertAction(quit_action, curves)
     menu.insertSeparator(quit_action)
 
 
@@ -168,6 +172,47 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
         return 0
     editor.window.statusBar().showMessage(f"Exported {len(paths)} mouth frames to {folder}", 5000)
     return len(paths)
+
+
+def export_curves(editor: Editor, fmt: str | None = None, path: str | None = None, **options) -> str | None:
+    """File > Export...: the current solution in a format of viseme_editor.io.export (asked for when
+    None), written atomically to `path` (asked for when None). The path written, or None."""
+    from viseme_editor.errors import InputError
+    from viseme_editor.io.export import EXPORTERS, SHAPE_SETS, ExportData, export
+
+    title = "Export"
+    result = editor.solution.result
+    if result is None:
+        editor.prompter.error(title, "There are no curves yet: wait for the solve to finish.")
+        return None
+    if fmt is None:
+        labels = {f"{e.name}: {e.description}": e.name for e in EXPORTERS.values()}
+        choice = editor.prompter.item(title, "Format", list(labels))
+        if not choice:
+            return None
+        fmt = labels.get(choice, choice.split(":", 1)[0].strip())
+    if fmt not in EXPORTERS:
+        editor.prompter.error(title, f"Unknown export format {fmt!r}")
+        return None
+    exporter = EXPORTERS[fmt]
+    if fmt in ("moho-dat", "rhubarb-json") and "shapes" not in options:
+        default = "rhubarb" if fmt == "rhubarb-json" else "preston_blair"
+        shapes = editor.prompter.item(title, "Mouth drawings", list(SHAPE_SETS), default)
+        if not shapes:
+            return None
+        options["shapes"] = shapes
+    if path is None:
+        suggested = (editor.document.name or "export") + exporter.extension
+        path = editor.prompter.save_path(title, f"{exporter.description} (*{exporter.extension})", suggested)
+        if not path:
+            return None
+    try:
+        export(ExportData.from_document(editor.document, result), fmt, path, **options)
+    except (OSError, InputError, ValueError) as exc:
+        editor.prompter.error(title, f"{path}: cannot export ({exc})")
+        return None
+    editor.window.statusBar().showMessage(f"Exported {fmt} to {path}", 5000)
+    return path
 
 
 def build_editor(**kwargs) -> Editor:

@@ -1,0 +1,103 @@
+"""`viseme-solve --format <export>` and File > Export... in the editor, on real files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from viseme_editor.io.alignment import read_alignment
+
+from qt_conftest import *  # noqa: F401,F403 - fixtures (qapp, isolated_settings)
+
+ROOT = Path(__file__).resolve().parent.parent
+SRC = ROOT / "tests" / "data" / "alignments" / "mfa_my_name_is_not_baldy.TextGrid"
+
+
+def solve(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "viseme_editor.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.mark.parametrize("fmt, first", [("arkit-csv", "Timecode,BlendShapeCount,EyeBlinkLeft"),
+                                        ("moho-dat", "MohoSwitch1"), ("rhubarb-json", "{"),
+                                        ("textgrid", 'File type = "ooTextFile"'), ("keys-json", "{")])
+def test_every_export_format_from_the_command_line(fmt, first, tmp_path):
+    out = tmp_path / f"line.{fmt}"
+    r = solve(str(SRC), "--format", fmt, "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert out.read_text().startswith(first)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [out.name]  # no temporary left
+
+
+def test_fps_and_export_options_reach_the_exporter(tmp_path):
+    r = solve(str(SRC), "--format", "moho-dat", "--shapes", "rhubarb", "--hold", "3", "--twos", "--fps", "24")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0] == "MohoSwitch1"
+    frames = [int(line.split()[0]) for line in lines[1:]]
+    assert all(f % 2 == 1 for f in frames)
+    assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX")
+    r = solve(str(SRC), "--format", "keys-json", "--fps", "24")
+    assert json.loads(r.stdout)["fps"] == 24.0
+    out = tmp_path / "tg.TextGrid"
+    assert solve(str(SRC), "--format", "textgrid", "-o", str(out)).returncode == 0
+    assert [p.label for p in read_alignment(out).phones][:3] == ["sil", "M", "AY1"]
+
+
+@pytest.mark.parametrize("args, code, needle", [
+    (["--format", "moho-dat", "--shapes", "disney"], 2, "--shapes"),
+    (["--format", "moho-dat", "--hold", "0"], 2, "--hold"),
+    (["--format", "keys-json", "--tolerance", "-1"], 2, "--tolerance"),
+    (["--format", "arkit-csv", "--arkit-mapping", "/nonexistent/map.json"], 1, "/nonexistent/map.json"),
+    (["--format", "textgrid", "-o", "/nonexistent/dir/x.TextGrid"], 1, "/nonexistent/dir/x.TextGrid"),
+])
+def test_bad_export_options_fail_in_one_line(args, code, needle):
+    r = solve(str(SRC), *args)
+    assert r.returncode == code, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("viseme-solve: error:")
+    assert r.stdout == ""
+
+
+def test_editor_file_export_writes_the_chosen_format(qtbot, isolated_settings, tmp_path):
+    from qt_conftest import RecordingPrompter
+    from viseme_editor.app import build_editor, export_curves
+
+    prompter = RecordingPrompter()
+    ed = build_editor(prompter=prompter, recovery_dir=str(tmp_path / "rec"), show=False)
+    qtbot.addWidget(ed.window)
+    try:
+        with qtbot.waitSignal(ed.runner.applied, timeout=15000):
+            ed.open(None)
+        titles = [a.text() for a in ed.window.file_menu.actions()]
+        assert "&Export..." in titles and titles.index("&Export...") < titles.index("&Quit")
+        out = tmp_path / "demo.dat"
+        prompter.answer("item", "moho-dat: whatever the label says", "rhubarb")
+        prompter.answer("save_path", str(out))
+        assert export_curves(ed) == str(out)
+        lines = out.read_text().splitlines()
+        assert lines[0] == "MohoSwitch1" and lines[1].startswith("1 ")
+        assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX") and len(lines) > 3
+        n = ed.solution.result.trajectory.shape[0]
+        tg = tmp_path / "demo.TextGrid"
+        assert export_curves(ed, "textgrid", str(tg)) == str(tg)
+        back = read_alignment(tg)
+        assert back.phones and back.phones[-1].end == pytest.approx((n - 1) / ed.solution.result.fps, abs=1e-6)
+        keys = tmp_path / "k.json"
+        assert export_curves(ed, "keys-json", str(keys), tolerance=0.02)
+        assert json.loads(keys.read_text())["n_frames"] == n
+        # cancelled choice: nothing written, no error
+        assert export_curves(ed) is None and not prompter.errors
+        # an unwritable target: a message naming it, the document untouched
+        state = ed.document.state
+        bad = tmp_path / "missing" / "x.csv"
+        assert export_curves(ed, "arkit-csv", str(bad)) is None
+        assert prompter.errors and str(bad) in prompter.errors[-1][1]
+        assert ed.document.state == state
+    finally:
+        ed.document.undo_stack.setClean()
+        ed.close()
