@@ -286,7 +286,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
     if argv[:1] == ["batch"]:
         from viseme_editor.io.export.batch import batch_main
 
-        return batch_main(argv[1:], progress)
+        return batch_main(argv[1:], sys.modules[__name__])  # this module (also as __main__): its _UsageError
     parser = _parser()
     try:
         args = parser.parse_args(argv)

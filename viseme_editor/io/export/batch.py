@@ -100,7 +100,7 @@ def plan_jobs(files: Sequence[str], outdir: str, extension: str) -> list[Job]:
         if is_audio_file(f):
             txt = os.path.splitext(f)[0] + TRANSCRIPT_EXT
             if not os.path.isfile(txt):
-                jobs.append(Job(f, out, problem=f"is audio and has no transcript {os.path.basename(txt)} beside it"))
+                jobs.append(Job(f, out, problem=f"{f}: is audio and has no transcript {os.path.basename(txt)} beside it"))
                 continue
             jobs.append(Job(f, out, transcript=txt))
         else:
@@ -277,9 +277,7 @@ class _UsageError(Exception):
     pass
 
 
-def _parser() -> argparse.ArgumentParser:
-    from viseme_editor import cli
-
+def _parser(cli) -> argparse.ArgumentParser:
     class P(argparse.ArgumentParser):
         def error(self, message: str) -> None:
             raise cli._UsageError(message)
@@ -302,14 +300,18 @@ def _parser() -> argparse.ArgumentParser:
 EXTENSIONS = {"json": ".json", "csv": ".csv"}
 
 
-def batch_main(argv: Sequence[str], progress_line=None) -> int:
-    """The ``batch`` subcommand; raises cli._UsageError / InputError for cli.main to report."""
-    from viseme_editor import cli
+def batch_main(argv: Sequence[str], cli: Any = None) -> int:
+    """The ``batch`` subcommand; raises ``cli._UsageError`` / InputError for ``cli.main`` to report.
+
+    ``cli`` is the calling command-line module (it may run as ``__main__``, whose _UsageError is not
+    ``viseme_editor.cli._UsageError``)."""
     from viseme_editor.errors import InputError
 
     from . import EXPORTERS
 
-    p = _parser()
+    if cli is None:
+        from viseme_editor import cli
+    p = _parser(cli)
     try:
         args = p.parse_args(list(argv))
     except SystemExit as e:
