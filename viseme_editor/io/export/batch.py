@@ -241,8 +241,8 @@ def _run_dask(jobs, todo, fmt, settings, options, address, done) -> None:
         raise _UsageError("--dask needs the optional extra: pip install 'viseme-editor[dask]'") from None
     try:
         client = Client(address, timeout=10)
-    except (OSError, TimeoutError) as e:
-        raise _UsageError(f"--dask {address}: cannot reach the scheduler ({e})") from None
+    except Exception as e:  # OSError, TimeoutError, ValueError for a bad address ...
+        raise _UsageError(f"--dask {address}: cannot reach the scheduler ({' '.join(str(e).split())})") from None
     try:
         futures = {client.submit(run_job, jobs[i], fmt, settings, options, pure=False): i for i in todo}
         for fut in dask_completed(list(futures)):
