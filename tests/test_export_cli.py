@@ -90,6 +90,14 @@ def test_editor_file_export_writes_the_chosen_format(qtbot, isolated_settings, t
         keys = tmp_path / "k.json"
         assert export_curves(ed, "keys-json", str(keys), tolerance=0.02)
         assert json.loads(keys.read_text())["n_frames"] == n
+        # the menu action itself: format, then path, through the prompter
+        action = next(a for a in ed.window.file_menu.actions() if a.text() == "&Export...")
+        csv_out = tmp_path / "menu.csv"
+        prompter.answer("item", "arkit-csv: ARKit blendshapes, Unreal Live Link Face CSV layout")
+        prompter.answer("save_path", str(csv_out))
+        action.trigger()
+        assert csv_out.read_text().startswith("Timecode,BlendShapeCount,")
+        assert len(csv_out.read_text().splitlines()) == n + 1
         # cancelled choice: nothing written, no error
         assert export_curves(ed) is None and not prompter.errors
         # an unwritable target: a message naming it, the document untouched

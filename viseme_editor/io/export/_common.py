@@ -12,7 +12,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -131,24 +131,17 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
         raise
 
 
-def fmt_number(v: float, digits: int = 6) -> str:
-    s = f"{float(v) + 0.0:.{digits}f}"
-    return s[1:] if s.startswith("-") and not s.strip("-0.") else s
-
-
 def positive_int(name: str, value: Any, low: int = 1) -> int:
-    try:
+    """``value`` as a whole number >= ``low`` (ints, integral floats, digit strings); ValueError naming ``name``."""
+    n: int | None = None
+    if isinstance(value, bool):
+        n = None
+    elif isinstance(value, (int, np.integer)):
         n = int(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a whole number >= {low}, got {value!r}") from None
-    if n != value and not (isinstance(value, str) and str(n) == value.strip()) and not isinstance(value, float):
-        pass
-    if n < low or (isinstance(value, float) and n != value):
+    elif isinstance(value, float) and value.is_integer():
+        n = int(value)
+    elif isinstance(value, str) and value.strip().isdigit():
+        n = int(value)
+    if n is None or n < low:
         raise ValueError(f"{name}: expected a whole number >= {low}, got {value!r}")
     return n
-
-
-def check_names(kind: str, names: Sequence[str], known: Sequence[str]) -> None:
-    unknown = [n for n in names if n not in known]
-    if unknown:
-        raise ValueError(f"{kind}: unknown {', '.join(map(repr, unknown))}; expected one of {', '.join(known)}")
