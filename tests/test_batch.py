@@ -138,3 +138,14 @@ def test_progress_bar_draws_on_a_terminal_only():
     quiet = io.StringIO()
     ProgressBar(4, quiet).step("a")  # a StringIO is not a terminal
     assert quiet.getvalue() == ""
+
+
+def test_an_output_that_would_overwrite_its_input_is_refused(tmp_path):
+    d = tmp_path / "in"
+    d.mkdir()
+    src = d / "line.TextGrid"
+    shutil.copy(DATA / GOOD[0], src)
+    before = src.read_bytes()
+    r = batch(str(d), "-o", str(d), "--format", "textgrid")
+    assert r.returncode == 1 and "would overwrite this input" in r.stderr and str(src) in r.stderr
+    assert src.read_bytes() == before

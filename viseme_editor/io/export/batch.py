@@ -97,6 +97,9 @@ def plan_jobs(files: Sequence[str], outdir: str, extension: str) -> list[Job]:
         base = os.path.basename(f)
         stem = os.path.splitext(base)[0]
         out = os.path.join(outdir, (base if stems[stem] > 1 else stem) + extension)
+        if os.path.abspath(out) == os.path.abspath(f):
+            jobs.append(Job(f, out, problem=f"{f}: the output would overwrite this input; choose another -o folder"))
+            continue
         if is_audio_file(f):
             txt = os.path.splitext(f)[0] + TRANSCRIPT_EXT
             if not os.path.isfile(txt):
@@ -289,9 +292,9 @@ def _parser(cli) -> argparse.ArgumentParser:
     p.add_argument("--jobs", default=str(os.cpu_count() or 1), metavar="N", help="worker processes (default: cores)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:port)")
     p.add_argument("--force", action="store_true", help="redo jobs whose output is up to date")
-    p.add_argument("--fps", default="30", metavar="N")
-    p.add_argument("--constraint", default="1", metavar="X")
-    p.add_argument("--visemes", metavar="SET.json")
+    p.add_argument("--fps", default="30", metavar="N", help="frame rate of the curves (default 30)")
+    p.add_argument("--constraint", default="1", metavar="X", help="global physical-limit scale (default 1)")
+    p.add_argument("--visemes", metavar="SET.json", help="viseme set file (default: the bundled set)")
     p.add_argument("--distribute", action="store_true", help="audio: spread the transcript instead of aligning")
     cli._export_options(p)
     return p
