@@ -20,10 +20,13 @@ DEBIAN_PACKAGES=(
   pulseaudio pulseaudio-utils espeak-ng sox
 )
 
+# only the test suite needs these: real Blender for the keys-json importer test
+TEST_DEBIAN_PACKAGES=(blender)
+
 install_debian_packages() {
   command -v dpkg-query >/dev/null || return 0
   local missing=()
-  for p in "${DEBIAN_PACKAGES[@]}"; do
+  for p in "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
@@ -51,7 +54,11 @@ setup_venv() {
 
 cmd=${1:-demo}
 shift || true
-install_debian_packages
+if [ "$cmd" = test ]; then
+  install_debian_packages "${DEBIAN_PACKAGES[@]}" "${TEST_DEBIAN_PACKAGES[@]}"
+else
+  install_debian_packages "${DEBIAN_PACKAGES[@]}"
+fi
 setup_venv
 case "$cmd" in
   demo)
