@@ -38,13 +38,13 @@ import logging
 import math
 import os
 import sys
-import tempfile
 import threading
 import time
 import warnings
 from typing import Sequence, TextIO
 
 from viseme_editor.errors import InputError
+from viseme_editor.io.atomic import write_atomic
 
 PROG = "viseme-solve"
 EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_SOLVER, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 4, 130
@@ -183,41 +183,6 @@ class _Progress:
 # ----------------------------------------------------------------------------- output
 
 
-def _write_atomic(path: str, data: str) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, renamed into place."""
-    target = os.path.abspath(path)
-    folder = os.path.dirname(target)
-    if os.path.isdir(target):
-        raise InputError(path, "is a folder; give a file name for the output")
-    if not os.path.isdir(folder):
-        raise InputError(path, f"cannot write the output: the folder {folder} does not exist")
-    try:
-        mode = os.stat(target).st_mode & 0o7777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
-    except OSError as e:
-        raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except BaseException as e:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(e, OSError):
-            raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
-        raise
-
-
 def _render(run, fmt: str, options: dict | None = None) -> str:
     if fmt == "csv":
         return run.to_csv()
@@ -338,7 +303,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return EXIT_OK
     else:
-        _write_atomic(args.output, data)
+        write_atomic(args.output, data)
         progress.close()
     _warn(run, args)
     return EXIT_OK

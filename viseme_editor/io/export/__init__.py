@@ -23,7 +23,9 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from . import arkit_csv, keys_json, moho, rhubarb_json, textgrid
-from ._common import ExportData, Interval, write_atomic
+from viseme_editor.io.atomic import write_atomic
+
+from ._common import ExportData, Interval
 from .shapes import SHAPE_SETS, nearest_shapes
 
 

@@ -1,22 +1,20 @@
-"""What every exporter shares: the data it exports (:class:`ExportData`) and the atomic write.
+"""What every exporter shares: the data it exports (:class:`ExportData`).
 
 ``ExportData`` is built from a pipeline run (``from_pipeline``: the command line, batch jobs) or from
 the editor's document and its latest solve (``from_document``). Exporters are pure functions
-``render(data, **options) -> str``; :func:`write_atomic` puts the text in place through a temporary
+``render(data, **options) -> str``; viseme_editor.io.atomic.write_atomic puts the text in place through a temporary
 file in the target folder renamed over the target, so a failed export never leaves a half file.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from viseme_editor.errors import InputError
+
 
 
 @dataclass(frozen=True)
@@ -88,47 +86,6 @@ class ExportData:
         return cls(trajectory=result.trajectory, fps=fps, parameter_names=tuple(result.parameter_names),
                    phones=tuple(phones), words=words, viseme_set=document.viseme_set,
                    source=document.path or "", sound_file=document.audio_path or "")
-
-
-def write_atomic(path: str | os.PathLike[str], data: str) -> None:
-    """Write ``data`` (UTF-8) to ``path`` through a temporary file beside it, renamed into place.
-
-    InputError naming the path when the folder is missing, the path is a folder, or the write fails;
-    the old file (if any) is then untouched and no temporary file is left."""
-    path = os.fspath(path)
-    if not path:
-        raise InputError(None, "no output file name was given")
-    target = os.path.abspath(path)
-    folder = os.path.dirname(target)
-    if os.path.isdir(target):
-        raise InputError(path, "is a folder; give a file name for the output")
-    if not os.path.isdir(folder):
-        raise InputError(path, f"cannot write the output: the folder {folder} does not exist")
-    try:
-        mode = os.stat(target).st_mode & 0o7777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
-    try:
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
-    except OSError as e:
-        raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except BaseException as e:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        if isinstance(e, OSError):
-            raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
-        raise
 
 
 def positive_int(name: str, value: Any, low: int = 1) -> int:

@@ -1,0 +1,50 @@
+"""Atomic text writes: a temporary file beside the target, renamed into place, so a failure leaves
+the old file (if any) untouched and no partial output behind."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+from viseme_editor.errors import InputError
+
+
+def write_atomic(path: str | os.PathLike[str], data: str) -> None:
+    """Write ``data`` (UTF-8) to ``path`` through a temporary file beside it, renamed into place.
+
+    InputError naming the path when the folder is missing, the path is a folder, or the write fails;
+    the old file (if any) is then untouched and no temporary file is left."""
+    path = os.fspath(path)
+    if not path:
+        raise InputError(None, "no output file name was given")
+    target = os.path.abspath(path)
+    folder = os.path.dirname(target)
+    if os.path.isdir(target):
+        raise InputError(path, "is a folder; give a file name for the output")
+    if not os.path.isdir(folder):
+        raise InputError(path, f"cannot write the output: the folder {folder} does not exist")
+    try:
+        mode = os.stat(target).st_mode & 0o7777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
+    except OSError as e:
+        raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, target)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(e, OSError):
+            raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
+        raise
