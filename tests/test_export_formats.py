@@ -47,7 +47,7 @@ def posed(vs, visemes_per_frame, fps=30.0):
 
 
 def test_registry_has_every_format():
-    assert set(EXPORTERS) == {"arkit-csv", "moho-dat", "rhubarb-json", "textgrid", "keys-json"}
+    assert set(EXPORTERS) == {"csv", "json", "arkit-csv", "moho-dat", "rhubarb-json", "textgrid", "keys-json"}
 
 
 # ----------------------------------------------------------------------------- arkit-csv
@@ -271,3 +271,21 @@ def test_read_only_folder(data, tmp_path):
             export(data, "textgrid", ro / "x.TextGrid")
     finally:
         ro.chmod(0o700)
+
+
+def test_curves_csv_and_json_exporters_write_every_frame():
+    import json as _json
+
+    import numpy as np
+
+    from viseme_editor.io.export import EXPORTERS, ExportData, Interval
+
+    traj = np.array([[0.1, 0.5], [0.2, 0.4], [0.3, 0.35]])
+    data = ExportData(trajectory=traj, fps=24.0, parameter_names=("jaw_open", "lip_width"),
+                      phones=(Interval(0.0, 0.05, "M"), Interval(0.05, 0.0833, "AA1")))
+    rows = EXPORTERS["csv"].render(data).splitlines()
+    assert rows[0] == "frame,time,jaw_open,lip_width"
+    assert rows[2] == "1,0.041667,0.200000,0.400000" and len(rows) == 4
+    doc = _json.loads(EXPORTERS["json"].render(data))
+    assert doc["n_frames"] == 3 and doc["curves"]["lip_width"] == [0.5, 0.4, 0.35]
+    assert [p["phoneme"] for p in doc["track"]] == ["M", "AA1"]

@@ -55,7 +55,7 @@ BASE_FORMATS = ("json", "csv")
 def _formats() -> tuple[str, ...]:
     from viseme_editor.io.export import EXPORTERS
 
-    return BASE_FORMATS + tuple(EXPORTERS)
+    return BASE_FORMATS + tuple(name for name in EXPORTERS if name not in BASE_FORMATS)
 
 
 FORMATS = _formats()

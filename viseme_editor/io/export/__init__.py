@@ -22,7 +22,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from . import arkit_csv, keys_json, moho, rhubarb_json, textgrid
+from . import arkit_csv, curves, keys_json, moho, rhubarb_json, textgrid
 from viseme_editor.io.atomic import write_atomic
 
 from ._common import ExportData, Interval
@@ -39,7 +39,7 @@ class Exporter:
 
 EXPORTERS: dict[str, Exporter] = {
     m.NAME: Exporter(m.NAME, m.EXTENSION, m.DESCRIPTION, m.render)
-    for m in (arkit_csv, moho, rhubarb_json, textgrid, keys_json)
+    for m in (curves.CSV, curves.JSON, arkit_csv, moho, rhubarb_json, textgrid, keys_json)
 }
 
 
