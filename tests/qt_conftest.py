@@ -113,3 +113,19 @@ class RecordingPrompter:
 @pytest.fixture
 def prompter():
     return RecordingPrompter()
+
+
+@pytest.fixture
+def assembled_editor(qtbot, isolated_settings, prompter, tmp_path):
+    """The editor as `viseme-editor` builds it (player, preview, exports), on the demo, solved."""
+    from viseme_editor.app import build_editor
+
+    ed = build_editor(prompter=prompter, recovery_dir=str(tmp_path / "rec"), show=False)
+    qtbot.addWidget(ed.window)
+    try:
+        with qtbot.waitSignal(ed.runner.applied, timeout=15000):
+            ed.open(None)
+        yield ed
+    finally:
+        ed.document.undo_stack.setClean()
+        ed.close()

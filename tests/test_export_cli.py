@@ -63,49 +63,40 @@ def test_bad_export_options_fail_in_one_line(args, code, needle):
     assert r.stdout == ""
 
 
-def test_editor_file_export_writes_the_chosen_format(qtbot, isolated_settings, tmp_path):
-    from qt_conftest import RecordingPrompter
-    from viseme_editor.app import build_editor, export_curves
+def test_editor_file_export_writes_the_chosen_format(assembled_editor, prompter, tmp_path):
+    from viseme_editor.app import export_curves
 
-    prompter = RecordingPrompter()
-    ed = build_editor(prompter=prompter, recovery_dir=str(tmp_path / "rec"), show=False)
-    qtbot.addWidget(ed.window)
-    try:
-        with qtbot.waitSignal(ed.runner.applied, timeout=15000):
-            ed.open(None)
-        titles = [a.text() for a in ed.window.file_menu.actions()]
-        assert "&Export..." in titles and titles.index("&Export...") < titles.index("&Quit")
-        out = tmp_path / "demo.dat"
-        prompter.answer("item", "moho-dat: whatever the label says", "rhubarb")
-        prompter.answer("save_path", str(out))
-        assert export_curves(ed) == str(out)
-        lines = out.read_text().splitlines()
-        assert lines[0] == "MohoSwitch1" and lines[1].startswith("1 ")
-        assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX") and len(lines) > 3
-        n = ed.solution.result.trajectory.shape[0]
-        tg = tmp_path / "demo.TextGrid"
-        assert export_curves(ed, "textgrid", str(tg)) == str(tg)
-        back = read_alignment(tg)
-        assert back.phones and back.phones[-1].end == pytest.approx((n - 1) / ed.solution.result.fps, abs=1e-6)
-        keys = tmp_path / "k.json"
-        assert export_curves(ed, "keys-json", str(keys), tolerance=0.02)
-        assert json.loads(keys.read_text())["n_frames"] == n
-        # the menu action itself: format, then path, through the prompter
-        action = next(a for a in ed.window.file_menu.actions() if a.text() == "&Export...")
-        csv_out = tmp_path / "menu.csv"
-        prompter.answer("item", "arkit-csv: ARKit blendshapes, Unreal Live Link Face CSV layout")
-        prompter.answer("save_path", str(csv_out))
-        action.trigger()
-        assert csv_out.read_text().startswith("Timecode,BlendShapeCount,")
-        assert len(csv_out.read_text().splitlines()) == n + 1
-        # cancelled choice: nothing written, no error
-        assert export_curves(ed) is None and not prompter.errors
-        # an unwritable target: a message naming it, the document untouched
-        state = ed.document.state
-        bad = tmp_path / "missing" / "x.csv"
-        assert export_curves(ed, "arkit-csv", str(bad)) is None
-        assert prompter.errors and str(bad) in prompter.errors[-1][1]
-        assert ed.document.state == state
-    finally:
-        ed.document.undo_stack.setClean()
-        ed.close()
+    ed = assembled_editor
+    titles = [a.text() for a in ed.window.file_menu.actions()]
+    assert "&Export..." in titles and titles.index("&Export...") < titles.index("&Quit")
+    out = tmp_path / "demo.dat"
+    prompter.answer("item", "moho-dat: whatever the label says", "rhubarb")
+    prompter.answer("save_path", str(out))
+    assert export_curves(ed) == str(out)
+    lines = out.read_text().splitlines()
+    assert lines[0] == "MohoSwitch1" and lines[1].startswith("1 ")
+    assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX") and len(lines) > 3
+    n = ed.solution.result.trajectory.shape[0]
+    tg = tmp_path / "demo.TextGrid"
+    assert export_curves(ed, "textgrid", str(tg)) == str(tg)
+    back = read_alignment(tg)
+    assert back.phones and back.phones[-1].end == pytest.approx((n - 1) / ed.solution.result.fps, abs=1e-6)
+    keys = tmp_path / "k.json"
+    assert export_curves(ed, "keys-json", str(keys), tolerance=0.02)
+    assert json.loads(keys.read_text())["n_frames"] == n
+    # the menu action itself: format, then path, through the prompter
+    action = next(a for a in ed.window.file_menu.actions() if a.text() == "&Export...")
+    csv_out = tmp_path / "menu.csv"
+    prompter.answer("item", "arkit-csv: ARKit blendshapes, Unreal Live Link Face CSV layout")
+    prompter.answer("save_path", str(csv_out))
+    action.trigger()
+    assert csv_out.read_text().startswith("Timecode,BlendShapeCount,")
+    assert len(csv_out.read_text().splitlines()) == n + 1
+    # cancelled choice: nothing written, no error
+    assert export_curves(ed) is None and not prompter.errors
+    # an unwritable target: a message naming it, the document untouched
+    state = ed.document.state
+    bad = tmp_path / "missing" / "x.csv"
+    assert export_curves(ed, "arkit-csv", str(bad)) is None
+    assert prompter.errors and str(bad) in prompter.errors[-1][1]
+    assert ed.document.state == state
