@@ -324,6 +324,29 @@ def _validate_problem(p: Problem) -> None:
         _validate_parameter(par, where, duration)
 
 
+def _targets_valid_fast(par: Parameter, duration: float) -> bool:
+    """Every target of `par` valid, checked on arrays (a 60 s clip has thousands of targets and the
+    editor rebuilds the problem on every drag); False when any doubt remains."""
+    from .assemble import target_arrays  # the solver reads the same cached arrays
+
+    ts = par.targets
+    if not ts:
+        return True
+    try:
+        if not all(type(t) is Target for t in ts):
+            return False
+        times, means, weights, sigmas = target_arrays(par)
+        has_sigma = np.fromiter((t.sigma is not None for t in ts), bool, len(ts))
+    except (TypeError, ValueError):
+        return False
+    s = sigmas[has_sigma]
+    with np.errstate(invalid="ignore"):
+        return bool(np.isfinite(times).all() and (times >= 0).all() and (times <= duration + 1e-9).all()
+                    and np.isfinite(means).all() and (np.abs(means) <= MAX_MAGNITUDE).all()
+                    and ((weights >= 0) & (weights <= 1)).all()
+                    and np.isfinite(s).all() and (s >= 0).all() and (s <= MAX_MAGNITUDE).all())
+
+
 def _validate_parameter(par: Parameter, where: str, duration: float) -> None:
     for key in ("accel_limit", "rise_limit", "fall_limit"):
         value = getattr(par, key)
@@ -342,7 +365,11 @@ def _validate_parameter(par: Parameter, where: str, duration: float) -> None:
     _check_finite(par.range_sigmas, f"{where} range_sigmas")
     if par.range_sigmas is not None and par.range_sigmas < 0:
         raise ValueError(f"{where} range_sigmas: must be >= 0, got {par.range_sigmas:g}")
-    for i, t in enumerate(par.targets):
+    if _targets_valid_fast(par, duration):
+        targets = ()  # all checked at once; the loop below only runs to name the culprit
+    else:
+        targets = par.targets
+    for i, t in enumerate(targets):
         tw = f"{where} targets[{i}]"
         _check_time(t.time, tw, duration)
         _check_finite(t.mean, f"{tw} mean")
