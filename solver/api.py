@@ -9,11 +9,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .assemble import Stacked, assemble
+from .assemble import Stacked, assemble, target_arrays
 from .driver import run, unscale
 from .evaluate import DEFAULT_ELASTIC_PENALTY, HARD_TOLERANCE, hard_violation, make_result, window_result
 from .ipm import IpmOutcome
-from .problem import Problem
+from .problem import Parameter, Problem
 from .result import OPTIMAL, SolveResult
 
 DEFAULT_TOL = 1e-9
@@ -174,14 +174,14 @@ def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float]
     names: list[str] = []
     lo, hi = np.inf, -np.inf
     for a, b in zip(old.parameters, new.parameters):
-        if a == b:
+        if a is b:
             continue
         same_limits = all(getattr(a, k) == getattr(b, k) for k in
                           ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
                            "value_min", "value_max"))
         if not same_limits:
             return None
-        times = _differing_times(a.targets, b.targets) + _differing_times(a.velocity_constraints,
+        times = _differing_target_times(a, b) + _differing_times(a.velocity_constraints,
                                                                            b.velocity_constraints) \
             + _differing_times(a.value_bounds, b.value_bounds)
         if not times:
@@ -191,6 +191,18 @@ def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float]
     if not names:
         return [], 0.0, 0.0
     return names, float(lo), float(hi)
+
+
+def _differing_target_times(a: Parameter, b: Parameter) -> list[float]:
+    """Times of the targets that differ: on the cached target arrays when the counts agree (a drag
+    moves targets, it does not add them; hashing thousands of Targets per drag cost ~15 ms)."""
+    if len(a.targets) != len(b.targets):
+        return _differing_times(a.targets, b.targets)
+    ta, tb = target_arrays(a), target_arrays(b)
+    differ = np.zeros(len(a.targets), bool)
+    for x, y in zip(ta, tb):
+        differ |= ~((x == y) | (np.isnan(x) & np.isnan(y)))
+    return [float(t) for t in np.concatenate([ta[0][differ], tb[0][differ]])]
 
 
 def _differing_times(a: Sequence, b: Sequence) -> list[float]:
