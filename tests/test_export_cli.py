@@ -71,10 +71,30 @@ def test_editor_file_export_writes_the_chosen_format(assembled_editor, prompter,
     assert "&Export..." in titles and titles.index("&Export...") < titles.index("&Quit")
     out = tmp_path / "demo.dat"
     prompter.answer("item", "moho-dat: whatever the label says", "rhubarb")
+    prompter.answer("text", "2")  # minimum hold, frames
+    prompter.answer("yes_no", True)  # on twos
     prompter.answer("save_path", str(out))
     assert export_curves(ed) == str(out)
     lines = out.read_text().splitlines()
     assert lines[0] == "MohoSwitch1" and lines[1].startswith("1 ")
+    frames = [int(line.split()[0]) for line in lines[1:]]
+    assert all(f % 2 == 1 for f in frames), frames  # on twos: drawings change on odd (1-based) frames
+    assert all(b - a >= 2 for a, b in zip(frames, frames[1:])), frames  # held at least 2 frames
+    # a tolerance typed in the prompt reaches the keyframe fit; nonsense is refused with a message
+    loose, tight = tmp_path / "loose.json", tmp_path / "tight.json"
+    prompter.answer("text", "0.2")
+    assert export_curves(ed, "keys-json", str(loose)) == str(loose)
+    prompter.answer("text", "0.002")
+    assert export_curves(ed, "keys-json", str(tight)) == str(tight)
+    def n_keys(f):
+        return sum(len(keys) for keys in json.loads(f.read_text())["parameters"].values())
+
+    assert json.loads(loose.read_text())["tolerance"] == 0.2
+    assert n_keys(loose) < n_keys(tight)
+    prompter.answer("text", "minus one")
+    assert export_curves(ed, "keys-json", str(tmp_path / "never.json")) is None
+    assert "not a valid value" in prompter.errors[-1][1] and not (tmp_path / "never.json").exists()
+    prompter.errors.clear()
     assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX") and len(lines) > 3
     n = ed.solution.result.trajectory.shape[0]
     tg = tmp_path / "demo.TextGrid"

@@ -201,6 +201,8 @@ def export_curves(editor: Editor, fmt: str | None = None, path: str | None = Non
         if not shapes:
             return None
         options["shapes"] = shapes
+    if not _ask_export_options(editor, title, fmt, options):
+        return None
     if path is None:
         suggested = (editor.document.name or "export") + exporter.extension
         path = editor.prompter.save_path(title, f"{exporter.description} (*{exporter.extension})", suggested)
@@ -213,6 +215,34 @@ def export_curves(editor: Editor, fmt: str | None = None, path: str | None = Non
         return None
     editor.window.statusBar().showMessage(f"Exported {fmt} to {path}", 5000)
     return path
+
+
+def _ask_export_options(editor: Editor, title: str, fmt: str, options: dict) -> bool:
+    """The drawing exports' minimum hold and "on twos", and the keyframe tolerance, through the
+    prompter unless given; False when the user cancels or gives something unusable (said)."""
+    from viseme_editor.io.export.keys_json import DEFAULT_TOLERANCE
+
+    asks = []
+    if fmt in ("moho-dat", "rhubarb-json") and "min_hold" not in options:
+        asks.append(("min_hold", "Minimum hold (frames, 1 or more)", "1", int, lambda v: v >= 1))
+    if fmt == "keys-json" and "tolerance" not in options:
+        asks.append(("tolerance", "Tolerance (largest distance from the curve, in parameter units)",
+                     f"{DEFAULT_TOLERANCE:g}", float, lambda v: 0 < v < 1))
+    for key, label, default, kind, ok in asks:
+        text = editor.prompter.text(title, label, default)
+        if text is None:
+            return False
+        try:
+            value = kind(text.strip())
+        except ValueError:
+            value = None
+        if value is None or not ok(value):
+            editor.prompter.error(title, f"{label}: {text!r} is not a valid value")
+            return False
+        options[key] = value
+    if fmt in ("moho-dat", "rhubarb-json") and "on_twos" not in options:
+        options["on_twos"] = editor.prompter.ask_yes_no(title, "Animate on twos (change drawings on every other frame)?")
+    return True
 
 
 def build_editor(**kwargs) -> Editor:
