@@ -149,3 +149,15 @@ def test_an_output_that_would_overwrite_its_input_is_refused(tmp_path):
     r = batch(str(d), "-o", str(d), "--format", "textgrid")
     assert r.returncode == 1 and "would overwrite this input" in r.stderr and str(src) in r.stderr
     assert src.read_bytes() == before
+
+
+def test_a_folder_lists_only_alignment_and_audio_files(tmp_path):
+    from viseme_editor.io.export.batch import expand_inputs
+
+    for name in ("take1.TextGrid", "take2.csv", "take3.wav", "take3.txt", "README.md", "notes.pdf", ".hidden.csv"):
+        (tmp_path / name).write_text("x")
+    files, problems = expand_inputs([str(tmp_path)])
+    assert sorted(os.path.basename(f) for f in files) == ["take1.TextGrid", "take2.csv", "take3.wav"]
+    assert problems == []
+    explicit, _ = expand_inputs([str(tmp_path / "README.md")])
+    assert [os.path.basename(f) for f in explicit] == ["README.md"]  # named on purpose: tried, and reported

@@ -1,6 +1,6 @@
 """``viseme-solve batch INPUTS... -o OUTDIR --format F [--jobs N] [--dask ADDRESS] [--force]``.
 
-INPUTS are files, folders (their files, not recursive) or glob patterns. A file is a job when it is an
+INPUTS are files, folders (their alignment and audio files, by extension, not recursive) or glob patterns. A file is a job when it is an
 alignment file, or an audio file with its transcript beside it (same stem, ``.txt``); ``.txt`` files
 themselves are transcripts, not jobs, and hidden files are skipped. Each job writes
 ``OUTDIR/<stem><extension of F>`` (``<name><extension>`` where two inputs share a stem) atomically.
@@ -26,6 +26,10 @@ from typing import Any, Iterable, Sequence
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 TRANSCRIPT_EXT = ".txt"
+# In a folder, only files with these extensions are jobs (a README or an image beside the takes is
+# not a failed job); files named on the command line are always tried.
+INPUT_EXTENSIONS = {".textgrid", ".lab", ".mlf", ".rec", ".tsv", ".json", ".xml", ".pgo", ".pg2", ".csv",
+                    ".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff"}
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,8 @@ def expand_inputs(inputs: Sequence[str]) -> tuple[list[str], list[str]]:
         if os.path.isdir(item):
             for name in sorted(os.listdir(item)):
                 p = os.path.join(item, name)
-                if not name.startswith(".") and os.path.isfile(p) and not name.lower().endswith(TRANSCRIPT_EXT):
+                if not name.startswith(".") and os.path.isfile(p) \
+                        and os.path.splitext(name)[1].lower() in INPUT_EXTENSIONS:
                     add(p)
         elif _is_glob(item):
             matches = sorted(glob.glob(item))
