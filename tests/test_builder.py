@@ -83,7 +83,9 @@ def base(label: str) -> str:
 
 
 def test_problem_structure_one_target_per_phone_per_parameter(vs, baldy):
-    problem = build_problem(baldy, vs)
+    # without the anticipatory rounding every target is its own viseme's (T B before AO would take
+    # the AO's rounding: test_anticipatory_rounding_* below)
+    problem = build_problem(baldy, vs, BuildSettings(anticipatory_rounding=False))
     assert isinstance(problem, Problem)
     assert problem.parameter_names == list(vs.parameter_names)
     assert problem.fps == 30.0
@@ -173,7 +175,8 @@ def test_constraint_zero_removes_the_limits(vs, baldy):
 
 
 def test_sigma_scale_range_sigmas_fps_and_smoothing(vs, baldy):
-    p = build_problem(baldy, vs, BuildSettings(sigma_scale=2.0, range_sigmas=None, fps=60, smoothing=1e-6))
+    p = build_problem(baldy, vs, BuildSettings(sigma_scale=2.0, range_sigmas=None, fps=60, smoothing=1e-6,
+                                               anticipatory_rounding=False))
     assert p.fps == 60 and p.smoothing == 1e-6
     for par in p.parameters:
         assert par.range_sigmas is None
@@ -227,6 +230,7 @@ def test_bad_dominance_overrides_for_this_track(vs, baldy, overrides, words):
     ({"dominance_overrides": {0: -0.5}}, "dominance_overrides"),
     ({"dominance_overrides": {0: {"jaw_open": 1.5}}}, "dominance_overrides"),
     ({"tail": -0.1}, "tail"), ({"shape_target_time": "start"}, "shape_target_time"), ({"gap_rest": 0}, "gap_rest"),
+    ({"rounding_window": -0.1}, "rounding_window"), ({"anticipatory_rounding": "yes"}, "anticipatory_rounding"),
 ])
 def test_bad_settings(kwargs, field):
     with pytest.raises(InputError) as info:
@@ -424,6 +428,101 @@ def test_rounding_is_anticipated_during_the_preceding_consonants(vs):
         assert goal - low >= 0.4
         checked += 1
     assert checked == 4
+
+
+# "eat stew, a pool": IY T S T UW, then AH P UW, and "if you": a pause, then F Y UW after a vowel
+# more than the window away.
+STEW = [
+    ("sil", 0.00, 0.10, ""),
+    ("IY1", 0.10, 0.25, "eat"), ("T", 0.25, 0.31, "eat"),
+    ("S", 0.31, 0.40, "stew"), ("T", 0.40, 0.45, "stew"), ("UW1", 0.45, 0.62, "stew"),
+    ("AH0", 0.62, 0.68, "a"), ("P", 0.68, 0.76, "pool"), ("UW1", 0.76, 0.92, "pool"), ("L", 0.92, 1.00, "pool"),
+    ("sil", 1.00, 1.30, ""),
+    ("M", 1.30, 1.38, "move"), ("UW1", 1.38, 1.55, "move"), ("V", 1.55, 1.62, "move"),
+    ("sil", 1.62, 1.90, ""),
+]
+
+
+def test_anticipatory_rounding_gives_the_consonants_the_rounded_vowels_lips(vs):
+    al = alignment(STEW)
+    on = build_problem(al, vs)  # on by default
+    off = build_problem(al, vs, BuildSettings(anticipatory_rounding=False))
+    uw = vs.viseme_for("UW1")
+    anticipating = {2, 3, 4, 7, 11}  # T S T before stew's UW, P before pool's UW, M before move's UW
+    for par_on, par_off in zip(on.parameters, off.parameters):
+        for i, (a, b) in enumerate(zip(par_on.targets, par_off.targets)):
+            v = vs.viseme_for(al.phones[i].label)
+            assert (a.time, a.weight, a.label) == (b.time, b.weight, b.label)  # only means and sigmas change
+            assert (b.mean, b.sigma) == (v.mean[par_on.name], v.sigma[par_on.name])  # off: the old targets
+            if i in anticipating and par_on.name in ("lip_protrusion", "lip_width"):
+                assert a.mean == uw.mean[par_on.name], (i, par_on.name)
+                # the range still admits the consonant's own mean: the anticipation never forbids it
+                assert abs(a.mean - b.mean) + 3 * b.sigma <= 3 * a.sigma + 1e-12
+            else:
+                assert (a.mean, a.sigma) == (b.mean, b.sigma), (i, par_on.name)
+        assert par_on.value_bounds == par_off.value_bounds  # the bilabials still close
+        assert par_on.velocity_constraints == par_off.velocity_constraints
+    # L after UW (no rounded sound follows) and V before silence keep their own targets
+    assert on.parameter("lip_protrusion").targets[9].mean == vs.viseme_for("L").mean["lip_protrusion"]
+
+
+def test_anticipatory_rounding_stops_at_vowels_pauses_rounded_consonants_and_the_window(vs):
+    rows = [("sil", 0.00, 0.10, ""), ("IY1", 0.10, 0.25, ""), ("T", 0.25, 0.31, ""), ("S", 0.31, 0.40, ""),
+            ("T", 0.40, 0.45, ""), ("UW1", 0.45, 0.62, ""),
+            ("K", 0.62, 0.68, ""), ("SH", 0.68, 0.76, ""), ("N", 0.76, 0.82, ""), ("W", 0.82, 0.88, ""),
+            ("EH1", 0.88, 1.00, ""), ("N", 1.00, 1.06, ""), ("N", 1.20, 1.26, ""), ("OW1", 1.26, 1.40, "")]
+    al = alignment(rows)
+
+    def rounded(settings):
+        p = build_problem(al, vs, settings).parameter("lip_protrusion")
+        return {i for i, t in enumerate(p.targets[:len(rows)])  # after them: the pause's gap rest
+                if t.mean != vs.viseme_for(rows[i][0]).mean["lip_protrusion"]}
+
+    # T S T before UW; K before SH (a rounded consonant, itself a trigger); N before W; N before OW
+    # (the N at 1.00 is followed by a pause of 0.14 s: it does not anticipate); IY, UW, EH never change
+    assert rounded(BuildSettings()) == {2, 3, 4, 6, 8, 12}
+    # the window counts from the rounded phone's start back to each consonant's target time:
+    # T at 0.28 is 170 ms before the UW starts, S at 0.355 95 ms, T at 0.425 25 ms
+    assert rounded(BuildSettings(rounding_window=0.1)) == {3, 4, 6, 8, 12}
+    assert rounded(BuildSettings(rounding_window=0.0)) == set()
+    assert rounded(BuildSettings(anticipatory_rounding=False)) == set()
+
+
+def rounding_lead(result, problem, al, i):
+    """Seconds from the rounding onset (protrusion velocity above 20% of its peak in the rise to the
+    target of phone i, searched back from that peak) to the start of phone i."""
+    fps = result.fps
+    prot = result.curve("lip_protrusion")
+    vel = np.diff(prot) * fps
+    goal = int(problem.parameter("lip_protrusion").targets[i].time * fps)
+    peak = int(np.argmax(vel[goal - int(0.25 * fps):goal])) + goal - int(0.25 * fps)
+    q = peak
+    while vel[q - 1] >= 0.2 * vel[peak]:
+        q -= 1
+    return al.phones[i].start - (q - 0.5) / fps
+
+
+def test_anticipatory_rounding_starts_the_rounding_earlier_and_keeps_closure_and_tuck(vs):
+    al = alignment(STEW)
+    leads = {}
+    for on in (False, True):
+        problem = build_problem(al, vs, BuildSettings(anticipatory_rounding=on))
+        r = solver.solve(problem)
+        assert r.status == solver.OPTIMAL, r.message
+        leads[on] = [rounding_lead(r, problem, al, i) for i in (5, 8, 12)]  # stew, pool, move
+        for i, ph in enumerate(al.phones):
+            t = problem.parameter("lip_aperture").targets[i].time
+            if ph.label in BILABIALS:
+                assert at(r, "lip_aperture", t) <= 0.05, (on, ph)
+            if ph.label == "V":
+                assert at(r, "lower_lip_tuck", t) >= 0.8, (on, ph)
+        # the consonants right before pool's and stew's UW are already rounding
+        if on:
+            assert at(r, "lip_protrusion", problem.parameter("lip_protrusion").targets[7].time) > 0.6
+            assert at(r, "lip_protrusion", problem.parameter("lip_protrusion").targets[4].time) > 0.8
+    for off_lead, on_lead in zip(leads[False], leads[True]):
+        assert on_lead >= off_lead + 0.02, leads
+    assert min(leads[True]) >= 0.1, leads
 
 
 def _read_alignment():

@@ -22,7 +22,13 @@ What the builder produces, per mouth parameter of the set:
   bilabial (P B M, Rhubarb A, Preston Blair MBP, Oculus PP), a ValueBound max = closure_max at its
   target time (lips closed), and where it is followed at once by a non-bilabial speech sound, a
   VelocityConstraint min = release_velocity at its end (the lips moving apart at the release, as the
-  seed proposes).
+  seed proposes);
+* anticipatory lip rounding, when settings.anticipatory_rounding (on by default): the consonants
+  right before a rounded sound (UW OW W ...) take its lip_protrusion and lip_width means on their own
+  targets (their own dominance; sigma widened so the range still admits their own mean), so rounding
+  spreads back over the consonants to the last unrounded vowel, as it does in speech (Henke's
+  look-ahead model, bounded to settings.rounding_window): see `_anticipated_rounding`. The targets
+  keep their time, weight and label; only those two parameters' means and sigmas change.
 
 The clip runs from 0 to max(alignment end, audio duration) + tail, on the frame grid of settings.fps.
 """
@@ -56,6 +62,14 @@ LIP_APERTURE = "lip_aperture"
 # The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
 # phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
 RELEASE_GAP = 0.05
+# Anticipatory lip rounding (settings.anticipatory_rounding, see _anticipated_rounding). A sound is
+# *rounded* when its viseme asks for lip_protrusion >= ROUNDED_PROTRUSION with dominance >=
+# SPECIFIED_DOMINANCE (UW UH OW AO OY, W and SH ZH CH JH in the default set); a parameter of a
+# consonant is *unspecified* when the consonant's dominance on it is below SPECIFIED_DOMINANCE.
+PROTRUSION = "lip_protrusion"
+ROUNDING_PARAMETERS = (PROTRUSION, "lip_width")  # rounding = protruded and narrowed lips
+ROUNDED_PROTRUSION = 0.5
+SPECIFIED_DOMINANCE = 0.5
 
 DominanceOverride = float | Mapping[str, float]
 
@@ -85,6 +99,11 @@ class BuildSettings:
     closure_max: lip_aperture bound at a bilabial's target time.
     release_velocity: minimum opening speed of lip_aperture at a bilabial's release, units/s (> 0).
     smoothing: the solver's tie-break weight (None: solver.DEFAULT_SMOOTHING).
+    anticipatory_rounding: consonants before a rounded sound take its lip rounding (lip_protrusion,
+        lip_width; see the module docstring); False: every phone keeps its own viseme's means.
+    rounding_window: only consonants whose target time lies at most this many seconds before the
+        rounded phone's start anticipate it (>= 0; the default 0.3 s covers a cluster of three or four
+        consonants at a conversational rate, as the look-ahead spans in the literature).
     """
 
     fps: float = 30.0
@@ -103,6 +122,8 @@ class BuildSettings:
     closure_max: float = 0.02
     release_velocity: float = 0.5
     smoothing: float | None = None
+    anticipatory_rounding: bool = True
+    rounding_window: float = 0.3
 
     def __post_init__(self) -> None:
         def bad(name: str, problem: str) -> InputError:
@@ -127,6 +148,9 @@ class BuildSettings:
         num("closure_max", 0.0)
         num("release_velocity", 0.0, lo_open=True)
         num("smoothing", 0.0, lo_open=True, allow_none=True)
+        num("rounding_window", 0.0)
+        if not isinstance(self.anticipatory_rounding, bool):
+            raise bad("anticipatory_rounding", f"expected true or false, got {self.anticipatory_rounding!r}")
         for name in ("target_time", "shape_target_time"):
             if getattr(self, name) not in TARGET_TIMES:
                 raise bad(name, f"expected one of {', '.join(TARGET_TIMES)}, got {getattr(self, name)!r}")
@@ -247,11 +271,15 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
 
     closures, releases = _bilabial_events(phones, visemes, times, duration) if settings.bilabial_closure else ([], [])
 
+    anticipated = (_anticipated_rounding(phones, visemes, times, names, settings)
+                   if settings.anticipatory_rounding and PROTRUSION in names else {})
+
     parameters: list[Parameter] = []
     for spec in viseme_set.parameters:
         p = spec.name
+        mean_sigma = [anticipated.get((i, p)) or (v.mean[p], v.sigma[p]) for i, v in enumerate(visemes)]
         targets = tuple(
-            Target(time=times[i], mean=v.mean[p], sigma=v.sigma[p] * settings.sigma_scale,
+            Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
             for i, v in enumerate(visemes)
         ) + tuple(
@@ -306,6 +334,48 @@ def _dominance(viseme: Viseme, parameter: str, override: DominanceOverride | Non
     return min(1.0, max(0.0, float(d)))
 
 
+def is_rounded(viseme: Viseme) -> bool:
+    """Does this viseme ask for lip rounding (see ROUNDED_PROTRUSION, SPECIFIED_DOMINANCE)?"""
+    return (not viseme.is_silence and PROTRUSION in viseme.mean and viseme.mean[PROTRUSION] >= ROUNDED_PROTRUSION
+            and viseme.dominance[PROTRUSION] >= SPECIFIED_DOMINANCE)
+
+
+def _anticipated_rounding(phones: Sequence[Phone], visemes: Sequence[Viseme], times: Sequence[float],
+                          names: Sequence[str], settings: BuildSettings) -> dict[tuple[int, str], tuple[float, float]]:
+    """{(phone index, parameter): (mean, sigma)} for the consonants that anticipate a rounded sound.
+
+    Consonants are unspecified for lip rounding and take it from the rounded vowel ahead (Henke's
+    look-ahead model): walking back from every rounded sound i, each consonant k right before it
+    (no vowel, silence, pause longer than RELEASE_GAP or rounding-specified consonant in between)
+    whose target time lies at most settings.rounding_window before phone i starts gets, on every
+    rounding parameter it leaves unspecified, the rounded sound's mean instead of its own. It keeps
+    its own (low) dominance, so it pulls the curve towards the rounding the lips are heading for
+    instead of back towards neutral between the vowels, and the accelerations of the rounding
+    parameters then start the gesture right after the last unrounded vowel (or, when that vowel is
+    closer than the gesture takes, during it: Bell-Berti & Harris). Its sigma is widened by
+    |mean shift| / range_sigmas, so its range still admits every value its own mean allowed: the
+    anticipation pulls, it never forbids an unrounded pose. Other parameters are untouched, so a
+    /p b m/ still closes (lip_aperture) and an /f v/ still tucks (lower_lip_tuck) while rounded.
+    """
+    out: dict[tuple[int, str], tuple[float, float]] = {}
+    params = [p for p in ROUNDING_PARAMETERS if p in names]
+    spread = settings.range_sigmas if settings.range_sigmas is not None else DEFAULT_RANGE_SIGMAS
+    for i, v in enumerate(visemes):
+        if not is_rounded(v):
+            continue
+        k = i - 1
+        while k >= 0:
+            c = visemes[k]
+            if (c.category != "consonant" or is_rounded(c) or phones[k + 1].start - phones[k].end > RELEASE_GAP
+                    or phones[i].start - times[k] > settings.rounding_window):
+                break
+            for p in params:
+                if c.dominance[p] < SPECIFIED_DOMINANCE:
+                    out[(k, p)] = (v.mean[p], c.sigma[p] + abs(v.mean[p] - c.mean[p]) / spread)
+            k -= 1
+    return out
+
+
 def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: Sequence[float],
                      duration: float) -> tuple[list[float], list[float]]:
     """Closure instants (the bilabials' target times) and release instants (their ends, when a
@@ -325,5 +395,5 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "GAP_LABEL", "ONSET", "SHAPE_LABEL_SETS", "build_problem", "clip_frames",
-           "gap_times", "resolve_track", "target_time", "target_times"]
+__all__ = ["BuildSettings", "CENTRE", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+           "clip_frames", "gap_times", "is_rounded", "resolve_track", "target_time", "target_times"]
