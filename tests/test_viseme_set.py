@@ -435,3 +435,17 @@ def test_loading_sets_needs_neither_qt_nor_the_solver():
             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('PySide6', 'solver', 'pyqtgraph')))")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_rounded_sounds_and_unspecified_consonants_are_as_the_readme_says(vs):
+    """The builder's anticipatory rounding keys on the data (resources/visemes/README.md, "Anticipatory
+    lip rounding"): which sounds are rounded, and which consonants leave rounding unspecified."""
+    from viseme_editor.visemes.builder import ROUNDING_PARAMETERS, SPECIFIED_DOMINANCE, is_rounded
+
+    rounded = {name for name, v in vs.visemes.items() if is_rounded(v)}
+    assert rounded == {"UW", "UH", "OW", "AO", "OY", "W", "SH", "ZH", "CH", "JH"}
+    specified = {name for name, v in vs.visemes.items() if v.category == "consonant"
+                 and any(v.dominance[p] >= SPECIFIED_DOMINANCE for p in ROUNDING_PARAMETERS)}
+    assert specified == {"W", "SH", "ZH", "CH", "JH"}
+    text = (VISEME_DIR / "README.md").read_text(encoding="utf-8")
+    assert "UW UH OW AO OY, W and SH ZH CH JH" in text and "all consonants but SH ZH CH JH W" in text
