@@ -77,7 +77,7 @@ def test_opens_demo_with_title_and_curves(editor):
     r = editor.solution.result
     assert r is not None and r.status == "optimal"
     plot = editor.window.timeline.param_plots["jaw_open"]
-    x, y = plot.curve.getData()
+    x, y = plot.curve.getOriginalDataset()
     assert len(y) == r.trajectory.shape[0] and np.allclose(y, r.curve("jaw_open"))
     assert editor.window.timeline.waveform.painted > 0
     assert editor.runner.solve_thread_ids and threading.get_ident() not in editor.runner.solve_thread_ids
@@ -111,12 +111,12 @@ def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, edit
     assert diff[far].max() < 0.1 * diff[near].max(), "the curve changed far from the edit"
     assert doc.undo_stack.count() == 1, "one drag must be one undo step"
     # the plot shows the new curve
-    _, y = ed.window.timeline.param_plots["lip_aperture"].curve.getData()
+    _, y = ed.window.timeline.param_plots["lip_aperture"].curve.getOriginalDataset()
     assert np.allclose(y, ed.solution.result.curve("lip_aperture"))
     doc.undo_stack.undo()
     assert doc.state == before_state
     assert np.array_equal(ed.solution.result.trajectory, before)
-    _, y = ed.window.timeline.param_plots["jaw_open"].curve.getData()
+    _, y = ed.window.timeline.param_plots["jaw_open"].curve.getOriginalDataset()
     assert np.array_equal(y, before[:, ed.solution.result.parameter_names.index("jaw_open")])
 
 
@@ -228,7 +228,7 @@ def test_model_switch_and_overlay(qtbot, editor):
     with wait_latest(qtbot, ed, mode="full"):
         ed.document.set_settings(model="cohen_massaro", overlay="spacetime")
     assert ed.solution.result.message != "" and ed.solution.overlay is not None
-    _, y = ed.window.timeline.param_plots["jaw_open"].overlay.getData()
+    _, y = ed.window.timeline.param_plots["jaw_open"].overlay.getOriginalDataset()
     assert y is not None and np.allclose(y, ed.solution.overlay.curve("jaw_open"))
 
 

@@ -218,7 +218,7 @@ class SolveRunner(QObject):
         overlay = outcome.overlay
         if overlay is None and outcome.request.overlay is not None:
             overlay = self._solution.overlay  # window solves keep the last overlay
-        self._solution.set_targets(outcome.targets)
+        # one signal: the views redraw targets and curves together (set_result sets the targets too)
         self._solution.set_result(outcome.targets, outcome.result, overlay)
         import solver
 

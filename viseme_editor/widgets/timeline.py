@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
-from PySide6.QtGui import QColor, QPainterPath, QPen, QPolygonF
+from PySide6.QtGui import QColor, QPainterPath, QPen
 from PySide6.QtWidgets import QVBoxLayout, QWidget
 
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
@@ -44,9 +44,10 @@ class TargetsItem(pg.GraphicsObject):
         super().__init__()
         self.times = self.means = self.ranges = np.zeros(0)
         self.relaxed = np.zeros(0, bool)
+        self._rel = np.zeros(0, bool)
         self._rect = QRectF(0, 0, 1, 1)
-        self._bars = [QPainterPath(), QPainterPath()]
-        self._dots = [QPolygonF(), QPolygonF()]
+        self._geometry = None  # (x0, x1, bars, dots) of the visible targets, built on paint
+        self.data_changes = 0  # set_data calls that changed something (tests, benchmarks)
         self._pens = []
         for color, width in ((TARGET, 1.0), (WARNING, 2.0)):
             bar = QPen(color)
@@ -59,27 +60,19 @@ class TargetsItem(pg.GraphicsObject):
             self._pens.append((bar, dot))
 
     def set_data(self, times, means, ranges, relaxed) -> None:
-        self.times, self.means, self.ranges = np.asarray(times, float), np.asarray(means, float), np.asarray(ranges, float)
-        self.relaxed = np.asarray(relaxed, bool)
-        rel = np.zeros(len(self.times), bool)
-        rel[:len(self.relaxed)] = self.relaxed[:len(self.times)]
-        for k, mask in enumerate((~rel, rel)):
-            t, m, r = self.times[mask], self.means[mask], self.ranges[mask]
-            if len(t):
-                xs = np.repeat(t, 2)
-                ys = np.empty(2 * len(t))
-                ys[0::2], ys[1::2] = m - r, m + r
-                self._bars[k] = pg.arrayToQPath(xs, ys, connect="pairs")
-            else:
-                self._bars[k] = QPainterPath()
-            poly = pg.functions.create_qpolygonf(len(t))
-            if len(t):
-                xy = pg.functions.ndarray_from_qpolygonf(poly)
-                xy[:, 0], xy[:, 1] = t, m
-            self._dots[k] = poly
-        if len(self.times):
-            lo, hi = float((self.means - self.ranges).min()), float((self.means + self.ranges).max())
-            rect = QRectF(float(self.times.min()), lo, max(1e-3, float(np.ptp(self.times))), max(1e-3, hi - lo))
+        times, means, ranges = np.asarray(times, float), np.asarray(means, float), np.asarray(ranges, float)
+        rel = np.zeros(len(times), bool)
+        relaxed = np.asarray(relaxed, bool)
+        rel[:len(relaxed)] = relaxed[:len(times)]
+        if (len(times) == len(self.times) and np.array_equal(rel, self._rel) and np.array_equal(times, self.times)
+                and np.array_equal(means, self.means) and np.array_equal(ranges, self.ranges)):
+            return  # nothing to redraw (a drag moves one viseme: most plots keep their targets)
+        self.times, self.means, self.ranges, self.relaxed, self._rel = times, means, ranges, relaxed, rel
+        self._geometry = None
+        self.data_changes += 1
+        if len(times):
+            lo, hi = float((means - ranges).min()), float((means + ranges).max())
+            rect = QRectF(float(times.min()), lo, max(1e-3, float(np.ptp(times))), max(1e-3, hi - lo))
         else:
             rect = QRectF(0, 0, 1, 1)
         if rect != self._rect:
@@ -87,20 +80,55 @@ class TargetsItem(pg.GraphicsObject):
             self._rect = rect
         self.update()
 
+    def viewRangeChanged(self) -> None:  # noqa: N802 - pyqtgraph hook: the visible targets change
+        self._geometry = None
+
+    def _visible_geometry(self):
+        """Bars (a path in data coordinates) and dots of the targets in the visible time range (plus a
+        margin), normal and relaxed; rebuilt only when the data or the view range changed."""
+        vb = self.getViewBox()
+        if vb is not None:
+            (x0, x1), _ = vb.viewRange()
+        else:
+            x0, x1 = -np.inf, np.inf
+        g = self._geometry
+        if g is not None and g[0] == x0 and g[1] == x1:
+            return g[2], g[3]
+        margin = 0.05 * (x1 - x0) if np.isfinite(x1 - x0) else 0.0
+        shown = (self.times >= x0 - margin) & (self.times <= x1 + margin)
+        bars, dots = [], []
+        for mask in (shown & ~self._rel, shown & self._rel):
+            t, m, r = self.times[mask], self.means[mask], self.ranges[mask]
+            if len(t):
+                xs = np.repeat(t, 2)
+                ys = np.empty(2 * len(t))
+                ys[0::2], ys[1::2] = m - r, m + r
+                bars.append(pg.arrayToQPath(xs, ys, connect="pairs"))
+            else:
+                bars.append(QPainterPath())
+            poly = pg.functions.create_qpolygonf(len(t))
+            if len(t):
+                xy = pg.functions.ndarray_from_qpolygonf(poly)
+                xy[:, 0], xy[:, 1] = t, m
+            dots.append(poly)
+        self._geometry = (x0, x1, bars, dots)
+        return bars, dots
+
     def boundingRect(self) -> QRectF:  # noqa: N802
         return self._rect.adjusted(-0.05, -0.05, 0.05, 0.05)
 
     def paint(self, p, *args) -> None:
+        bars, dots = self._visible_geometry()
         tr = p.transform()
         for k in (0, 1):
             bar, _ = self._pens[k]
             p.setPen(bar)
-            p.drawPath(self._bars[k])
+            p.drawPath(bars[k])
         p.resetTransform()  # dots in device pixels: round whatever the zoom
         for k in (0, 1):
             _, dot = self._pens[k]
             p.setPen(dot)
-            p.drawPoints(tr.map(self._dots[k]))
+            p.drawPoints(tr.map(dots[k]))
 
 
 class ParameterPlot:
@@ -112,27 +140,53 @@ class ParameterPlot:
         self.plot.setLabel("left", name.replace("_", " "))
         self.plot.getAxis("left").setStyle(tickFont=_small_font())
         self.plot.getAxis("left").label.setFont(_small_font(bold=True))
-        self.plot.setYRange(-0.12, 1.12, padding=0)
+        self.y_range = (-0.12, 1.12)
+        self.plot.setYRange(*self.y_range, padding=0)
         self.plot.showGrid(x=True, y=True, alpha=0.15)
         self.targets = TargetsItem()
         # a stand-in for the legend (the targets item has no legend sample of its own)
         self.targets_legend = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
         self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
-        self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2), clipToView=True, autoDownsample=True)
+        self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2))
         for item in (self.targets, self.overlay, self.curve):
             self.plot.addItem(item)
+        # draw only the frames in view, at most a few points per pixel: the PlotItem imposes its own
+        # settings on the curves it holds (addItem), so they are set on it, not as item keywords
+        self.plot.setClipToView(True)
+        self.plot.setDownsampling(auto=True, mode="peak")
+        self._shown = {"curve": None, "overlay": None}  # the (t, y) each item shows
+        self.curve_changes = 0  # setData calls on the curve (tests, benchmarks)
 
     def set_targets(self, times, means, ranges, relaxed) -> None:
         self.targets.set_data(times, means, ranges, relaxed)
 
-    def set_curve(self, t, y) -> None:
-        self.curve.setData(t, y)
-
-    def set_overlay(self, t, y) -> None:
+    def _set(self, which: str, item, t, y) -> bool:
+        shown = self._shown[which]
         if y is None:
-            self.overlay.setData([], [])
-        else:
-            self.overlay.setData(t, y)
+            if shown is None:
+                return False
+            self._shown[which] = None
+            item.setData([], [])
+            return True
+        if shown is not None and shown[0] is t and shown[1].shape == y.shape and np.array_equal(shown[1], y):
+            return False  # the same curve (a window solve leaves most parameters as they were)
+        y = np.array(y, dtype=float)  # own contiguous copy: the result's column is a strided view
+        self._shown[which] = (t, y)
+        item.setData(t, y, skipFiniteCheck=bool(np.isfinite(y).all()))
+        return True
+
+    def set_curve(self, t, y) -> bool:
+        """Show y over t (t: the shared frame times of the result); False when it was shown already."""
+        changed = self._set("curve", self.curve, t, y)
+        self.curve_changes += changed
+        return changed
+
+    def set_overlay(self, t, y) -> bool:
+        return self._set("overlay", self.overlay, t, y)
+
+    def shown_curve(self):
+        """The (t, y) the curve shows, or None."""
+        return self._shown["curve"]
 
 
 def _small_font(bold: bool = False):
@@ -193,6 +247,7 @@ class TimelineWidget(QWidget):
         self._spec_for = None
 
         self.param_plots: dict[str, ParameterPlot] = {}
+        self._times_key, self._times = None, np.zeros(0)
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
         self._rows: list[pg.PlotItem] = []
@@ -363,12 +418,22 @@ class TimelineWidget(QWidget):
             rel[hit] = True
             plot.set_targets(times, means, ranges, rel)
 
+    def _frame_times(self, r) -> np.ndarray:
+        """The frame times of a result, one array per grid (the plots compare it by identity)."""
+        key = (r.trajectory.shape[0], r.fps)
+        if self._times_key != key:
+            self._times_key, self._times = key, r.times
+        return self._times
+
     def _update_curves(self) -> None:
+        """Redraw what the new result changed: a plot's curve only when its values differ from what
+        it shows (a window solve changes a few parameters over a few frames), its targets only when
+        they differ; the y range is fitted only when no gesture is under way (no jitter)."""
         r = self._solution.result
         ov = self._solution.overlay if self._doc.settings.overlay else None
         if r is None:
             return
-        t = r.times
+        t = self._frame_times(r)
         for name in self.visible:
             plot = self.param_plots[name]
             if name in r.parameter_names:
@@ -376,7 +441,10 @@ class TimelineWidget(QWidget):
                 plot.set_curve(t, y)
                 if not self._doc.gesture_active and len(y):
                     # the curve may overshoot 0..1: keep all of it in view (not while dragging: no jitter)
-                    plot.plot.setYRange(min(-0.12, float(y.min()) - 0.05), max(1.12, float(y.max()) + 0.05), padding=0)
+                    y_range = (min(-0.12, float(y.min()) - 0.05), max(1.12, float(y.max()) + 0.05))
+                    if y_range != plot.y_range:
+                        plot.y_range = y_range
+                        plot.plot.setYRange(*y_range, padding=0)
             plot.set_overlay(t, ov.curve(name) if ov is not None and name in ov.parameter_names else None)
         self._update_targets()
 
