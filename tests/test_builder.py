@@ -486,6 +486,19 @@ def test_anticipatory_rounding_stops_at_vowels_pauses_rounded_consonants_and_the
     assert rounded(BuildSettings(rounding_window=0.1)) == {3, 4, 6, 8, 12}
     assert rounded(BuildSettings(rounding_window=0.0)) == set()
     assert rounded(BuildSettings(anticipatory_rounding=False)) == set()
+    assert BuildSettings().rounding_window is None  # unbounded look-ahead by default
+
+
+def test_anticipatory_rounding_does_not_depend_on_key_times_without_pauses(vs):
+    """With the default (unbounded) look-ahead the anticipated means depend on the labels and the
+    pauses only: moving keys of a gap-free track (the editor's) changes target times, never means."""
+    al = alignment(STEW[:-4])  # up to "pool", no pause inside
+    moved = Alignment(phones=tuple(Phone(0.9 * ph.start + (0.05 if i else 0.0), 0.9 * ph.end + 0.05, ph.label, ph.word)
+                                   for i, ph in enumerate(al.phones)), label_set=ARPABET, source="moved")
+    a, b = build_problem(al, vs), build_problem(moved, vs)
+    for pa, pb in zip(a.parameters, b.parameters):
+        assert [(t.mean, t.sigma) for t in pa.targets[:len(al.phones)]] == \
+            [(t.mean, t.sigma) for t in pb.targets[:len(al.phones)]], pa.name
 
 
 def rounding_lead(result, problem, al, i):

@@ -27,7 +27,7 @@ What the builder produces, per mouth parameter of the set:
   right before a rounded sound (UW OW W ...) take its lip_protrusion and lip_width means on their own
   targets (their own dominance; sigma widened so the range still admits their own mean), so rounding
   spreads back over the consonants to the last unrounded vowel, as it does in speech (Henke's
-  look-ahead model, bounded to settings.rounding_window): see `_anticipated_rounding`. The targets
+  look-ahead model; settings.rounding_window can bound it): see `_anticipated_rounding`. The targets
   keep their time, weight and label; only those two parameters' means and sigmas change.
 
 The clip runs from 0 to max(alignment end, audio duration) + tail, on the frame grid of settings.fps.
@@ -101,9 +101,11 @@ class BuildSettings:
     smoothing: the solver's tie-break weight (None: solver.DEFAULT_SMOOTHING).
     anticipatory_rounding: consonants before a rounded sound take its lip rounding (lip_protrusion,
         lip_width; see the module docstring); False: every phone keeps its own viseme's means.
-    rounding_window: only consonants whose target time lies at most this many seconds before the
-        rounded phone's start anticipate it (>= 0; the default 0.3 s covers a cluster of three or four
-        consonants at a conversational rate, as the look-ahead spans in the literature).
+    rounding_window: when set (>= 0), only consonants whose target time lies at most this many
+        seconds before the rounded phone's start anticipate it. None (the default) is Henke's
+        unbounded look-ahead: the whole consonant stretch back to the last vowel or pause. With None
+        the anticipated means depend on the labels and the pauses only, not on the key times, so an
+        edit that only moves keys (no pause opened or closed) changes no target mean.
     """
 
     fps: float = 30.0
@@ -123,7 +125,7 @@ class BuildSettings:
     release_velocity: float = 0.5
     smoothing: float | None = None
     anticipatory_rounding: bool = True
-    rounding_window: float = 0.3
+    rounding_window: float | None = None
 
     def __post_init__(self) -> None:
         def bad(name: str, problem: str) -> InputError:
@@ -148,7 +150,7 @@ class BuildSettings:
         num("closure_max", 0.0)
         num("release_velocity", 0.0, lo_open=True)
         num("smoothing", 0.0, lo_open=True, allow_none=True)
-        num("rounding_window", 0.0)
+        num("rounding_window", 0.0, allow_none=True)
         if not isinstance(self.anticipatory_rounding, bool):
             raise bad("anticipatory_rounding", f"expected true or false, got {self.anticipatory_rounding!r}")
         for name in ("target_time", "shape_target_time"):
@@ -345,10 +347,10 @@ def _anticipated_rounding(phones: Sequence[Phone], visemes: Sequence[Viseme], ti
     """{(phone index, parameter): (mean, sigma)} for the consonants that anticipate a rounded sound.
 
     Consonants are unspecified for lip rounding and take it from the rounded vowel ahead (Henke's
-    look-ahead model): walking back from every rounded sound i, each consonant k right before it
-    (no vowel, silence, pause longer than RELEASE_GAP or rounding-specified consonant in between)
-    whose target time lies at most settings.rounding_window before phone i starts gets, on every
-    rounding parameter it leaves unspecified, the rounded sound's mean instead of its own. It keeps
+    look-ahead model): walking back from every rounded sound i, each consonant k right before it (no
+    vowel, silence, pause longer than RELEASE_GAP or rounding-specified consonant in between; and,
+    when settings.rounding_window is set, its target time at most that long before phone i starts)
+    gets, on every rounding parameter it leaves unspecified, the rounded sound's mean. It keeps
     its own (low) dominance, so it pulls the curve towards the rounding the lips are heading for
     instead of back towards neutral between the vowels, and the accelerations of the rounding
     parameters then start the gesture right after the last unrounded vowel (or, when that vowel is
@@ -366,8 +368,9 @@ def _anticipated_rounding(phones: Sequence[Phone], visemes: Sequence[Viseme], ti
         k = i - 1
         while k >= 0:
             c = visemes[k]
+            window = settings.rounding_window
             if (c.category != "consonant" or is_rounded(c) or phones[k + 1].start - phones[k].end > RELEASE_GAP
-                    or phones[i].start - times[k] > settings.rounding_window):
+                    or (window is not None and phones[i].start - times[k] > window)):
                 break
             for p in params:
                 if c.dominance[p] < SPECIFIED_DOMINANCE:
