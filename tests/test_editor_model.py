@@ -6,6 +6,7 @@ import json
 import os
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from qt_conftest import *  # noqa: F401,F403 - fixtures
@@ -71,6 +72,66 @@ def test_problem_targets_are_the_key_times(doc):
     assert p2.parameters[j].targets[3].sigma == pytest.approx(2 * p.parameters[j].targets[3].sigma)
     assert p2.parameters[j].targets[3].weight == pytest.approx(0.05)
     assert p2.parameters[j].targets[2] == p.parameters[j].targets[2]
+
+
+def test_moved_keys_problem_equals_the_full_build(doc):
+    """A drag's problem derived from the one before is exactly the builder's, bilabial closures and
+    releases, overrides, sigma scales and stressed vowels included; anything else is refused."""
+    import random
+
+    from viseme_editor.model.problem import build_document_problem, moved_keys_problem
+
+    vs, dur = doc.viseme_set, 1.786
+    doc.set_sigma_scale([3], 2.0)
+    doc.set_override([4], "lip_aperture", 0.3)
+    doc.set_dominance([5], 0.5)
+    state = doc.state
+    labels = [k.label for k in state.track]
+    assert any(lab.rstrip("012") in ("M", "B", "P") for lab in labels) and any(lab[-1:].isdigit() for lab in labels)
+    problem = build_document_problem(state, vs, dur)
+    assert any(p.value_bounds or p.velocity_constraints for p in problem.parameters)
+    rng = random.Random(3)
+    for step in range(25):
+        idx = sorted(rng.sample(range(len(state.track)), rng.choice((1, 1, 2))))
+        new = replace(state, track=tr.moved_to(state.track, state.track, idx, rng.uniform(-0.05, 0.05), dur))
+        derived = moved_keys_problem(state, problem, new, vs, dur)
+        assert derived is not None
+        full = build_document_problem(new, vs, dur)
+        assert derived[0] == full, f"step {step}: moving keys {idx} derived another problem than the builder's"
+        state, problem = new, derived[0]
+    # not only times: refused (the caller builds in full)
+    relabelled = replace(state, track=tr.replaced(state.track, [2], label="AA1"))
+    assert moved_keys_problem(state, problem, relabelled, vs, dur) is None
+    scaled = replace(state, track=tr.replaced(state.track, [2], sigma_scale=3.0))
+    assert moved_keys_problem(state, problem, scaled, vs, dur) is None
+    assert moved_keys_problem(state, problem, replace(state, settings=replace(state.settings, constraint=2.0)), vs, dur) is None
+    last = len(state.track) - 1  # moving the last key past the audio's end lengthens the clip
+    longer = replace(state, track=tr.replaced(state.track, [last], time=dur + 1.0))
+    assert moved_keys_problem(state, problem, longer, vs, dur) is None
+
+
+def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
+    from viseme_editor.model.problem import build_document_problem
+    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
+    engines = [SolveEngine(), SolveEngine()]
+    outs = [e.run(SolveRequest(1, state, 1.786, "spacetime", FULL), lambda: False) for e in engines]
+    base = state
+    for rid, dt in enumerate((0.01, 0.02, -0.015), start=2):
+        new = replace(state, track=tr.moved_to(state.track, state.track, [6], dt, 1.786))
+        req = SolveRequest(rid, new, 1.786, "spacetime", WINDOW, rid - 1, base)
+        # engine 1 gets the builder's full problem, engine 0 derives it from the one before
+        engines[1]._problems[(new, 1.786)] = build_document_problem(new, engines[1]._viseme_set(None), 1.786)
+        outs = [e.run(req, lambda: False) for e in engines]
+        assert outs[0]["mode"] == outs[1]["mode"] == WINDOW
+        assert np.array_equal(outs[0]["result"].trajectory, outs[1]["result"].trajectory)
+        for a, b in zip(outs[0]["targets"].times + outs[0]["targets"].means + outs[0]["targets"].ranges,
+                        outs[1]["targets"].times + outs[1]["targets"].means + outs[1]["targets"].ranges):
+            assert np.array_equal(a, b)
+        base = new
+    assert engines[0].derived == 3 and engines[1].derived == 0
 
 
 def test_gesture_merges_into_one_undo_step_and_undo_restores_exactly(doc):
@@ -157,6 +218,7 @@ def test_engine_and_track_logic_import_no_qt():
 
 
 def test_engine_solves_a_window_then_full_without_qt(tmp_path):
+    from viseme_editor.model.problem import build_document_problem
     from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))

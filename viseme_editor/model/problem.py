@@ -3,12 +3,23 @@
 The builder (`viseme_editor.visemes.build_problem`) is used with onset targeting and no gap rests on
 phones made from consecutive keys (see track.alignment_from_track), so target i of every parameter
 is key i at exactly its time. Then the per-key sigma scale is applied to those targets.
+
+`moved_keys_problem` derives the problem of a state whose keys only moved in time (a drag) from the
+problem of the state before, instead of building all n_keys x n_parameters targets again (60 s x 12:
+~12 ms -> ~2 ms): target i of a parameter gets the builder's new target time of key i (the builder's
+`target_times`), everything else of it stays; a parameter with time-dependent speech constraints
+(value bounds, velocity constraints: the bilabial closures and releases) is built again by the
+builder alone, on a viseme set restricted to those parameters. It returns None whenever it cannot
+be sure (anything but key times changed, the clip length changed, gap targets): build in full then.
+The editor uses it for drag previews only; the full solve at the end of a gesture builds in full.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Mapping
+from typing import Mapping, Sequence
+
+import numpy as np
 
 from solver import Problem
 from viseme_editor.model.track import DocumentState, alignment_from_track
@@ -28,16 +39,25 @@ def dominance_overrides(state: DocumentState, viseme_set: VisemeSet) -> dict[int
     return out
 
 
-def build_document_problem(state: DocumentState, viseme_set: VisemeSet, audio_duration: float | None) -> Problem:
-    """Raises InputError when a label cannot be resolved by the viseme set."""
-    from viseme_editor.visemes import BuildSettings, build_problem
+def build_settings(state: DocumentState, overrides: Mapping | None = None):
+    from viseme_editor.visemes import BuildSettings
 
     s = state.settings
-    settings = BuildSettings(fps=s.fps, constraint=s.constraint, target_time="onset", shape_target_time="onset",
-                             onset_offset=0.0, gap_rest=None,
-                             dominance_overrides=dominance_overrides(state, viseme_set))
+    return BuildSettings(fps=s.fps, constraint=s.constraint, target_time="onset", shape_target_time="onset",
+                         onset_offset=0.0, gap_rest=None, dominance_overrides=overrides or {})
+
+
+def build_document_problem(state: DocumentState, viseme_set: VisemeSet, audio_duration: float | None) -> Problem:
+    """Raises InputError when a label cannot be resolved by the viseme set."""
+    from viseme_editor.visemes import build_problem
+
+    settings = build_settings(state, dominance_overrides(state, viseme_set))
     alignment = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
     problem = build_problem(alignment, viseme_set, settings, audio_duration=audio_duration)
+    return _scale_sigmas(problem, state)
+
+
+def _scale_sigmas(problem: Problem, state: DocumentState) -> Problem:
     scales = [k.sigma_scale for k in state.track]
     if any(x != 1.0 for x in scales):
         params = []
@@ -47,3 +67,100 @@ def build_document_problem(state: DocumentState, viseme_set: VisemeSet, audio_du
             params.append(replace(par, targets=targets))
         problem = replace(problem, parameters=tuple(params))
     return problem
+
+
+def _same_but_times(old: DocumentState, new: DocumentState) -> bool:
+    if old is new:
+        return True
+    if (old.settings != new.settings or old.label_set != new.label_set or old.words != new.words
+            or old.viseme_set_json != new.viseme_set_json or old.transcript != new.transcript
+            or len(old.track) != len(new.track)):
+        return False
+    for a, b in zip(old.track, new.track):
+        if a is not b and (a.label != b.label or a.dominance != b.dominance or a.overrides != b.overrides
+                           or a.sigma_scale != b.sigma_scale or a.word != b.word):
+            return False
+    return True
+
+
+def document_target_times(state: DocumentState, audio_duration: float | None, alignment=None) -> tuple[int, np.ndarray]:
+    """The clip's frame count and the builder's target time of every key."""
+    from viseme_editor.visemes import clip_frames, target_times
+
+    settings = build_settings(state)
+    if alignment is None:
+        alignment = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
+    return (clip_frames(alignment, settings, audio_duration),
+            np.asarray(target_times(alignment, settings, audio_duration), float))
+
+
+def restricted_set(viseme_set: VisemeSet, names: Sequence[str]) -> VisemeSet:
+    """The set with only the named parameters (same visemes, label maps, stress rule: each
+    parameter of a viseme resolves on its own, so the kept ones resolve as in the whole set)."""
+    space = viseme_set.space
+    return replace(viseme_set, space=replace(space, parameters=tuple(p for p in space.parameters if p.name in names)),
+                   stress_parameters=tuple(p for p in viseme_set.stress_parameters if p in names))
+
+
+def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state: DocumentState,
+                       viseme_set: VisemeSet, audio_duration: float | None,
+                       old_times: np.ndarray | None = None, restricted: dict | None = None):
+    """The problem of `new_state` derived from `old_problem` (the problem of `old_state`) when only key
+    times differ; None when it cannot be derived (build in full). Returns (problem, target times,
+    {parameter index: indices of the targets whose time changed} for the parameters derived by
+    moving targets; the others were built again).
+
+    `old_times` (the old state's target times) and `restricted` (a cache of restricted viseme sets)
+    save work when given."""
+    from viseme_editor.visemes import build_problem
+
+    if not _same_but_times(old_state, new_state):
+        return None
+    n = len(new_state.track)
+    if n == 0 or any(len(p.targets) != n for p in old_problem.parameters):
+        return None  # gap targets, or a problem of something else
+    if tuple(old_problem.parameter_names) != tuple(viseme_set.parameter_names):
+        return None
+    alignment = alignment_from_track(new_state.track, new_state.label_set, new_state.words, audio_duration)
+    n_frames, times = document_target_times(new_state, audio_duration, alignment)
+    if n_frames != old_problem.n_frames or old_problem.fps != float(new_state.settings.fps):
+        return None
+    if old_times is None:
+        old_times = np.asarray(document_target_times(old_state, audio_duration)[1], float)
+    changed = np.flatnonzero(times != old_times)
+    constrained = [p.name for p in old_problem.parameters if p.velocity_constraints or p.value_bounds]
+    rebuilt: dict[str, object] = {}
+    if constrained:
+        key = (id(viseme_set), tuple(constrained))
+        sub = None if restricted is None else restricted.get(key)
+        if sub is None or sub[0] is not viseme_set:
+            sub = (viseme_set, restricted_set(viseme_set, constrained))
+            if restricted is not None:
+                restricted[key] = sub
+        sub_set = sub[1]
+        overrides = {}
+        for i, value in dominance_overrides(new_state, sub_set).items():
+            overrides[i] = value if not isinstance(value, Mapping) else \
+                {p: v for p, v in value.items() if p in constrained}
+        part = _scale_sigmas(build_problem(alignment, sub_set, build_settings(new_state, overrides),
+                                           audio_duration=audio_duration), new_state)
+        if part.n_frames != old_problem.n_frames or part.parameter_names != constrained:
+            return None
+        rebuilt = dict(zip(constrained, part.parameters))
+    params, moved = [], {}
+    for j, par in enumerate(old_problem.parameters):
+        if par.name in rebuilt:
+            params.append(rebuilt[par.name])
+            continue
+        if not len(changed):
+            params.append(par)
+            moved[j] = changed
+            continue
+        targets = list(par.targets)
+        for i in changed:
+            targets[i] = replace(targets[i], time=float(times[i]))
+        params.append(replace(par, targets=tuple(targets)))
+        moved[j] = changed
+    problem = Problem(fps=old_problem.fps, n_frames=old_problem.n_frames, parameters=tuple(params),
+                      smoothing=old_problem.smoothing)
+    return problem, times, moved

@@ -77,12 +77,20 @@ class SolveOutcome:
 
 
 class SolveEngine:
-    """Builds problems and solves requests; keeps the last problems and results for warm starts."""
+    """Builds problems and solves requests; keeps the last problems and results for warm starts.
+
+    A window request (a drag) whose state differs from its base state only in key times gets its
+    problem derived from the base problem (model.problem.moved_keys_problem) instead of a full
+    build; a full request always builds in full."""
 
     def __init__(self) -> None:
         self._sets: dict[str | None, Any] = {}
         self._problems: OrderedDict[Hashable, Any] = OrderedDict()
+        self._times: dict[Hashable, np.ndarray] = {}  # target times of the problems derived by moving keys
         self._results: OrderedDict[int, Any] = OrderedDict()
+        self._restricted: dict = {}
+        self._arrays: OrderedDict[int, tuple] = OrderedDict()  # id(Parameter) -> (Parameter, plot arrays)
+        self.derived = 0  # problems derived from a base problem (tests, benchmarks)
 
     def _viseme_set(self, text_json: str | None):
         vs = self._sets.get(text_json)
@@ -95,19 +103,79 @@ class SolveEngine:
             self._sets[text_json] = vs
         return vs
 
-    def problem(self, state, audio_duration):
-        from viseme_editor.model.problem import build_document_problem
+    def _store(self, key, p, times=None) -> None:
+        self._problems[key] = p
+        if times is not None:
+            self._times[key] = times
+        while len(self._problems) > ENGINE_CACHE:
+            old, _ = self._problems.popitem(last=False)
+            self._times.pop(old, None)
+
+    def problem(self, state, audio_duration, base_state=None):
+        """The problem of `state` (cached); derived from the cached problem of `base_state` when given
+        and only key times differ."""
+        from viseme_editor.model.problem import build_document_problem, moved_keys_problem
 
         key = (state, audio_duration)
         p = self._problems.get(key)
-        if p is None:
-            p = build_document_problem(state, self._viseme_set(state.viseme_set_json), audio_duration)
-            self._problems[key] = p
-            while len(self._problems) > ENGINE_CACHE:
-                self._problems.popitem(last=False)
-        else:
+        if p is not None:
             self._problems.move_to_end(key)
+            return p
+        vs = self._viseme_set(state.viseme_set_json)
+        base_key = (base_state, audio_duration)
+        base = self._problems.get(base_key) if base_state is not None else None
+        if base is not None:
+            try:
+                derived = moved_keys_problem(base_state, base, state, vs, audio_duration,
+                                             old_times=self._times.get(base_key), restricted=self._restricted)
+            except Exception:  # noqa: BLE001 - whatever the derivation trips on, the full build says it properly
+                derived = None
+            if derived is not None:
+                p, times, moved = derived
+                self.derived += 1
+                for j, changed in moved.items():
+                    self._derive_arrays(base.parameters[j], p.parameters[j], changed, times)
+                self._store(key, p, times)
+                return p
+        p = build_document_problem(state, vs, audio_duration)
+        self._store(key, p)
         return p
+
+    # the plots' arrays of each parameter (Targets), cached per Parameter object
+    def _arrays_of(self, par) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        hit = self._arrays.get(id(par))
+        if hit is not None and hit[0] is par:
+            self._arrays.move_to_end(id(par))
+            return hit[1]
+        times = np.array([t.time for t in par.targets], float)
+        means = np.array([t.mean for t in par.targets], float)
+        rs = par.range_sigmas or 0.0
+        ranges = np.array([(t.sigma or 0.0) * rs for t in par.targets], float)
+        arrays = (times, means, ranges)
+        self._keep_arrays(par, arrays)
+        return arrays
+
+    def _keep_arrays(self, par, arrays) -> None:
+        for a in arrays:
+            a.flags.writeable = False
+        self._arrays[id(par)] = (par, arrays)
+        while len(self._arrays) > 4 * ENGINE_CACHE * 16:
+            self._arrays.popitem(last=False)
+
+    def _derive_arrays(self, old, new, changed, times) -> None:
+        """`new` is `old` with the targets `changed` moved to `times`: its arrays follow from old's."""
+        hit = self._arrays.get(id(old))
+        if hit is None or hit[0] is not old or new is old:
+            return
+        t, means, ranges = hit[1]
+        t = t.copy()
+        t[changed] = times[changed]
+        self._keep_arrays(new, (t, means, ranges))
+
+    def targets(self, problem) -> Targets:
+        arrays = [self._arrays_of(par) for par in problem.parameters]
+        return Targets(tuple(problem.parameter_names), tuple(a[0] for a in arrays), tuple(a[1] for a in arrays),
+                       tuple(a[2] for a in arrays))
 
     def run(self, req: SolveRequest, cancel) -> dict:
         import solver
@@ -115,20 +183,20 @@ class SolveEngine:
 
         t0 = time.perf_counter()
         out: dict[str, Any] = {"pid": os.getpid(), "mode": FULL}
+        previous = self._results.get(req.previous_id) if req.previous_id is not None else None
+        window = req.mode == WINDOW and previous is not None and req.base_state is not None
         try:
-            problem = self.problem(req.state, req.audio_duration)
+            base = self.problem(req.base_state, req.audio_duration) if window else None
+            problem = self.problem(req.state, req.audio_duration, req.base_state if window else None)
         except (InputError, ValueError) as e:
             out.update(error=f"Cannot solve: {e}", elapsed=time.perf_counter() - t0)
             return out
-        previous = self._results.get(req.previous_id) if req.previous_id is not None else None
         if previous is not None and previous.trajectory.shape != (problem.n_frames, len(problem.parameters)):
             previous = None
         try:
             change = None
-            if req.mode == WINDOW and previous is not None and req.base_state is not None:
-                base = self.problem(req.base_state, req.audio_duration)
-                if base.parameter_names == problem.parameter_names:
-                    change = solver.changed_region(base, problem)
+            if window and previous is not None and base.parameter_names == problem.parameter_names:
+                change = solver.changed_region(base, problem)
             if change is not None and not change[0]:
                 result, mode = previous, WINDOW  # nothing the solver sees changed
             elif change is not None:
@@ -158,18 +226,8 @@ class SolveEngine:
             self._results.popitem(last=False)
         out.update(result=dataclasses.replace(result, warm=None),
                    overlay=None if overlay is None else dataclasses.replace(overlay, warm=None),
-                   targets=_targets(problem), mode=mode, elapsed=time.perf_counter() - t0)
+                   targets=self.targets(problem), mode=mode, elapsed=time.perf_counter() - t0)
         return out
-
-
-def _targets(problem) -> Targets:
-    times, means, ranges = [], [], []
-    for par in problem.parameters:
-        times.append(np.array([t.time for t in par.targets]))
-        means.append(np.array([t.mean for t in par.targets]))
-        rs = par.range_sigmas or 0.0
-        ranges.append(np.array([(t.sigma or 0.0) * rs for t in par.targets]))
-    return Targets(tuple(problem.parameter_names), tuple(times), tuple(means), tuple(ranges))
 
 
 def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
