@@ -8,20 +8,54 @@ from . import assemble as asm
 from .assemble import Stacked
 from .ipm import IpmOutcome, IpmState, Rows, feasible_start, initial_state, interior_point, unconstrained_start
 from .result import SolveResult
+from .ssn import solve_ssn
 
 # A warm start that has not converged by then is not worth more: restart cold.
 WARM_ITERATIONS = 30
+# Semismooth Newton budgets (factorizations) before the unfinished parameters go to the interior point.
+COLD_NEWTON = 6
+WARM_NEWTON = 40
 
 
 def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
-    rows = Rows(st)
+    """Semismooth Newton first (fast where few limits are active, and from a warm start); the
+    parameters it has not finished within its budget go to the interior point."""
     warm = None
     if warm_start is not None:
         frames = slice(st.frame_lo, st.frame_lo + st.n)
         x0 = ((warm_start.trajectory[frames, st.params] - st.offset) / st.scale).T.reshape(-1)
         warm = _match_duals(st, warm_start.warm)
     else:
-        x0 = feasible_start(st, rows, unconstrained_start(st))
+        x0 = unconstrained_start(st)
+    y0 = None if warm is None else warm["z_u"] - warm["z_l"]
+    budget = min(max_iter, WARM_NEWTON if warm is not None else COLD_NEWTON)
+    fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, cancel=cancel)
+    state = state_from_multipliers(st, fast.x, fast.y)
+    if fast.status == "cancelled":
+        return IpmOutcome(state=state, status="cancelled", iterations=fast.iterations, residual=np.inf,
+                          message="cancelled")
+    if fast.status == "optimal":
+        return IpmOutcome(state=state, status="optimal", iterations=fast.iterations, residual=fast.residual,
+                          message=f"semismooth Newton: {fast.message}")
+    rest = np.flatnonzero(~fast.converged)
+    sub, vi, ri = asm.subset(st, rest) if len(rest) < len(st.params) else (st, None, None)
+    pick = (lambda a: a) if vi is None else (lambda a: a[vi])
+    sub_warm = None if warm is None or ri is None else {k: warm[k][ri] for k in ("z_l", "z_u")}
+    sub_warm = warm if ri is None else sub_warm
+    outcome = _run_ipm(sub, pick(x0), sub_warm, cancel, tol, max(1, max_iter - fast.iterations))
+    outcome.iterations += fast.iterations
+    if vi is None:
+        return outcome
+    _scatter(state, outcome.state, sub, vi, ri, st.n_hard)
+    outcome.state = state
+    outcome.residual = max(outcome.residual, fast.residual if np.isfinite(fast.residual) else 0.0)
+    return outcome
+
+
+def _run_ipm(st: Stacked, x0: np.ndarray, warm: dict | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
+    rows = Rows(st)
+    if warm is None:
+        x0 = feasible_start(st, rows, x0)
     state = initial_state(st, rows, x0, warm)
     outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)
     left = max_iter - outcome.iterations
@@ -32,6 +66,24 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
         cold.iterations += outcome.iterations
         outcome = cold
     return outcome
+
+
+def state_from_multipliers(st: Stacked, x: np.ndarray, y: np.ndarray) -> IpmState:
+    """The interior point's view of a semismooth Newton solution: duals z_upper - z_lower = y,
+    slacks and elastic variables measured at x (they matter only to a later warm start)."""
+    H = st.n_hard
+    cx = Rows(st).mul(x)
+    lo, hi = st.lo, st.hi
+    s_lo = np.where(np.isfinite(lo), np.maximum(cx - lo, 0.0), 1.0)
+    s_hi = np.where(np.isfinite(hi), np.maximum(hi - cx, 0.0), 1.0)
+    z_l, z_u = np.maximum(-y, 0.0), np.maximum(y, 0.0)
+    g = 1.0 / st.rho[H:]
+    with np.errstate(invalid="ignore"):
+        miss = np.nan_to_num(np.maximum(lo[H:] - cx[H:], cx[H:] - hi[H:]), nan=0.0, neginf=0.0)
+    e = np.maximum(miss, 0.0) / g
+    ss = np.stack([s_lo[H:] + g * e, s_hi[H:] + g * e, e])
+    zs = np.stack([z_l[H:], z_u[H:], np.maximum(1.0 - g * (z_l[H:] + z_u[H:]), 0.0)])
+    return IpmState(x=x, e=e, sh=np.stack([s_lo[:H], s_hi[:H]]), zh=np.stack([z_l[:H], z_u[:H]]), ss=ss, zs=zs)
 
 
 def _iterate(st: Stacked, state: IpmState, tol: float, max_iter: int, cancel) -> IpmOutcome:

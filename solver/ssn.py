@@ -1,0 +1,268 @@
+"""Proximal augmented Lagrangian with semismooth Newton inner solves (the fast path).
+
+Same stacked, scaled system as the interior point (`assemble.Stacked`):
+
+    min 1/2 x^T Q x + q^T x + sum_soft rho_j dist(c_j x, [lo_j, hi_j])
+    s.t. lo_j <= c_j x <= hi_j for the hard rows, pinned variables held.
+
+Each outer step minimises the augmented Lagrangian
+
+    phi(x) = 1/2 x^T Q x + q^T x + eps/2 |x - xbar|^2 + sum_j psi_j(c_j x + y_j / r_j)
+
+where psi_j is r_j/2 dist^2 to [lo_j, hi_j] for a hard row and its Moreau envelope of rho_j dist
+(a Huber function) for a soft row. phi is piecewise quadratic: its generalised Hessian
+Q + eps I + C^T diag(r_j active_j) C is pentadiagonal like the interior point's, and an exact line
+search on the piecewise linear phi' makes Newton finish in a few steps once the active set settles.
+Unlike the interior point it needs factorizations only while the active set changes, and a warm
+start (previous x and multipliers y) is usually one or two Newton steps from the answer.
+
+The multipliers y_j = z_upper - z_lower of the interior point, so both methods share warm starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .assemble import Stacked, subset
+from .ipm import Rows, _PerParameter, band_matrix, factor_banded, q_mul
+
+PROXIMAL = 1e-7
+PENALTY_START = 1e2
+PENALTY_MAX = 1e8
+PENALTY_GROWTH = 10.0
+MAX_OUTER = 40
+MAX_NEWTON = 60
+MAX_STEP = 10.0
+# Step length below which a row's state change counts as at t = 0+ (ties at kinks).
+TIE_STEP = 1e-12
+KINK = 1e-11
+
+
+@dataclass
+class SsnOutcome:
+    x: np.ndarray
+    y: np.ndarray  # multiplier per row (positive: pushing against the upper bound)
+    status: str  # optimal | max_iterations | cancelled | failed
+    iterations: int  # Newton steps (factorizations)
+    residual: float
+    message: str
+    converged: np.ndarray  # bool per parameter position
+
+
+class _Rows:
+    """Row data of the AL: bounds with +-inf, soft penalty caps, and the breakpoint tables."""
+
+    def __init__(self, st: Stacked) -> None:
+        self.lo, self.hi = st.lo, st.hi
+        self.soft = st.soft
+        self.cap = np.where(st.soft, st.rho, np.inf)
+        self.free = ~st.fixed
+        self.param_row = st.param_row
+        self.P = len(st.params)
+
+
+def _project(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.minimum(np.maximum(u, lo), hi)
+
+
+def _row_derivative(u: np.ndarray, r: np.ndarray, rw: _Rows) -> tuple[np.ndarray, np.ndarray]:
+    """g = psi'(u) and the generalised second derivative (r where the row is active, else 0)."""
+    d = u - _project(u, rw.lo, rw.hi)
+    raw = r * d
+    g = np.clip(raw, -rw.cap, rw.cap)
+    # rows on a kink (at a bound to round-off) count as active: otherwise a Newton step built without
+    # them is cut to nothing by the line search as soon as they switch on
+    at_kink = (np.abs(u - rw.lo) <= KINK * (1.0 + np.abs(u))) | (np.abs(u - rw.hi) <= KINK * (1.0 + np.abs(u)))
+    gp = np.where(((raw != 0.0) | at_kink) & (np.abs(raw) < rw.cap), r, 0.0)
+    return g, gp
+
+
+def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarray, r: np.ndarray,
+                 rw: _Rows) -> np.ndarray:
+    """Per parameter, the root of the piecewise linear, increasing phi_p'(t) along the Newton direction
+    (the parameters are independent problems, so each takes its own exact step).
+
+    D0 = phi_p'(0) < 0, S0 = phi_p''(0+). A row's slope r delta^2 switches on or off where u + t delta
+    crosses one of its breakpoints (lo, hi; for soft rows also lo - cap/r and hi + cap/r)."""
+    t_newton = -D0 / S0
+    moving = np.flatnonzero(delta != 0.0)
+    if len(moving) == 0:
+        return t_newton
+    um, dm, rm = u[moving], delta[moving], r[moving]
+    lo, hi, cap = rw.lo[moving], rw.hi[moving], rw.cap[moving]
+    pid = rw.param_row[moving]
+    w = cap / rm  # inf for hard rows
+    # the step never exceeds `bound` (twice the Newton step, at most MAX_STEP): phi' < 0 up to the
+    # root, so stopping there is still a decrease, and breakpoints beyond it do not matter
+    bound = np.minimum(2.0 * t_newton, MAX_STEP)
+    limit = bound[pid]
+    ts, dslope, owner = [], [], []
+    sign_d2 = np.sign(dm) * dm * dm
+    # breakpoints and the jump of psi'' (right minus left) at each
+    for bp, jump in ((lo - w, rm), (lo, -rm), (hi, rm), (hi + w, -rm)):
+        with np.errstate(invalid="ignore"):
+            t = (bp - um) / dm
+        # rows crossing within TIE_STEP are counted in S0 already (their state at 0+)
+        ok = np.flatnonzero((t > TIE_STEP) & (t < limit))  # nan fails both tests
+        if len(ok):
+            ts.append(t[ok])
+            dslope.append((sign_d2 * jump)[ok])
+            owner.append(pid[ok])
+    if not ts:
+        return np.minimum(t_newton, bound)
+    t, ds, own = np.concatenate(ts), np.concatenate(dslope), np.concatenate(owner)
+    if not np.any(t < t_newton[own]):
+        return np.minimum(t_newton, bound)  # no row changes state before the Newton point: it is exact
+    order = np.lexsort((t, own))
+    t, ds, own = t[order], ds[order], own[order]
+    cuts = np.flatnonzero(own[1:] != own[:-1]) + 1
+    out = t_newton.copy()
+    # one group per parameter; cumulative sums must not run across groups (their magnitudes differ
+    # by orders, and the round-off of one would swamp another)
+    for tg, dg, p in zip(np.split(t, cuts), np.split(ds, cuts), own[np.concatenate([[0], cuts])]):
+        out[p] = _root(float(D0[p]), float(S0[p]), tg, dg)
+    return np.minimum(out, bound)
+
+
+def _root(D0: float, S0: float, t: np.ndarray, ds: np.ndarray) -> float:
+    """Root of phi'(t) = D0 + integral of the slope, which starts at S0 and jumps by ds[k] at t[k]
+    (sorted)."""
+    if t[0] >= -D0 / S0:
+        return -D0 / S0
+    slopes = S0 + np.concatenate([[0.0], np.cumsum(ds)])  # slopes[k]: on the segment before t[k]
+    seg = np.diff(np.concatenate([[0.0], t]))
+    values = D0 + np.cumsum(slopes[:-1] * seg)  # phi' at each breakpoint
+    k = int(np.argmax(values >= 0.0)) if values[-1] >= 0.0 else len(t)
+    if k < len(t):
+        t_prev = t[k - 1] if k > 0 else 0.0
+        v_prev = values[k - 1] if k > 0 else D0
+        s = slopes[k]
+    else:
+        t_prev, v_prev, s = t[-1], values[-1], slopes[-1]
+    return float(t_prev - v_prev / s) if s > 0 else float(t_prev)
+
+
+class _System:
+    """A stacked system with the helpers every Newton step needs."""
+
+    def __init__(self, st: Stacked) -> None:
+        self.st, self.rows, self.rw, self.pp = st, Rows(st), _Rows(st), _PerParameter(st)
+        self.free = (~st.fixed).astype(float)
+
+    def per_row(self, v: np.ndarray) -> np.ndarray:
+        _, h, s = self.pp.expand(v)
+        return np.concatenate([h, s])
+
+
+@dataclass
+class _Inner:
+    x: np.ndarray
+    steps: int
+    status: str  # done | budget | cancelled | failed
+
+
+def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np.ndarray, frozen: np.ndarray,
+              eps: float, g_tol: float, budget: int, cancel) -> _Inner:
+    """Minimise phi by semismooth Newton with an exact line search per parameter. When at most half
+    of the parameters still move, the rest of the work goes to the subsystem of those (parameters
+    are independent), so one slow parameter does not cost the price of all."""
+    st, rows, rw, pp = sy.st, sy.rows, sy.rw, sy.pp
+    P, n = rw.P, st.n
+    cx, qx = rows.mul(x), q_mul(st, x)
+    steps = 0
+    while True:
+        u = cx + y / r
+        g, gp = _row_derivative(u, r, rw)
+        grad = (qx + st.q + eps * (x - xbar) + rows.tmul(g)) * sy.free
+        moving = ~frozen & (np.abs(grad).reshape(P, n).max(axis=1) > g_tol)
+        if not moving.any():
+            return _Inner(x, steps, "done")
+        if steps >= budget:
+            return _Inner(x, steps, "budget")
+        if P > 1 and 2 * moving.sum() <= P:
+            keep = np.flatnonzero(moving)
+            sub, vi, ri = subset(st, keep)
+            inner = _minimise(_System(sub), x[vi], y[ri], r[ri], xbar[vi], np.zeros(len(keep), bool), eps,
+                              g_tol, budget - steps, cancel)
+            x = x.copy()
+            x[vi] = inner.x
+            return _Inner(x, steps + inner.steps, inner.status)
+        if cancel is not None and cancel():
+            return _Inner(x, steps, "cancelled")
+        d0, d1, d2 = rows.gram_bands(gp)
+        factor = factor_banded(band_matrix(st, d0 + eps, d1, d2))
+        steps += 1
+        if factor is None:
+            return _Inner(x, steps, "failed")
+        dx = -lapack.dpbtrs(factor, grad[:, None], lower=1)[0][:, 0] * np.repeat(moving, n) * sy.free
+        delta = rows.mul(dx)
+        qdx = q_mul(st, dx)
+        D0 = (grad * dx).reshape(P, n).sum(axis=1)
+        S0 = (dx * qdx + eps * dx * dx).reshape(P, n).sum(axis=1)
+        up = u + TIE_STEP * delta  # the rows' state just after t = 0
+        raw_up = r * (up - _project(up, rw.lo, rw.hi))
+        act = (raw_up != 0.0) & (np.abs(raw_up) < rw.cap)
+        S0 += np.bincount(rw.param_row, r * act * delta * delta, P)
+        moving &= D0 < 0
+        if not moving.any():
+            return _Inner(x, steps, "done")
+        S0 = np.where(moving, S0, 1.0)
+        D0 = np.where(moving, D0, 0.0)
+        t = np.minimum(_line_search(D0, S0, u, delta, r, rw), MAX_STEP)
+        tv = np.repeat(t, n)
+        x = x + tv * dx
+        cx = cx + sy.per_row(t) * delta
+        qx = qx + tv * qdx
+
+
+def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float = 1e-9,
+              max_newton: int = MAX_NEWTON, cancel=None) -> SsnOutcome:
+    """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations. Parameters are
+    tested for convergence one by one after every outer step; a converged one is frozen, and
+    `converged` says which are, so a caller can hand only the others to the interior point."""
+    sy = _System(st)
+    rows, rw, pp = sy.rows, sy.rw, sy.pp
+    P, n, H = rw.P, st.n, st.n_hard
+    R = len(st.lo)
+    x = np.where(st.fixed, st.fixed_values, x0)
+    y = np.zeros(R) if y0 is None else np.where(np.isfinite(y0), y0, 0.0)
+    y = np.clip(y, -rw.cap, rw.cap)
+    r = np.full(R, PENALTY_START)
+    eps = PROXIMAL
+    scale_q = max(1.0, float(np.abs(st.q).max(initial=0.0)))
+    done = np.zeros(P, bool)
+    newton, pr_p, du_p = 0, np.full(P, np.inf), np.full(P, np.inf)
+    prev_pr = None
+    for outer in range(MAX_OUTER):
+        inner = _minimise(sy, x, y, r, x.copy(), done, eps, 0.1 * tol * scale_q, max_newton - newton, cancel)
+        x, newton = inner.x, newton + inner.steps
+        if inner.status in ("cancelled", "failed"):
+            return SsnOutcome(x, y, inner.status, newton, np.inf, inner.status, done)
+        cx, qx = rows.mul(x), q_mul(st, x)
+        u = cx + y / r
+        y_new, _ = _row_derivative(u, r, rw)
+        # primal residual |c x - proj(c x + y / r)| = |y_new - y| / r: feasibility and complementarity
+        # (a multiplier on a row that has come off its bound shows here); hard rows also by distance
+        viol = np.abs(cx - _project(cx, rw.lo, rw.hi))
+        pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(rw.soft, 0.0, viol))
+        dual = np.abs((qx + st.q + rows.tmul(y_new)) * sy.free)
+        pr_p = pp.max(pr_rows[None, :H], pr_rows[None, H:])
+        du_p = dual.reshape(P, n).max(axis=1) / scale_q
+        y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # frozen parameters keep theirs
+        done |= (pr_p <= tol) & (du_p <= tol)
+        if done.all():
+            return SsnOutcome(x, y, "optimal", newton, float(max(pr_p.max(), du_p.max())),
+                              f"converged in {outer + 1} outer, {newton} Newton steps", done)
+        if inner.status == "budget":
+            break
+        # raise the penalty where the residual did not fall fast enough
+        if prev_pr is not None:
+            slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
+            r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
+        prev_pr = pr_rows
+    left = ~done
+    return SsnOutcome(x, y, "max_iterations", newton, float(max(pr_p[left].max(), du_p[left].max())),
+                      f"{int(left.sum())} parameter(s) not converged in {newton} Newton steps", done)
