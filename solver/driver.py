@@ -13,7 +13,7 @@ from .ssn import solve_ssn
 # A warm start that has not converged by then is not worth more: restart cold.
 WARM_ITERATIONS = 30
 # Semismooth Newton budgets (factorizations) before the unfinished parameters go to the interior point.
-COLD_NEWTON = 6
+COLD_NEWTON = 0  # measured: a cold Newton attempt costs more than it saves; 0 still catches parameters whose limits are all inactive
 WARM_NEWTON = 40
 
 

@@ -30,7 +30,7 @@ from .assemble import Stacked, subset
 from .ipm import Rows, _PerParameter, band_matrix, factor_banded, q_mul
 
 PROXIMAL = 1e-7
-PENALTY_START = 1e2
+PENALTY_START = 1e4
 PENALTY_MAX = 1e8
 PENALTY_GROWTH = 10.0
 MAX_OUTER = 40

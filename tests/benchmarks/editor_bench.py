@@ -4,8 +4,12 @@
 
 1. Drag-to-redrawn-curves: a viseme of a 10 s and of a 60 s utterance (60 fps, 12 parameters, a
    viseme every ~0.1 s) is dragged with real mouse events on the track; each step is timed from the
-   mouse-move event to the end of a synchronous repaint of the view after the latest solve result
-   was applied to the curves. Median and 95th percentile. Goals: <= 16 ms (10 s), <= 50 ms (60 s).
+   mouse-move event to the end of the first paint of the view (by the event loop, as in the app)
+   after which every parameter plot on screen shows the latest solve result: its curve holds the
+   result's values and its curve item was painted after it got them (probes on pyqtgraph's
+   paint / updateData count this; a step where that never happens counts as a failure). The wait
+   before the next move lets any leftover paint finish. Median and 95th percentile.
+   Goals: <= 16 ms (10 s), <= 50 ms (60 s).
 2. Longest GUI-thread stall during a stream of drags (a move every 16 ms for 2 s on the 60 s
    utterance): the largest gap between ticks of a 2 ms QTimer, minus its interval. Goal < 50 ms.
    (The editor here has no mouth preview or player; all 12 parameter plots are shown.)
@@ -111,7 +115,66 @@ def track_point(ed, t: float):
     return tl.view.mapFromScene(tl.track_plot.vb.mapViewToScene(QPointF(t, 0.5)))
 
 
-def drag_latency(app, ed, seconds: float, steps: int) -> list[float]:
+class PaintProbe:
+    """When the view and each curve item last painted, and when each curve item last got data
+    (perf_counter), through wrappers on pyqtgraph's paint methods (measurement only)."""
+
+    def __init__(self) -> None:
+        import pyqtgraph as pg
+
+        self.view_end: list[float] = []
+        self.curve_paint: dict[int, float] = {}
+        self.curve_data: dict[int, float] = {}
+        self._saved = []
+        probe = self
+
+        def wrap(cls, name, after):
+            f = getattr(cls, name)
+            self._saved.append((cls, name, f))
+
+            def w(item, *a, **k):
+                try:
+                    return f(item, *a, **k)
+                finally:
+                    after(item)
+            setattr(cls, name, w)
+
+        wrap(pg.GraphicsView, "paintEvent", lambda v: probe.view_end.append(time.perf_counter()))
+        wrap(pg.PlotCurveItem, "paint", lambda c: probe.curve_paint.__setitem__(id(c), time.perf_counter()))
+        wrap(pg.PlotCurveItem, "updateData", lambda c: probe.curve_data.__setitem__(id(c), time.perf_counter()))
+
+    def remove(self) -> None:
+        for cls, name, f in reversed(self._saved):
+            setattr(cls, name, f)
+
+
+def shown_plots(ed):
+    """The parameter plots whose view box is at least partly inside the visible part of the view."""
+    tl = ed.window.timeline
+    region = tl.view.viewport().visibleRegion()
+    out = []
+    for name in tl.visible:
+        plot = tl.param_plots[name]
+        rect = tl.view.mapFromScene(plot.plot.vb.sceneBoundingRect()).boundingRect()
+        if region.intersects(rect):
+            out.append(plot)
+    return out
+
+
+def curves_current(ed, probe, plots) -> bool:
+    """Every plot in `plots` holds the result's curve and its curve item painted after getting it."""
+    r = ed.solution.result
+    for plot in plots:
+        item = plot.curve.curve
+        _, y = plot.curve.getOriginalDataset()
+        if y is None or not np.array_equal(y, r.curve(plot.name)):
+            return False
+        if probe.curve_paint.get(id(item), -1.0) < probe.curve_data.get(id(item), 0.0):
+            return False
+    return True
+
+
+def drag_latency(app, ed, seconds: float, steps: int) -> tuple[list[float], list[float], int]:
     from PySide6.QtCore import QPoint, Qt
     from PySide6.QtTest import QTest
 
@@ -124,27 +187,37 @@ def drag_latency(app, ed, seconds: float, steps: int) -> list[float]:
     pump(app, lambda: False, 0.02)
     QTest.mouseMove(vp, p0 + QPoint(8, 0))  # starts the drag
     pump(app, lambda: not runner._deferred and runner.last_outcome.request.id == runner.latest_id, 30)
-    out = []
-    engine = []
+    plots = shown_plots(ed)
+    assert plots, "no parameter plot on screen"
+    probe = PaintProbe()
+    out, engine, failed = [], [], 0
     runner.applied.connect(lambda o: engine.append(o.elapsed))
     last_move = time.perf_counter()
-    for s in range(steps):
-        dx = 8 + (s % 10) * 2 - 9  # wiggle within the neighbours
-        while time.perf_counter() - last_move < 0.011:  # pyqtgraph ignores moves closer than 10 ms
-            app.processEvents()
-        t0 = time.perf_counter()
-        last_move = t0
-        before = runner.latest_id
-        QTest.mouseMove(vp, p0 + QPoint(dx, 0))
-        ok = pump(app, lambda: runner.latest_id > before and not runner._deferred
-                  and runner.last_outcome is not None and runner.last_outcome.request.id == runner.latest_id, 30)
-        ed.window.timeline.view.viewport().repaint()
-        if ok:
-            out.append(time.perf_counter() - t0)
+    try:
+        for s in range(steps):
+            dx = 8 + (s % 10) * 2 - 9  # wiggle within the neighbours
+            while time.perf_counter() - last_move < 0.011:  # pyqtgraph ignores moves closer than 10 ms
+                app.processEvents()
+            pump(app, lambda: False, 0.005)  # leftover paints of the step before
+            t0 = time.perf_counter()
+            last_move = t0
+            before = runner.latest_id
+            QTest.mouseMove(vp, p0 + QPoint(dx, 0))
+            latest = lambda: (runner.latest_id > before and not runner._deferred  # noqa: E731
+                              and runner.last_outcome is not None
+                              and runner.last_outcome.request.id == runner.latest_id)
+            ok = pump(app, lambda: latest() and probe.view_end and probe.view_end[-1] > t0
+                      and curves_current(ed, probe, plots), 30)
+            if ok:
+                out.append(probe.view_end[-1] - t0)
+            else:
+                failed += 1
+    finally:
+        probe.remove()
     QTest.mouseRelease(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
     pump(app, lambda: not runner.busy, 60)
     runner.applied.disconnect()
-    return out, engine[:-1]
+    return out, engine[:-1], failed
 
 
 def stall_during_drags(app, ed, seconds: float = 60.0, duration: float = 2.0) -> tuple[float, int, int]:
@@ -230,13 +303,14 @@ def main() -> None:
     ed = make_editor(app, tmp)
     rows = []
     for seconds, goal in ((10.0, 16.0), (60.0, 50.0)):
-        lat, engine = drag_latency(app, ed, seconds, args.steps)
+        lat, engine, failed = drag_latency(app, ed, seconds, args.steps)
         lat, engine = np.array(lat) * 1000, np.array(engine) * 1000
         n_frames = ed.solution.result.trajectory.shape[0]
         rows.append((f"drag -> redrawn curves, {seconds:g} s ({n_frames} frames x 12, {len(ed.document.track)} visemes)",
-                     f"median {np.median(lat):6.1f} ms, p95 {np.percentile(lat, 95):6.1f} ms (n={len(lat)}); "
+                     f"median {np.median(lat):6.1f} ms, p95 {np.percentile(lat, 95):6.1f} ms (n={len(lat)}"
+                     f"{f', {failed} never shown' if failed else ''}); "
                      f"build+window solve in the solver process: median {np.median(engine):.1f} ms",
-                     f"<= {goal:g} ms", "yes" if np.percentile(lat, 95) <= goal else "no"))
+                     f"<= {goal:g} ms", "yes" if not failed and np.percentile(lat, 95) <= goal else "no"))
     stall, moves, applied = stall_during_drags(app, ed)
     rows.append((f"longest GUI stall, stream of drags on 60 s ({moves} moves, {applied} results applied)",
                  f"{stall:6.1f} ms", "< 50 ms", "yes" if stall < 50 else "no"))

@@ -248,6 +248,7 @@ class TimelineWidget(QWidget):
 
         self.param_plots: dict[str, ParameterPlot] = {}
         self._times_key, self._times = None, np.zeros(0)
+        self._extent = None  # the duration the rows were last limited to
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
         self._rows: list[pg.PlotItem] = []
@@ -258,7 +259,7 @@ class TimelineWidget(QWidget):
         document.reset.connect(self._on_reset)
         document.settings_changed.connect(self._place_legend)
         document.audio_changed.connect(self._on_audio)
-        document.track_changed.connect(self._update_extent)
+        document.track_changed.connect(self._on_track_changed)
         solution.problem_changed.connect(self._update_targets)
         solution.result_changed.connect(self._update_curves)
         playhead.time_changed.connect(self._follow_playhead)
@@ -308,6 +309,8 @@ class TimelineWidget(QWidget):
         self._rows = [r for r, _ in rows]
         self.visible = list(names)
         self._place_legend()
+        if self._extent is not None:
+            self._update_extent()  # the new rows' limits
 
     def _place_legend(self) -> None:
         from viseme_editor.model.track import MODEL_TITLES
@@ -383,8 +386,13 @@ class TimelineWidget(QWidget):
             self.waveform.set_audio(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
         self._update_extent()
 
+    def _on_track_changed(self) -> None:
+        if self._doc.duration != self._extent:  # a drag rarely changes the document's length
+            self._update_extent()
+
     def _update_extent(self) -> None:
         d = self._doc.duration
+        self._extent = d
         self.track.set_duration(d)
         self.words.set_duration(d)
         self._playhead.set_duration(d)
