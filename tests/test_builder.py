@@ -635,3 +635,15 @@ def test_built_problems_keep_every_parameter_inside_0_1():
         assert result.trajectory.min() >= -0.005 - 1e-7 and result.trajectory.max() <= 1.005 + 1e-7, path
     free = build_problem(read_alignment(files[0]), vs, BuildSettings(fps=60, value_limits=False))
     assert all(p.value_min is None and p.value_max is None for p in free.parameters)
+
+
+def test_anticipatory_rounding_in_a_set_restricted_to_some_parameters(vs):
+    """Rounded sounds are found from the visemes' own lip_protrusion, so a set restricted to some
+    parameters (as the editor's partial rebuilds use) gets the same targets on each of them."""
+    from dataclasses import replace
+
+    al = alignment([(label.rstrip("012"), s, e, w) for label, s, e, w in STEW])  # no stress digits
+    full = build_problem(al, vs)
+    for keep in ("lip_width", "lip_protrusion", "lip_aperture"):
+        sub = replace(vs, space=replace(vs.space, parameters=tuple(p for p in vs.space.parameters if p.name == keep)))
+        assert build_problem(al, sub).parameter(keep) == full.parameter(keep), keep

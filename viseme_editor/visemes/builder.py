@@ -273,8 +273,9 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
 
     closures, releases = _bilabial_events(phones, visemes, times, duration) if settings.bilabial_closure else ([], [])
 
-    anticipated = (_anticipated_rounding(phones, visemes, times, names, settings)
-                   if settings.anticipatory_rounding and PROTRUSION in names else {})
+    # (rounded sounds are found from the visemes' own lip_protrusion, so a set restricted to some
+    # parameters, e.g. lip_width alone, still anticipates on those)
+    anticipated = _anticipated_rounding(phones, visemes, times, names, settings) if settings.anticipatory_rounding else {}
 
     parameters: list[Parameter] = []
     for spec in viseme_set.parameters:
@@ -373,7 +374,7 @@ def _anticipated_rounding(phones: Sequence[Phone], visemes: Sequence[Viseme], ti
                     or (window is not None and phones[i].start - times[k] > window)):
                 break
             for p in params:
-                if c.dominance[p] < SPECIFIED_DOMINANCE:
+                if p in c.dominance and p in v.mean and c.dominance[p] < SPECIFIED_DOMINANCE:
                     out[(k, p)] = (v.mean[p], c.sigma[p] + abs(v.mean[p] - c.mean[p]) / spread)
             k -= 1
     return out
