@@ -170,34 +170,50 @@ def _target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     return times, means, weights, sigmas
 
 
+_SCALARS = (int, float, bool, np.number, np.bool_)
+
+
 class _RowBuffer:
+    """Columns of constraint rows, appended in groups; a scalar stands for a whole group (kept as
+    (value, count) until build, which is what makes assembly cheap: most columns are constant)."""
+
+    KEYS = ("idx0", "c0", "c1", "c2", "lo", "hi", "soft", "rho", "kind", "param", "item", "time")
+    DTYPES = {"idx0": np.int64, "kind": np.int64, "param": np.int64, "item": np.int64, "soft": bool}
+
     def __init__(self) -> None:
-        self.cols: dict[str, list[np.ndarray]] = {k: [] for k in
-                                                    ("idx0", "c0", "c1", "c2", "lo", "hi", "soft", "rho",
-                                                     "kind", "param", "item", "time")}
+        self.cols: dict[str, list] = {k: [] for k in self.KEYS}
+        self.counts: list[int] = []
 
     def add(self, **arrays: np.ndarray | float | int | bool) -> None:
         m = len(np.atleast_1d(arrays["idx0"]))
+        self.counts.append(m)
         for key, value in arrays.items():
-            self.cols[key].append(np.broadcast_to(np.asarray(value), (m,)).copy())
+            self.cols[key].append(value if isinstance(value, _SCALARS) else np.asarray(value))
 
     def count(self) -> int:
-        return int(sum(len(a) for a in self.cols["idx0"]))
+        return int(sum(self.counts))
 
     @staticmethod
     def concatenate(buffers: list["_RowBuffer"]) -> dict[str, np.ndarray]:
         merged = _RowBuffer()
         for b in buffers:
+            merged.counts.extend(b.counts)
             for key, parts in b.cols.items():
                 merged.cols[key].extend(parts)
         return merged.build()
 
     def build(self) -> dict[str, np.ndarray]:
-        dtypes = {"idx0": np.int64, "kind": np.int64, "param": np.int64, "item": np.int64, "soft": bool}
         out = {}
+        counts = np.asarray(self.counts, np.int64)
         for key, parts in self.cols.items():
-            dt = dtypes.get(key, float)
-            out[key] = np.concatenate(parts).astype(dt) if parts else np.zeros(0, dt)
+            dt = self.DTYPES.get(key, float)
+            if not parts:
+                out[key] = np.zeros(0, dt)
+            elif all(isinstance(p, _SCALARS) for p in parts):
+                out[key] = np.repeat(np.asarray(parts, dt), counts)
+            else:
+                out[key] = np.concatenate([np.full(m, p, dt) if isinstance(p, _SCALARS) else p.astype(dt, copy=False)
+                                           for p, m in zip(parts, counts)])
         return out
 
 
@@ -242,6 +258,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
     fixed_values = np.zeros(N)
 
     smooth = 2.0 * problem.smoothing * fps ** 3
+    terms: list = []
     for j, pi in enumerate(params):
         par = problem.parameters[pi]
         o, s = parameter_scale(par)
@@ -250,7 +267,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
         # smoothing tie-break: smooth * D2^T D2 over this parameter's interior frames
         add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
         q_diag[base:base + n] += RIDGE
-        const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, q_diag, q_off1, q, rows, elastic_penalty)
+        const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, terms, rows, elastic_penalty)
         _add_block_rows(par, j, base, frame_lo, n, fps, o, s, block_rows)
         _add_limits(par, j, base, frame_lo, n, n_total, fps, o, s, rows, elastic_penalty, not pin_rest)
         for (pp, frame), value in pins.items():
@@ -258,6 +275,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
                 fixed[base + frame - frame_lo] = True
                 fixed_values[base + frame - frame_lo] = (value - o) / s
 
+    _accumulate_targets(terms, q_diag, q_off1, q)
     blocks, start = [], 0
     for name in wanted:
         per_param = n - len(BLOCK_STENCILS[name]) + 1
@@ -320,10 +338,23 @@ def add_second_difference_gram(diag: np.ndarray, off1: np.ndarray, off2: np.ndar
     off2[base:base + m] += coef * 1.0
 
 
+def _accumulate_targets(terms: list, q_diag: np.ndarray, q_off1: np.ndarray, q: np.ndarray) -> None:
+    """Add 2 w (a0 x_k + a1 x_k+1 - m)^2 / 2 of every target to Q and q, in one pass for all."""
+    if not terms:
+        return
+    lk, w2, a0, a1, m = (np.concatenate(parts) for parts in zip(*terms))
+    size = len(q_diag)
+    k2 = np.concatenate([lk, lk + 1])
+    q_diag += np.bincount(k2, np.concatenate([w2 * a0 * a0, w2 * a1 * a1]), size)
+    q_off1 += np.bincount(lk, w2 * a0 * a1, size)
+    q += np.bincount(k2, np.concatenate([-w2 * m * a0, -w2 * m * a1]), size)
+
+
 def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_total: int, fps: float,
-                 o: float, s: float, q_diag: np.ndarray, q_off1: np.ndarray, q: np.ndarray, rows: _RowBuffer,
-                 elastic_penalty: float) -> float:
-    """Objective terms and range rows of the targets that fall in the window. Returns the constant."""
+                 o: float, s: float, terms: list, rows: _RowBuffer, elastic_penalty: float) -> float:
+    """Range rows of the targets that fall in the window, and their objective terms appended to
+    `terms` as (frame, 2 w, a0, a1, scaled mean) for one accumulation over all parameters.
+    Returns the constant."""
     if not par.targets:
         return 0.0
     times, means, weights, sigmas = target_arrays(par)
@@ -336,10 +367,7 @@ def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_tot
     a0, a1 = 1.0 - f, f
     m = (means - o) / s
     w2 = 2.0 * weights
-    size = len(q_diag)
-    q_diag += np.bincount(lk, w2 * a0 * a0, size) + np.bincount(lk + 1, w2 * a1 * a1, size)
-    q_off1 += np.bincount(lk, w2 * a0 * a1, size)
-    q += np.bincount(lk, -w2 * m * a0, size) + np.bincount(lk + 1, -w2 * m * a1, size)
+    terms.append((lk, w2, a0, a1, m))
     ranged = ~np.isnan(sigmas)
     if par.range_sigmas is not None and ranged.any():
         r = np.flatnonzero(ranged)

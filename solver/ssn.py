@@ -165,7 +165,7 @@ class _Inner:
 
 
 def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np.ndarray, frozen: np.ndarray,
-              eps: float, g_tol: float, budget: int, cancel) -> _Inner:
+              eps: float, g_tol: np.ndarray, budget: int, cancel) -> _Inner:
     """Minimise phi by semismooth Newton with an exact line search per parameter. When at most half
     of the parameters still move, the rest of the work goes to the subsystem of those (parameters
     are independent), so one slow parameter does not cost the price of all."""
@@ -186,7 +186,7 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
             keep = np.flatnonzero(moving)
             sub, vi, ri = subset(st, keep)
             inner = _minimise(_System(sub), x[vi], y[ri], r[ri], xbar[vi], np.zeros(len(keep), bool), eps,
-                              g_tol, budget - steps, cancel)
+                              g_tol[keep], budget - steps, cancel)
             x = x.copy()
             x[vi] = inner.x
             return _Inner(x, steps + inner.steps, inner.status)
@@ -218,6 +218,23 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
         qx = qx + tv * qdx
 
 
+def _residuals(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, scale_q: float):
+    """The multiplier update and the residuals after an inner solve: per row the primal residual
+    |c x - proj(c x + y / r)| = |y_new - y| / r (feasibility and complementarity: a multiplier on a
+    row that has come off its bound shows here; hard rows also by their distance to the bounds), and
+    per parameter the largest primal and dual (|Q x + q + C^T y_new|, relative) residuals."""
+    st, rows, rw, pp = sy.st, sy.rows, sy.rw, sy.pp
+    P, n, H = rw.P, st.n, st.n_hard
+    cx = rows.mul(x)
+    y_new, _ = _row_derivative(cx + y / r, r, rw)
+    viol = np.abs(cx - _project(cx, rw.lo, rw.hi))
+    pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(rw.soft, 0.0, viol))
+    dual = np.abs((q_mul(st, x) + st.q + rows.tmul(y_new)) * sy.free)
+    pr_p = pp.max(pr_rows[None, :H], pr_rows[None, H:])
+    du_p = dual.reshape(P, n).max(axis=1) / scale_q
+    return y_new, pr_rows, pr_p, du_p
+
+
 def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float = 1e-9,
               max_newton: int = MAX_NEWTON, cancel=None) -> SsnOutcome:
     """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations. Parameters are
@@ -234,23 +251,17 @@ def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float 
     eps = PROXIMAL
     scale_q = max(1.0, float(np.abs(st.q).max(initial=0.0)))
     done = np.zeros(P, bool)
-    newton, pr_p, du_p = 0, np.full(P, np.inf), np.full(P, np.inf)
+    newton = 0
+    pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)[1:]
     prev_pr = None
     for outer in range(MAX_OUTER):
-        inner = _minimise(sy, x, y, r, x.copy(), done, eps, 0.1 * tol * scale_q, max_newton - newton, cancel)
+        # inexact inner solves: a tenth of the current residual is enough until the end is near
+        g_tol = np.maximum(0.1 * tol, 0.1 * np.maximum(pr_p, du_p)) * scale_q
+        inner = _minimise(sy, x, y, r, x.copy(), done, eps, g_tol, max_newton - newton, cancel)
         x, newton = inner.x, newton + inner.steps
         if inner.status in ("cancelled", "failed"):
             return SsnOutcome(x, y, inner.status, newton, np.inf, inner.status, done)
-        cx, qx = rows.mul(x), q_mul(st, x)
-        u = cx + y / r
-        y_new, _ = _row_derivative(u, r, rw)
-        # primal residual |c x - proj(c x + y / r)| = |y_new - y| / r: feasibility and complementarity
-        # (a multiplier on a row that has come off its bound shows here); hard rows also by distance
-        viol = np.abs(cx - _project(cx, rw.lo, rw.hi))
-        pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(rw.soft, 0.0, viol))
-        dual = np.abs((qx + st.q + rows.tmul(y_new)) * sy.free)
-        pr_p = pp.max(pr_rows[None, :H], pr_rows[None, H:])
-        du_p = dual.reshape(P, n).max(axis=1) / scale_q
+        y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
         y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # frozen parameters keep theirs
         done |= (pr_p <= tol) & (du_p <= tol)
         if done.all():
