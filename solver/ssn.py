@@ -88,16 +88,22 @@ def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarra
     D0 = phi_p'(0) < 0, S0 = phi_p''(0+). A row's slope r delta^2 switches on or off where u + t delta
     crosses one of its breakpoints (lo, hi; for soft rows also lo - cap/r and hi + cap/r)."""
     t_newton = -D0 / S0
-    moving = np.flatnonzero(delta != 0.0)
-    if len(moving) == 0:
-        return t_newton
-    um, dm, rm = u[moving], delta[moving], r[moving]
-    lo, hi, cap = rw.lo[moving], rw.hi[moving], rw.cap[moving]
-    pid = rw.param_row[moving]
-    w = cap / rm  # inf for hard rows
     # the step never exceeds `bound` (twice the Newton step, at most MAX_STEP): phi' < 0 up to the
     # root, so stopping there is still a decrease, and breakpoints beyond it do not matter
     bound = np.minimum(2.0 * t_newton, MAX_STEP)
+    # rows whose path u .. u + bound delta contains a breakpoint: the hard limits' bounds, and for soft
+    # rows the whole elastic band [lo - w, hi + w] (a cheap superset, refined below)
+    end = u + bound[rw.param_row] * delta
+    a, b = np.minimum(u, end), np.maximum(u, end)
+    w_all = rw.cap / r
+    near = (b > rw.lo - w_all) & (a < rw.hi + w_all) & ((a < rw.lo) | (b > rw.hi) | rw.soft)
+    cand = np.flatnonzero(near & (delta != 0.0))
+    if len(cand) == 0:
+        return np.minimum(t_newton, bound)
+    um, dm, rm = u[cand], delta[cand], r[cand]
+    lo, hi = rw.lo[cand], rw.hi[cand]
+    pid = rw.param_row[cand]
+    w = w_all[cand]  # inf for hard rows
     limit = bound[pid]
     ts, dslope, owner = [], [], []
     sign_d2 = np.sign(dm) * dm * dm
@@ -238,42 +244,85 @@ def _residuals(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, scale_q
 def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float = 1e-9,
               max_newton: int = MAX_NEWTON, cancel=None) -> SsnOutcome:
     """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations. Parameters are
-    tested for convergence one by one after every outer step; a converged one is frozen, and
-    `converged` says which are, so a caller can hand only the others to the interior point."""
-    sy = _System(st)
-    rows, rw, pp = sy.rows, sy.rw, sy.pp
-    P, n, H = rw.P, st.n, st.n_hard
-    R = len(st.lo)
+    tested for convergence one by one after every outer step; converged ones leave the system (they
+    are independent problems), and `converged` says which finished, so a caller can hand only the
+    others to the interior point."""
+    P, R = len(st.params), len(st.lo)
     x = np.where(st.fixed, st.fixed_values, x0)
     y = np.zeros(R) if y0 is None else np.where(np.isfinite(y0), y0, 0.0)
-    y = np.clip(y, -rw.cap, rw.cap)
+    y = np.clip(y, -np.where(st.soft, st.rho, np.inf), np.where(st.soft, st.rho, np.inf))
     r = np.full(R, PENALTY_START)
-    eps = PROXIMAL
     scale_q = max(1.0, float(np.abs(st.q).max(initial=0.0)))
     done = np.zeros(P, bool)
-    newton = 0
-    pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)[1:]
+    left = np.arange(P)  # parameter positions still in the system
+    cur, vi, ri = st, np.arange(len(x)), np.arange(R)
+    newton, outer, residual = 0, 0, 0.0
     prev_pr = None
-    for outer in range(MAX_OUTER):
-        # inexact inner solves: a tenth of the current residual is enough until the end is near
-        g_tol = np.maximum(0.1 * tol, 0.1 * np.maximum(pr_p, du_p)) * scale_q
-        inner = _minimise(sy, x, y, r, x.copy(), done, eps, g_tol, max_newton - newton, cancel)
-        x, newton = inner.x, newton + inner.steps
-        if inner.status in ("cancelled", "failed"):
-            return SsnOutcome(x, y, inner.status, newton, np.inf, inner.status, done)
-        y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
-        y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # frozen parameters keep theirs
-        done |= (pr_p <= tol) & (du_p <= tol)
+    while True:
+        part = _outer_steps(_System(cur), x[vi], y[ri], r[ri], None if prev_pr is None else prev_pr[ri], tol,
+                            scale_q, max_newton - newton, MAX_OUTER - outer, cancel)
+        x[vi], y[ri], r[ri] = part.x, part.y, part.r
+        if prev_pr is None:
+            prev_pr = np.full(R, np.inf)
+        prev_pr[ri] = part.prev_pr
+        newton, outer = newton + part.steps, outer + part.outers
+        done[left[part.done]] = True
+        residual = max(residual, part.residual_done)
+        if part.status in ("cancelled", "failed"):
+            return SsnOutcome(x, y, part.status, newton, np.inf, part.status, done)
         if done.all():
-            return SsnOutcome(x, y, "optimal", newton, float(max(pr_p.max(), du_p.max())),
-                              f"converged in {outer + 1} outer, {newton} Newton steps", done)
+            return SsnOutcome(x, y, "optimal", newton, residual,
+                              f"converged in {outer} outer, {newton} Newton steps", done)
+        if part.status != "shrink":
+            return SsnOutcome(x, y, "max_iterations", newton, part.residual_left,
+                              f"{int((~done).sum())} parameter(s) not converged in {newton} Newton steps", done)
+        left = np.flatnonzero(~done)
+        cur, vi, ri = subset(st, left)
+
+
+@dataclass
+class _Part:
+    x: np.ndarray
+    y: np.ndarray
+    r: np.ndarray
+    prev_pr: np.ndarray
+    done: np.ndarray
+    status: str  # done | shrink (some finished: continue without them) | budget | cancelled | failed
+    steps: int
+    outers: int
+    residual_done: float
+    residual_left: float
+
+
+def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_pr: np.ndarray | None,
+                 tol: float, scale_q: float, budget: int, max_outer: int, cancel) -> _Part:
+    """Augmented Lagrangian outer steps on one system until every parameter has converged, or a
+    quarter of them has (the caller continues with the rest), or the budget is spent."""
+    P = sy.rw.P
+    done = np.zeros(P, bool)
+    steps = 0
+    _, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
+    for outer in range(1, max_outer + 1):
+        # inexact inner solves: a tenth of the current residual is enough until the end is near
+        g_tol = np.maximum(0.1 * tol, 0.1 * np.minimum(pr_p, du_p)) * scale_q
+        inner = _minimise(sy, x, y, r, x.copy(), done, PROXIMAL, g_tol, budget - steps, cancel)
+        x, steps = inner.x, steps + inner.steps
+        if inner.status in ("cancelled", "failed"):
+            return _Part(x, y, r, pr_rows, done, inner.status, steps, outer, np.inf, np.inf)
+        y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
+        y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # finished parameters keep theirs
+        done |= (pr_p <= tol) & (du_p <= tol)
+        res_done = float(np.maximum(pr_p, du_p)[done].max(initial=0.0))
+        res_left = float(np.maximum(pr_p, du_p)[~done].max(initial=0.0))
+        if done.all():
+            return _Part(x, y, r, pr_rows, done, "done", steps, outer, res_done, 0.0)
         if inner.status == "budget":
-            break
+            return _Part(x, y, r, pr_rows, done, "budget", steps, outer, res_done, res_left)
         # raise the penalty where the residual did not fall fast enough
         if prev_pr is not None:
             slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
             r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
         prev_pr = pr_rows
-    left = ~done
-    return SsnOutcome(x, y, "max_iterations", newton, float(max(pr_p[left].max(), du_p[left].max())),
-                      f"{int(left.sum())} parameter(s) not converged in {newton} Newton steps", done)
+        if 4 * done.sum() >= P:
+            return _Part(x, y, r, prev_pr, done, "shrink", steps, outer, res_done, res_left)
+    return _Part(x, y, r, pr_rows, done, "budget", steps, max_outer, res_done, res_left)
