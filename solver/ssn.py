@@ -38,7 +38,6 @@ MAX_NEWTON = 60
 MAX_STEP = 10.0
 # Step length below which a row's state change counts as at t = 0+ (ties at kinks).
 TIE_STEP = 1e-12
-KINK = 1e-11
 
 
 @dataclass
@@ -73,10 +72,7 @@ def _row_derivative(u: np.ndarray, r: np.ndarray, rw: _Rows) -> tuple[np.ndarray
     d = u - _project(u, rw.lo, rw.hi)
     raw = r * d
     g = np.clip(raw, -rw.cap, rw.cap)
-    # rows on a kink (at a bound to round-off) count as active: otherwise a Newton step built without
-    # them is cut to nothing by the line search as soon as they switch on
-    at_kink = (np.abs(u - rw.lo) <= KINK * (1.0 + np.abs(u))) | (np.abs(u - rw.hi) <= KINK * (1.0 + np.abs(u)))
-    gp = np.where(((raw != 0.0) | at_kink) & (np.abs(raw) < rw.cap), r, 0.0)
+    gp = np.where((raw != 0.0) & (np.abs(raw) < rw.cap), r, 0.0)
     return g, gp
 
 

@@ -1,0 +1,190 @@
+"""The semismooth Newton fast path (solver/ssn.py) and its hand-over to the interior point.
+
+Warm starts (an edited problem solved from the previous result) run semismooth Newton on the
+augmented Lagrangian first; parameters it does not finish within its budget go to the interior point.
+These tests pin what that must never change: the answer (against the independent references and the
+cold interior point), the statuses, cancellation, and the exact per-parameter line search.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import reference_qp as ref  # noqa: E402
+from problem_factory import LIMIT_CLASSES, infeasible_problem, move_target, random_problem  # noqa: E402
+
+import solver  # noqa: E402
+from solver import driver, ssn  # noqa: E402
+
+OBJ_RTOL = 1e-6
+VALUE_TOL = 1e-4
+
+
+def max_value_error(problem, traj, values) -> float:
+    rng = ref.value_range(problem)
+    mine = ref.target_values(problem, traj)
+    return max((float(np.max(np.abs(m - v))) / r for m, v, r in zip(mine, values, rng) if m.size), default=0.0)
+
+
+# ----------------------------------------------------------------------------- the line search
+
+class _Rows:
+    def __init__(self, rng, R, P):
+        self.lo = rng.uniform(-1, 0, R)
+        self.hi = self.lo + rng.uniform(0, 1, R)
+        self.lo[rng.random(R) < 0.1] = -np.inf  # one-sided rows
+        soft = rng.random(R) < 0.5
+        self.soft = soft
+        self.cap = np.where(soft, rng.uniform(0.5, 2, R), np.inf)
+        self.param_row = np.sort(rng.integers(0, P, R))
+        self.P = P
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_line_search_is_exact_per_parameter(seed):
+    """phi_p'(t) = D0 + S_q t + sum_j delta_j (psi_j'(u_j + t delta_j) - psi_j'(u_j)) is piecewise
+    linear; the step must be its root, or the cap (2x the Newton step) with phi' still negative."""
+    rng = np.random.default_rng(seed)
+    R, P = 60, 3
+    rw = _Rows(rng, R, P)
+    r = np.full(R, rng.uniform(1, 50))
+    u = rng.uniform(-2, 2, R)
+    delta = rng.normal(size=R) * (rng.random(R) < 0.8)
+    curvature = rng.uniform(0.1, 1, P)
+    D0 = -rng.uniform(0.5, 5, P)
+
+    def psi_prime(v):
+        return np.clip(r * (v - np.clip(v, rw.lo, rw.hi)), -rw.cap, rw.cap)
+
+    g0 = psi_prime(u)
+
+    def phi_prime(t):
+        return D0 + curvature * t + np.bincount(rw.param_row, delta * (psi_prime(u + t[rw.param_row] * delta) - g0), P)
+
+    tiny = 1e-9
+    S0 = (phi_prime(np.full(P, tiny)) - D0) / tiny
+    t = ssn._line_search(D0, S0, u, delta, r, rw)
+    value = phi_prime(t)
+    capped = np.isclose(t, np.minimum(2 * (-D0 / S0), ssn.MAX_STEP))
+    for p in range(P):
+        if capped[p]:
+            assert value[p] <= 1e-6, (p, t[p], value[p])
+        else:
+            assert abs(value[p]) <= 1e-6 * max(1.0, abs(D0[p])), (p, t[p], value[p])
+    # and it is a minimiser along the ray: phi' is negative just before and positive just after
+    for p in np.flatnonzero(~capped):
+        before, after = t.copy(), t.copy()
+        before[p] -= 1e-6
+        after[p] += 1e-6
+        assert phi_prime(before)[p] < 1e-6 and phi_prime(after)[p] > -1e-6
+
+
+# ----------------------------------------------------------------------------- warm starts
+
+@pytest.mark.parametrize("limit", LIMIT_CLASSES)
+@pytest.mark.parametrize("seed", [1, 2])
+def test_warm_edit_matches_references(limit, seed):
+    problem = random_problem(seed, n_frames=360, n_params=3, limit=limit, extras=seed == 1)
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    warm = solver.solve(edited, warm_start=first)
+    cold = solver.solve(edited)
+    assert warm.status == cold.status and warm.status in (solver.OPTIMAL, solver.RELAXED), (warm.message, cold.message)
+    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
+    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= VALUE_TOL
+    results = ref.solve_all(edited, solvers=("clarabel", "piqp"), polished=True, rest_rows=ref.rest_mode(edited))
+    c = ref.consensus(edited, results)
+    if c.ok:
+        assert warm.objective == pytest.approx(c.objective, rel=OBJ_RTOL, abs=1e-8)
+        assert max_value_error(edited, warm.trajectory, c.target_values) <= VALUE_TOL
+
+
+def test_a_warm_edit_is_finished_by_semismooth_newton():
+    problem = random_problem(5, n_frames=600, n_params=4, limit="mixed")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    warm = solver.solve(edited, warm_start=first)
+    cold = solver.solve(edited)
+    assert warm.message.startswith("semismooth Newton"), warm.message
+    assert warm.status == cold.status == solver.OPTIMAL
+    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
+
+
+def test_parameters_left_unfinished_go_to_the_interior_point(monkeypatch):
+    """With a budget of one Newton step the fast path cannot finish; the answer must not change."""
+    problem = random_problem(6, n_frames=400, n_params=3, limit="active")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 2.0 / problem.fps)
+    cold = solver.solve(edited)
+    monkeypatch.setattr(driver, "WARM_NEWTON", 1)
+    warm = solver.solve(edited, warm_start=first)
+    assert not warm.message.startswith("semismooth Newton")  # the interior point finished it
+    assert warm.status == solver.OPTIMAL
+    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
+    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= VALUE_TOL
+
+
+def test_warm_relaxed_keeps_the_elastic_answer():
+    problem = infeasible_problem(2, n_frames=300, n_params=2)
+    first = solver.solve(problem)
+    assert first.status == solver.RELAXED
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    cold = solver.solve(edited)
+    warm = solver.solve(edited, warm_start=first)
+    assert warm.status == cold.status == solver.RELAXED
+    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= 1e-3
+    miss = lambda res: sum(v.amount for v in res.violations)  # noqa: E731
+    assert miss(warm) == pytest.approx(miss(cold), rel=1e-3, abs=1e-6)
+
+
+def test_cancel_during_the_fast_path():
+    problem = random_problem(7, n_frames=400, n_params=2, limit="active")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 3.0 / problem.fps)
+    res = solver.solve(edited, warm_start=first, cancel=lambda: True)
+    assert res.status == solver.CANCELLED and res.iterations == 0
+    assert np.all(np.isfinite(res.trajectory))
+
+
+def test_multipliers_round_trip_through_the_warm_memo():
+    """A solution reached by semismooth Newton, used as a warm start for the same problem, is done
+    in one outer step: its multipliers (stored as the interior point's z_upper - z_lower) are exact."""
+    problem = random_problem(8, n_frames=300, n_params=2, limit="active")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    warm = solver.solve(edited, warm_start=first)
+    assert warm.message.startswith("semismooth Newton")
+    st = solver.assemble.assemble(edited)
+    x0 = ((warm.trajectory - st.offset) / st.scale).T.reshape(-1)
+    duals = driver._match_duals(st, warm.warm)
+    again = ssn.solve_ssn(st, x0, duals["z_u"] - duals["z_l"])
+    assert again.status == "optimal" and again.iterations <= 1, again.message
+    assert again.message.startswith("converged in 1 outer"), again.message
+
+
+def test_a_multiplier_on_a_row_off_its_bound_is_not_converged():
+    """Convergence is judged on |c x - proj(c x + y / r)| (feasibility and complementarity), not on
+    feasibility alone: a feasible point whose multipliers push on rows that are not at their bounds
+    is not a solution (measured: a warm start judged on feasibility alone stopped 5e-6 off the
+    optimal objective)."""
+    problem = random_problem(9, n_frames=300, n_params=2, limit="loose")
+    cold = solver.solve(problem)
+    st = solver.assemble.assemble(problem)
+    sy = ssn._System(st)
+    x = ((cold.trajectory - st.offset) / st.scale).T.reshape(-1)
+    cx = sy.rows.mul(x)
+    inside = np.isfinite(st.hi) & (cx < st.hi - 1e-3) & ~st.soft
+    assert inside.any()
+    r = np.full(len(st.lo), ssn.PENALTY_START)
+    scale_q = max(1.0, float(np.abs(st.q).max()))
+    _, _, pr_zero, _ = ssn._residuals(sy, x, np.zeros(len(st.lo)), r, scale_q)
+    assert np.all(pr_zero <= 1e-9)  # the solution with zero multipliers: a loose problem has none active
+    y = np.where(inside, 1.0, 0.0)  # push on rows that are well inside their bounds
+    _, _, pr_p, _ = ssn._residuals(sy, x, y, r, scale_q)
+    assert np.all(pr_p > 1e-6)
