@@ -117,7 +117,8 @@ def track_point(ed, t: float):
 
 class PaintProbe:
     """When the view and each curve item last painted, and when each curve item last got data
-    (perf_counter), through wrappers on pyqtgraph's paint methods (measurement only)."""
+    (perf_counter), through wrappers on pyqtgraph's paint methods (measurement only). Install it
+    before the editor is built: PySide looks Python overrides of Qt virtuals up once per object."""
 
     def __init__(self) -> None:
         import pyqtgraph as pg
@@ -125,12 +126,10 @@ class PaintProbe:
         self.view_end: list[float] = []
         self.curve_paint: dict[int, float] = {}
         self.curve_data: dict[int, float] = {}
-        self._saved = []
         probe = self
 
         def wrap(cls, name, after):
             f = getattr(cls, name)
-            self._saved.append((cls, name, f))
 
             def w(item, *a, **k):
                 try:
@@ -143,9 +142,6 @@ class PaintProbe:
         wrap(pg.PlotCurveItem, "paint", lambda c: probe.curve_paint.__setitem__(id(c), time.perf_counter()))
         wrap(pg.PlotCurveItem, "updateData", lambda c: probe.curve_data.__setitem__(id(c), time.perf_counter()))
 
-    def remove(self) -> None:
-        for cls, name, f in reversed(self._saved):
-            setattr(cls, name, f)
 
 
 def shown_plots(ed):
@@ -174,7 +170,7 @@ def curves_current(ed, probe, plots) -> bool:
     return True
 
 
-def drag_latency(app, ed, seconds: float, steps: int) -> tuple[list[float], list[float], int]:
+def drag_latency(app, ed, probe, seconds: float, steps: int) -> tuple[list[float], list[float], int]:
     from PySide6.QtCore import QPoint, Qt
     from PySide6.QtTest import QTest
 
@@ -189,31 +185,27 @@ def drag_latency(app, ed, seconds: float, steps: int) -> tuple[list[float], list
     pump(app, lambda: not runner._deferred and runner.last_outcome.request.id == runner.latest_id, 30)
     plots = shown_plots(ed)
     assert plots, "no parameter plot on screen"
-    probe = PaintProbe()
     out, engine, failed = [], [], 0
     runner.applied.connect(lambda o: engine.append(o.elapsed))
     last_move = time.perf_counter()
-    try:
-        for s in range(steps):
-            dx = 8 + (s % 10) * 2 - 9  # wiggle within the neighbours
-            while time.perf_counter() - last_move < 0.011:  # pyqtgraph ignores moves closer than 10 ms
-                app.processEvents()
-            pump(app, lambda: False, 0.005)  # leftover paints of the step before
-            t0 = time.perf_counter()
-            last_move = t0
-            before = runner.latest_id
-            QTest.mouseMove(vp, p0 + QPoint(dx, 0))
-            latest = lambda: (runner.latest_id > before and not runner._deferred  # noqa: E731
-                              and runner.last_outcome is not None
-                              and runner.last_outcome.request.id == runner.latest_id)
-            ok = pump(app, lambda: latest() and probe.view_end and probe.view_end[-1] > t0
-                      and curves_current(ed, probe, plots), 30)
-            if ok:
-                out.append(probe.view_end[-1] - t0)
-            else:
-                failed += 1
-    finally:
-        probe.remove()
+    for s in range(steps):
+        dx = 8 + (s % 10) * 2 - 9  # wiggle within the neighbours
+        while time.perf_counter() - last_move < 0.011:  # pyqtgraph ignores moves closer than 10 ms
+            app.processEvents()
+        pump(app, lambda: False, 0.005)  # leftover paints of the step before
+        t0 = time.perf_counter()
+        last_move = t0
+        before = runner.latest_id
+        QTest.mouseMove(vp, p0 + QPoint(dx, 0))
+        latest = lambda: (runner.latest_id > before and not runner._deferred  # noqa: E731
+                          and runner.last_outcome is not None
+                          and runner.last_outcome.request.id == runner.latest_id)
+        ok = pump(app, lambda: latest() and probe.view_end and probe.view_end[-1] > t0
+                  and curves_current(ed, probe, plots), 10)
+        if ok:
+            out.append(probe.view_end[-1] - t0)
+        else:
+            failed += 1
     QTest.mouseRelease(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
     pump(app, lambda: not runner.busy, 60)
     runner.applied.disconnect()
@@ -300,10 +292,11 @@ def main() -> None:
     except OSError:
         load_before = "?"
     tmp = tempfile.mkdtemp(prefix="viseme-bench-")
+    probe = PaintProbe()
     ed = make_editor(app, tmp)
     rows = []
     for seconds, goal in ((10.0, 16.0), (60.0, 50.0)):
-        lat, engine, failed = drag_latency(app, ed, seconds, args.steps)
+        lat, engine, failed = drag_latency(app, ed, probe, seconds, args.steps)
         lat, engine = np.array(lat) * 1000, np.array(engine) * 1000
         n_frames = ed.solution.result.trajectory.shape[0]
         rows.append((f"drag -> redrawn curves, {seconds:g} s ({n_frames} frames x 12, {len(ed.document.track)} visemes)",

@@ -170,11 +170,12 @@ class SolveRunner(QObject):
             return None
         self._deferred = False
         settings = doc.settings
-        key = self._key()
+        # the undo cache holds full results: not looked up (the state hashed) during a gesture
+        key = None if doc.gesture_active else self._key()
         rid = next(self._ids)
         self.latest_id = rid
-        hit = self._cache.get(key)
-        if hit is not None and not doc.gesture_active:
+        hit = self._cache.get(key) if key is not None else None
+        if hit is not None:
             self._cache.move_to_end(key)
             req = dataclasses.replace(hit.request, id=rid, cache_key=key)
             outcome = dataclasses.replace(hit, request=req)

@@ -8,7 +8,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QColor, QPainterPath, QPen
-from PySide6.QtWidgets import QVBoxLayout, QWidget
+from PySide6.QtWidgets import QGraphicsItem, QVBoxLayout, QWidget
 
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
 from viseme_editor.widgets.waveform import WaveformItem
@@ -31,6 +31,10 @@ def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
         p.getAxis("bottom").setHeight(4)
     p.setMouseEnabled(x=True, y=False)
     p.vb.setLimits(xMin=-0.5)
+    for side in ("left", "bottom"):
+        # an axis (with its grid lines across the plot) is painted again with every repaint of its
+        # plot, e.g. for each new curve during a drag: keep it as a pixmap until it changes
+        p.getAxis(side).setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
     return p
 
 
@@ -147,7 +151,9 @@ class ParameterPlot:
         # a stand-in for the legend (the targets item has no legend sample of its own)
         self.targets_legend = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
         self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
-        self.curve = pg.PlotDataItem(pen=pg.mkPen(CURVE, width=2))
+        self.pens = {False: pg.mkPen(CURVE, width=2), True: pg.mkPen(CURVE, width=1)}  # {draft: pen}
+        self.draft = False
+        self.curve = pg.PlotDataItem(pen=self.pens[False])
         for item in (self.targets, self.overlay, self.curve):
             self.plot.addItem(item)
         # draw only the frames in view, at most a few points per pixel: the PlotItem imposes its own
@@ -174,6 +180,13 @@ class ParameterPlot:
         self._shown[which] = (t, y)
         item.setData(t, y, skipFiniteCheck=bool(np.isfinite(y).all()))
         return True
+
+    def set_draft(self, draft: bool) -> None:
+        """Draft: a 1-pixel curve (Qt draws it several times faster than a 2-pixel one), while a
+        drag streams previews; the 2-pixel curve again with the exact solve at its end."""
+        if draft != self.draft:
+            self.draft = draft
+            self.curve.setPen(self.pens[draft])
 
     def set_curve(self, t, y) -> bool:
         """Show y over t (t: the shared frame times of the result); False when it was shown already."""
@@ -260,6 +273,7 @@ class TimelineWidget(QWidget):
         document.settings_changed.connect(self._place_legend)
         document.audio_changed.connect(self._on_audio)
         document.track_changed.connect(self._on_track_changed)
+        document.gesture_finished.connect(self._end_draft)
         solution.problem_changed.connect(self._update_targets)
         solution.result_changed.connect(self._update_curves)
         playhead.time_changed.connect(self._follow_playhead)
@@ -386,6 +400,10 @@ class TimelineWidget(QWidget):
             self.waveform.set_audio(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
         self._update_extent()
 
+    def _end_draft(self) -> None:
+        for plot in self.param_plots.values():
+            plot.set_draft(False)
+
     def _on_track_changed(self) -> None:
         if self._doc.duration != self._extent:  # a drag rarely changes the document's length
             self._update_extent()
@@ -442,8 +460,10 @@ class TimelineWidget(QWidget):
         if r is None:
             return
         t = self._frame_times(r)
+        draft = self._doc.gesture_active
         for name in self.visible:
             plot = self.param_plots[name]
+            plot.set_draft(draft)
             if name in r.parameter_names:
                 y = r.curve(name)
                 plot.set_curve(t, y)

@@ -102,8 +102,11 @@ class VisemeTrackItem(_DeviceItem):
 
     # ------------------------------------------------------------------ model -> view
     def _result_changed(self) -> None:
-        self.relaxed = self._solution.relaxed(len(self._doc.track))
-        self.update()
+        relaxed = self._solution.relaxed(len(self._doc.track))
+        repaint = relaxed.keys() != self.relaxed.keys()  # the paint shows which keys, not by how much
+        self.relaxed = relaxed
+        if repaint:  # most results relax no other keys: no repaint of the track
+            self.update()
 
     def color_of(self, index: int) -> QColor:
         if index in self.relaxed:
@@ -176,6 +179,8 @@ class VisemeTrackItem(_DeviceItem):
         if ev.isExit():
             self.setToolTip("")
             return
+        if self._drag is not None or self._band is not None:
+            return  # no tooltip while dragging (pyqtgraph sends hovers with every move)
         i = self.index_at(ev.pos().x())
         self.setToolTip(self.tooltip_of(i) if i is not None else
                         "Viseme track: drag a viseme to move it, double-click to insert, "
