@@ -114,3 +114,45 @@ def test_a_dead_solver_process_is_replaced(qtbot, setup):
             doc.set_settings(constraint=2.5)
     assert runner._worker._process is not old and runner._worker._process.alive
     assert solution.status.startswith("Spacetime")
+
+
+def test_process_engine_differences_decode_to_exactly_the_in_process_results():
+    """Drag requests travel as state references / key deltas and come back as the changed block of
+    the trajectory: decoded, every array equals (bitwise) what the same engine gives in-process."""
+    from dataclasses import replace
+
+    from viseme_editor.model.solve_engine import (FULL, WINDOW, ProcessEngine, SolveEngine, SolveRequest, _Delta,
+                                                  _Ref, _StateMemory)
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
+    local, child = SolveEngine(), ProcessEngine()
+    try:
+        req = SolveRequest(1, state, 1.786, "spacetime", FULL)
+        expected, got = local.run(req, lambda: False), child.run(req, lambda: False)
+        base, base_state = (got["result"], got["targets"]), state
+        for rid, dt in enumerate((0.01, 0.025, -0.02, -0.02, 0.004), start=2):
+            new = replace(state, track=tr.moved_to(state.track, state.track, [6], dt, 1.786))
+            req = SolveRequest(rid, new, 1.786, "spacetime", WINDOW, rid - 1, base_state)
+            expected, got = local.run(req, lambda: False), child.run(req, lambda: False, base)
+            assert got["mode"] == expected["mode"] == WINDOW
+            a, b = expected["result"], got["result"]
+            assert a.trajectory.tobytes() == b.trajectory.tobytes()
+            assert all(x.tobytes() == y.tobytes() for x, y in zip(a.target_violations, b.target_violations))
+            assert (a.status, a.iterations, a.window) == (b.status, b.iterations, b.window)
+            for x, y in zip(expected["targets"].times + expected["targets"].means + expected["targets"].ranges,
+                            got["targets"].times + got["targets"].means + got["targets"].ranges):
+                assert x.tobytes() == y.tobytes()
+            base, base_state = (got["result"], got["targets"]), new
+        assert child.deltas == 5
+    finally:
+        child.close()
+    # the state memory: a remembered state by reference, a dragged one as its changed keys
+    memory, far = _StateMemory(), _StateMemory()
+    memory.add(1, state)
+    far.add(1, state)
+    moved = replace(state, track=tr.moved_to(state.track, state.track, [3], 0.01, 1.786))
+    assert memory.encode(state) == _Ref(1)
+    token = memory.encode(moved)
+    assert isinstance(token, _Delta) and [i for i, _ in token.changes] == [3]
+    assert far.decode(token) == moved and far.decode(_Ref(1)) is state

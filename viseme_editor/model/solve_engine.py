@@ -5,6 +5,13 @@ it (window or full, see services/solve_runner.py). `ProcessEngine` runs an engin
 process started with subprocess (not multiprocessing's spawn, which re-imports the caller's main
 script): requests, results and cancel ids travel as pickles over three pipes. The child imports
 only this module, the solver and the viseme data; it exits when its pipes close.
+
+What crosses the pipes is kept small during a drag: a request names a state the child saw in one of
+the last STATE_MEMORY requests instead of sending it again (`_Ref`), and sends the dragged state as
+that state plus the keys that differ (`_Delta`); a result whose request started from a result the
+GUI holds comes back as the block of the trajectory that differs from it (the rows and columns of
+all bitwise-different values), the target violations and plot arrays that differ, and the rest of
+the SolveResult (`encode_result` / `decode_result`, exact: decode gives the very same arrays).
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ ENGINE_CACHE = 12  # problems and warm-start results kept by the engine
 # Drag previews: a window of 5 visemes each side and a looser tolerance (the full solve on release is
 # exact); measured on a 60 s clip: ~30% faster than the defaults, within 1e-3 of them.
 WINDOW_OPTIONS = {"margin_targets": 5, "margin_seconds": 0.2, "tol": 1e-6}
+STATE_MEMORY = 16  # states of the last requests both ends of the pipe remember (for _Ref / _Delta)
 
 
 @dataclass(frozen=True)
@@ -230,12 +238,129 @@ class SolveEngine:
         return out
 
 
+# ----------------------------------------------------------------------------- the wire (process engine)
+
+
+@dataclass(frozen=True)
+class _Ref:
+    """The state of request `rid` (both ends remember the last STATE_MEMORY)."""
+
+    rid: int
+
+
+@dataclass(frozen=True)
+class _Delta:
+    """The state of request `rid` with the track keys `changes` ((index, VisemeKey), ...) replaced."""
+
+    rid: int
+    changes: tuple
+
+
+class _StateMemory:
+    """request id -> state of the last STATE_MEMORY requests, in send order (kept in step on both ends)."""
+
+    def __init__(self) -> None:
+        self._states: OrderedDict[int, Any] = OrderedDict()
+
+    def add(self, rid: int, state) -> None:
+        self._states[rid] = state
+        while len(self._states) > STATE_MEMORY:
+            self._states.popitem(last=False)
+
+    def get(self, rid: int):
+        return self._states[rid]
+
+    def find(self, state) -> int | None:
+        for rid, known in reversed(self._states.items()):
+            if known is state:
+                return rid
+        return None
+
+    def encode(self, state):
+        """`state` as _Ref, _Delta (when only a few track keys differ from a remembered state) or itself."""
+        if state is None:
+            return None
+        rid = self.find(state)
+        if rid is not None:
+            return _Ref(rid)
+        for rid, known in reversed(self._states.items()):
+            if known.track is state.track or len(known.track) != len(state.track) or not known.track:
+                continue
+            if any(getattr(known, f.name) is not getattr(state, f.name) and getattr(known, f.name) != getattr(state, f.name)
+                   for f in dataclasses.fields(state) if f.name != "track"):
+                continue
+            changes = tuple((i, k) for i, (a, k) in enumerate(zip(known.track, state.track)) if a is not k)
+            if len(changes) <= max(4, len(state.track) // 8):
+                return _Delta(rid, changes)
+        return state
+
+    def decode(self, token):
+        if isinstance(token, _Ref):
+            return self.get(token.rid)
+        if isinstance(token, _Delta):
+            base = self.get(token.rid)
+            track = list(base.track)
+            for i, k in token.changes:
+                track[i] = k
+            return dataclasses.replace(base, track=tuple(track))
+        return token
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Bitwise equal (NaN equals NaN, -0.0 differs from 0.0)."""
+    return a.shape == b.shape and a.dtype == b.dtype and (a is b or a.tobytes() == b.tobytes())
+
+
+def encode_result(out: dict, previous, previous_targets: Targets) -> dict:
+    """`out` (SolveEngine.run's answer) with its result and targets as differences from `previous`
+    (the result the request started from) and `previous_targets` (the targets sent with it)."""
+    r, tg = out.get("result"), out.get("targets")
+    if r is None or tg is None or previous is None or previous_targets is None \
+            or r.trajectory.shape != previous.trajectory.shape or r.trajectory.dtype != previous.trajectory.dtype \
+            or tuple(r.parameter_names) != tuple(previous.parameter_names) or tg.names != previous_targets.names \
+            or len(r.target_violations) != len(previous.target_violations):
+        return out
+    new, old = np.ascontiguousarray(r.trajectory), np.ascontiguousarray(previous.trajectory)
+    differ = new.view(np.uint8).reshape(new.shape[0], -1) != old.view(np.uint8).reshape(old.shape[0], -1)
+    differ = differ.reshape(new.shape[0], new.shape[1], -1).any(axis=2)
+    rows, cols = np.flatnonzero(differ.any(axis=1)), np.flatnonzero(differ.any(axis=0))
+    lo, hi = (int(rows[0]), int(rows[-1]) + 1) if len(rows) else (0, 0)
+    block = new[lo:hi][:, cols].copy()
+    violations = tuple(None if _same(a, b) else a for a, b in zip(r.target_violations, previous.target_violations))
+    fields = []
+    for now, before in ((tg.times, previous_targets.times), (tg.means, previous_targets.means),
+                        (tg.ranges, previous_targets.ranges)):
+        fields.append(tuple(None if _same(a, b) else a for a, b in zip(now, before)))
+    delta = {"lo": lo, "hi": hi, "cols": cols, "block": block, "violations": violations, "targets": tuple(fields)}
+    return dict(out, result=dataclasses.replace(r, trajectory=None, target_violations=None), targets=None,
+                delta=delta)
+
+
+def decode_result(out: dict, previous, previous_targets: Targets) -> dict:
+    """The inverse of encode_result, given the same previous result and targets."""
+    delta = out.get("delta")
+    if delta is None:
+        return out
+    trajectory = previous.trajectory.copy()
+    trajectory[delta["lo"]:delta["hi"], delta["cols"]] = delta["block"]
+    violations = tuple(b if a is None else a for a, b in zip(delta["violations"], previous.target_violations))
+    arrays = [tuple(b if a is None else a for a, b in zip(now, before))
+              for now, before in zip(delta["targets"], (previous_targets.times, previous_targets.means,
+                                                        previous_targets.ranges))]
+    result = dataclasses.replace(out["result"], trajectory=trajectory, target_violations=violations)
+    out = {k: v for k, v in out.items() if k != "delta"}
+    out.update(result=result, targets=Targets(previous_targets.names, *arrays))
+    return out
+
+
 def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
     """The child process: requests in, plain results out; ids on the cancel pipe abandon a request."""
     requests = Connection(request_fd, writable=False)
     results = Connection(result_fd, readable=False)
     cancels = Connection(cancel_fd, writable=False)
     engine = SolveEngine()
+    memory = _StateMemory()
+    sent: OrderedDict[int, Targets] = OrderedDict()  # the targets sent with each result (for deltas)
     cancelled: set[int] = set()
     stop = [False]
 
@@ -252,19 +377,38 @@ def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
 
     while True:
         try:
-            req = requests.recv()
+            msg = requests.recv()
         except (EOFError, OSError):
             return
-        if req is None:
+        if msg is None:
             return
+        wire, delta_base = msg
         drain()
+        try:
+            req = dataclasses.replace(wire, state=memory.decode(wire.state), base_state=memory.decode(wire.base_state))
+        except KeyError as e:  # cannot happen while both ends keep the same memory
+            memory.add(wire.id, None)
+            out = {"error": f"Solver error: the solver process lost state {e}", "elapsed": 0.0, "pid": os.getpid()}
+        else:
+            memory.add(req.id, req.state)
 
-        def cancel(rid=req.id) -> bool:
-            drain()
-            return rid in cancelled or stop[0]
+            def cancel(rid=req.id) -> bool:
+                drain()
+                return rid in cancelled or stop[0]
 
-        out = engine.run(req, cancel)
-        cancelled.discard(req.id)
+            previous = engine._results.get(req.previous_id) if delta_base is not None else None
+            out = engine.run(req, cancel)
+            if out.get("targets") is not None:
+                previous_targets = sent.get(delta_base) if delta_base == req.previous_id else None
+                sent[req.id] = out["targets"]
+                while len(sent) > ENGINE_CACHE:
+                    sent.popitem(last=False)
+                if previous is not None and previous_targets is not None:
+                    try:
+                        out = encode_result(out, previous, previous_targets)
+                    except Exception:  # noqa: BLE001 - a result it cannot take apart goes whole
+                        pass
+        cancelled.discard(wire.id)
         try:
             results.send(out)
         except (BrokenPipeError, OSError):
@@ -287,14 +431,23 @@ class ProcessEngine:
         self._requests = Connection(w_req, readable=False)
         self._results = Connection(r_res, writable=False)
         self._cancels = Connection(w_can, readable=False)
+        self._memory = _StateMemory()
+        self.deltas = 0  # results that came as differences (tests, benchmarks)
         self.pid = self._proc.pid
 
     @property
     def alive(self) -> bool:
         return self._proc.poll() is None
 
-    def run(self, req: SolveRequest, cancelled) -> dict:
-        self._requests.send(req)
+    def run(self, req: SolveRequest, cancelled, base: tuple | None = None) -> dict:
+        """Solve `req` in the child. base: (result, targets) of the request's previous_id as the caller
+        holds them; the child then answers with differences from them (decoded here)."""
+        if base is not None and (req.previous_id is None or base[0] is None or base[1] is None):
+            base = None
+        wire = dataclasses.replace(req, state=self._memory.encode(req.state),
+                                   base_state=self._memory.encode(req.base_state), cache_key=None)
+        self._requests.send((wire, req.previous_id if base is not None else None))
+        self._memory.add(req.id, req.state)
         sent_cancel = False
         while not self._results.poll(0.01):
             if cancelled() and not sent_cancel:
@@ -302,7 +455,11 @@ class ProcessEngine:
                 sent_cancel = True
             if self._proc.poll() is not None:
                 return {"error": "Solver error: the solver process ended", "elapsed": 0.0, "pid": 0}
-        return self._results.recv()
+        out = self._results.recv()
+        if "delta" in out:
+            out = decode_result(out, *base)
+            self.deltas += 1
+        return out
 
     def close(self) -> None:
         for conn, msg in ((self._cancels, None), (self._requests, None)):

@@ -56,11 +56,12 @@ class _Worker:
         self._thread = threading.Thread(target=self._loop, name="viseme-solver", daemon=True)
         self._thread.start()
 
-    def submit(self, request: SolveRequest) -> None:
+    def submit(self, request: SolveRequest, base: tuple | None = None) -> None:
+        """base: (result, targets) of request.previous_id (lets the solver process send differences)."""
         with self._cond:
             if self._pending is not None:
                 self.dropped += 1
-            self._pending = request
+            self._pending = (request, base)
             running = self._running
             if running is not None and running.mode == FULL:
                 self._cancelled.add(running.id)
@@ -84,7 +85,7 @@ class _Worker:
                     self._cond.wait()
                 if self._stop:
                     return
-                req, self._pending = self._pending, None
+                (req, base), self._pending = self._pending, None
                 self._running = req
             cancelled = lambda: req.id in self._cancelled or self._stop  # noqa: E731
             try:
@@ -92,7 +93,7 @@ class _Worker:
                     if not self._process.alive:  # the solver process died: start another
                         self._process.close()
                         self._process = ProcessEngine()
-                    out = self._process.run(req, cancelled)
+                    out = self._process.run(req, cancelled, base)
                 else:
                     out = self._engine.run(req, cancelled)
             except Exception as e:  # noqa: BLE001
@@ -191,7 +192,7 @@ class SolveRunner(QObject):
         req = SolveRequest(rid, doc.state, doc.audio_duration, settings.model, mode, previous_id, base_state,
                            settings.overlay, cache_key=key if mode == FULL else None)
         self._in_flight = rid if doc.gesture_active else None
-        self._worker.submit(req)
+        self._worker.submit(req, (last.result, last.targets) if previous_id is not None else None)
         return req
 
     def _on_delivered(self, outcome: SolveOutcome) -> None:
