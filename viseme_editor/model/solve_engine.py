@@ -306,9 +306,14 @@ class _StateMemory:
         return token
 
 
+def _bits(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    return a.view(np.dtype(f"u{a.dtype.itemsize}")) if a.dtype.itemsize in (1, 2, 4, 8) else a.view(np.uint8)
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     """Bitwise equal (NaN equals NaN, -0.0 differs from 0.0)."""
-    return a.shape == b.shape and a.dtype == b.dtype and (a is b or a.tobytes() == b.tobytes())
+    return a is b or (a.shape == b.shape and a.dtype == b.dtype and bool((_bits(a) == _bits(b)).all()))
 
 
 def encode_result(out: dict, previous, previous_targets: Targets) -> dict:
@@ -321,8 +326,9 @@ def encode_result(out: dict, previous, previous_targets: Targets) -> dict:
             or len(r.target_violations) != len(previous.target_violations):
         return out
     new, old = np.ascontiguousarray(r.trajectory), np.ascontiguousarray(previous.trajectory)
-    differ = new.view(np.uint8).reshape(new.shape[0], -1) != old.view(np.uint8).reshape(old.shape[0], -1)
-    differ = differ.reshape(new.shape[0], new.shape[1], -1).any(axis=2)
+    if new.ndim != 2 or new.dtype.itemsize not in (1, 2, 4, 8):
+        return out
+    differ = _bits(new) != _bits(old)
     rows, cols = np.flatnonzero(differ.any(axis=1)), np.flatnonzero(differ.any(axis=0))
     lo, hi = (int(rows[0]), int(rows[-1]) + 1) if len(rows) else (0, 0)
     block = new[lo:hi][:, cols].copy()

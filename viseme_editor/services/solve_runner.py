@@ -29,6 +29,7 @@ import dataclasses
 import itertools
 import os
 import threading
+import time
 from collections import OrderedDict
 from typing import Hashable
 
@@ -66,6 +67,9 @@ class _Worker:
             if running is not None and running.mode == FULL:
                 self._cancelled.add(running.id)
             self._cond.notify()
+        # let the woken worker take the GIL now (it sends the request to the solver process in a
+        # fraction of a millisecond): else it waits for the GUI thread to block, ~1-2 ms of a drag
+        time.sleep(0)
 
     def stop(self, timeout: float = 5.0) -> None:
         with self._cond:
