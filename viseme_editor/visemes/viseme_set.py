@@ -246,6 +246,8 @@ class VisemeSet:
             factor = self.stress_factors.get(str(stress), 1.0)
             mean = dict(viseme.mean)
             for p in self.stress_parameters:
+                if p not in mean:  # a set restricted to some parameters keeps only their stress
+                    continue
                 rest = self.parameter(p).rest
                 mean[p] = min(1.0, max(0.0, rest + (mean[p] - rest) * factor))
             viseme = replace(viseme, mean=mean)
