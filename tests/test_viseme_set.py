@@ -449,3 +449,17 @@ def test_rounded_sounds_and_unspecified_consonants_are_as_the_readme_says(vs):
     assert specified == {"W", "SH", "ZH", "CH", "JH"}
     text = (VISEME_DIR / "README.md").read_text(encoding="utf-8")
     assert "UW UH OW AO OY, W and SH ZH CH JH" in text and "all consonants but SH ZH CH JH W" in text
+
+
+def test_stress_on_a_set_restricted_to_some_parameters(vs):
+    """A set whose space keeps only some parameters (the editor's partial rebuilds) still resolves
+    stressed vowels: the stress rule applies to the parameters it has (was a KeyError on jaw_open)."""
+    from dataclasses import replace
+
+    assert "jaw_open" in vs.stress_parameters
+    lips = replace(vs, space=replace(vs.space, parameters=tuple(p for p in vs.space.parameters
+                                                                  if p.name in ("lip_width", "lip_protrusion"))))
+    full, part = vs.viseme_for("AA1"), lips.viseme_for("AA1")
+    assert part.stress == 1 and part.label == "AA1"
+    for name in ("lip_width", "lip_protrusion"):
+        assert part.mean[name] == full.mean[name]

@@ -245,10 +245,11 @@ class VisemeSet:
         if stress is not None and viseme.category == "vowel":
             factor = self.stress_factors.get(str(stress), 1.0)
             mean = dict(viseme.mean)
+            space = {q.name: q for q in self.space.parameters}
             for p in self.stress_parameters:
-                if p not in mean:  # a set restricted to some parameters keeps only their stress
+                if p not in space or p not in mean:  # a set restricted to some parameters
                     continue
-                rest = self.parameter(p).rest
+                rest = space[p].rest
                 mean[p] = min(1.0, max(0.0, rest + (mean[p] - rest) * factor))
             viseme = replace(viseme, mean=mean)
         return replace(viseme, stress=stress, label=label)
