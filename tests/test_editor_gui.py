@@ -120,6 +120,68 @@ def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, edit
     assert np.array_equal(y, before[:, ed.solution.result.parameter_names.index("jaw_open")])
 
 
+def _plots_show_the_solution(ed, names) -> None:
+    """Each plot's curve and targets are bitwise those of the applied solution (as a fresh full
+    redraw would draw them)."""
+    tl, r, tg = ed.window.timeline, ed.solution.result, ed.solution.targets
+    n = len(ed.document.track)
+    for name in names:
+        plot = tl.param_plots[name]
+        x, y = plot.curve.getOriginalDataset()
+        assert np.array_equal(y, r.curve(name)) and np.array_equal(x, r.times), name
+        times, means, ranges = tg.of(name)
+        assert np.array_equal(plot.targets.times, times[:n]) and np.array_equal(plot.targets.means, means[:n])
+        assert np.array_equal(plot.targets.ranges, ranges[:n]), name
+
+
+def test_partial_updates_during_a_drag_give_the_full_redraw(qtbot, editor):
+    """During a drag only changed curves are set and only plots on screen; curves are drafts (1 px),
+    clipped to the view. After the drag, after undo and after scrolling, every plot shows exactly
+    the solution, as a redraw of everything would."""
+    ed = editor
+    doc, tl = ed.document, ed.window.timeline
+    names = list(doc.viseme_set.parameter_names)
+    tl.set_visible_parameters(names)
+    qtbot.wait(100)
+    scroll = ed.window.centralWidget()
+    scroll.verticalScrollBar().setValue(0)
+    qtbot.wait(50)
+    on, off = [n for n in names if tl.on_screen(n)], [n for n in names if not tl.on_screen(n)]
+    assert on and off, "the test needs plots on and off screen"
+    x0, x1 = 0.6, 1.2
+    tl.wave_plot.setXRange(x0, x1, padding=0)
+    qtbot.wait(50)
+    painted = tl.param_plots[on[0]].curve.curve.getData()[0]
+    assert len(painted) < 0.5 * ed.solution.result.trajectory.shape[0], "the curve is not clipped to the view"
+    before = ed.solution.result.trajectory.copy()
+    changes = {n: tl.param_plots[n].curve_changes for n in names}
+    i = min(range(len(doc.track)), key=lambda j: abs(doc.track[j].time - 0.9))
+    start = track_pos(ed, doc.track[i].time)
+    drafts = []
+    ed.runner.applied.connect(lambda o: drafts.append(tl.param_plots[on[0]].draft))
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, tl.view.viewport(), start, start + QPoint(int(0.03 * x_per_second(ed)), 0))
+    assert True in drafts, "no draft curve during the drag"
+    assert not any(tl.param_plots[n].draft for n in names), "the draft pen outlived the drag"
+    assert all(tl.param_plots[n].curve_changes == changes[n] for n in off), "an off-screen plot was redrawn"
+    _plots_show_the_solution(ed, on)
+    assert not np.array_equal(ed.solution.result.trajectory, before)
+    doc.undo_stack.undo()
+    qtbot.waitUntil(lambda: np.array_equal(ed.solution.result.trajectory, before), timeout=15000)
+    _plots_show_the_solution(ed, on)
+    doc.undo_stack.redo()
+    qtbot.waitUntil(lambda: not ed.runner.busy, timeout=15000)
+    scroll.verticalScrollBar().setValue(scroll.verticalScrollBar().maximum())
+    qtbot.wait(50)
+    now_on = [n for n in off if tl.on_screen(n)]
+    assert now_on, "scrolling brought no plot into view"
+    _plots_show_the_solution(ed, now_on)
+    scroll.verticalScrollBar().setValue(0)
+    ed.window.resize(1300, 2000)  # everything on screen
+    qtbot.wait(100)
+    _plots_show_the_solution(ed, [n for n in names if tl.on_screen(n)])
+
+
 def test_drag_is_bounded_by_neighbours(qtbot, editor):
     ed = editor
     doc = ed.document

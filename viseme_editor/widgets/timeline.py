@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QPointF, QRectF, Qt, Signal
+from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsItem, QVBoxLayout, QWidget
 
@@ -262,6 +262,8 @@ class TimelineWidget(QWidget):
         self.param_plots: dict[str, ParameterPlot] = {}
         self._times_key, self._times = None, np.zeros(0)
         self._extent = None  # the duration the rows were last limited to
+        self._stale: set[str] = set()  # plots off screen when the last result came
+        self._watched = None  # the parent whose resizes may bring plots into view
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
         self._rows: list[pg.PlotItem] = []
@@ -426,14 +428,14 @@ class TimelineWidget(QWidget):
         half = 0.5 * (x1 - x0) / factor
         self.wave_plot.setXRange(c - half, c + half, padding=0)
 
-    def _update_targets(self) -> None:
+    def _update_targets(self, names=None) -> None:
         targets = self._solution.targets
         by_name: dict[str, list[int]] = {}
         for i, misses in self.track.relaxed.items():
             for m in misses:
                 by_name.setdefault(m[0], []).append(i)
         n = len(self._doc.track)
-        for name in self.visible:
+        for name in self.visible if names is None else names:
             plot = self.param_plots[name]
             if targets is None or name not in targets.names:
                 plot.set_targets(np.zeros(0), np.zeros(0), np.zeros(0), [])
@@ -451,17 +453,33 @@ class TimelineWidget(QWidget):
             self._times_key, self._times = key, r.times
         return self._times
 
+    def on_screen(self, name: str) -> bool:
+        """Whether the plot of `name` is at least partly inside the visible part of the view (always
+        True while the timeline is not shown: nothing is deferred then)."""
+        if not self.isVisible():
+            return True
+        region = self.view.viewport().visibleRegion()
+        plot = self.param_plots[name].plot
+        return region.intersects(self.view.mapFromScene(plot.sceneBoundingRect()).boundingRect())
+
     def _update_curves(self) -> None:
-        """Redraw what the new result changed: a plot's curve only when its values differ from what
-        it shows (a window solve changes a few parameters over a few frames), its targets only when
-        they differ; the y range is fitted only when no gesture is under way (no jitter)."""
+        """Redraw what the new result changed, in the plots on screen: a plot's curve only when its
+        values differ from what it shows (a window solve changes a few parameters over a few frames),
+        its targets only when they differ; plots scrolled out of view are brought up to date when
+        they come into view (`_stale`). The y range is fitted only when no gesture is under way."""
+        if self._solution.result is None:
+            return
+        now = [n for n in self.visible if self.on_screen(n)]
+        self._stale.update(n for n in self.visible if n not in now)
+        self._stale.difference_update(now)
+        self._refresh(now)
+
+    def _refresh(self, names) -> None:
         r = self._solution.result
         ov = self._solution.overlay if self._doc.settings.overlay else None
-        if r is None:
-            return
         t = self._frame_times(r)
         draft = self._doc.gesture_active
-        for name in self.visible:
+        for name in names:
             plot = self.param_plots[name]
             plot.set_draft(draft)
             if name in r.parameter_names:
@@ -474,12 +492,41 @@ class TimelineWidget(QWidget):
                         plot.y_range = y_range
                         plot.plot.setYRange(*y_range, padding=0)
             plot.set_overlay(t, ov.curve(name) if ov is not None and name in ov.parameter_names else None)
-        self._update_targets()
+        self._update_targets(names)
+
+    def flush_stale(self) -> None:
+        """Bring the plots that came into view up to date with the result."""
+        if not self._stale or self._solution.result is None:
+            return
+        names = [n for n in self.visible if n in self._stale and self.on_screen(n)]
+        if names:
+            self._stale.difference_update(names)
+            self._refresh(names)
+
+    def moveEvent(self, ev) -> None:  # noqa: N802 - scrolled in its scroll area
+        super().moveEvent(ev)
+        self.flush_stale()
+
+    def resizeEvent(self, ev) -> None:  # noqa: N802
+        super().resizeEvent(ev)
+        QTimer.singleShot(0, self, self.flush_stale)  # after the plots are laid out again
+
+    def showEvent(self, ev) -> None:  # noqa: N802
+        super().showEvent(ev)
+        parent = self.parentWidget()
+        if parent is not None and parent is not self._watched:
+            parent.installEventFilter(self)  # the scroll area's viewport: its size says what is visible
+            self._watched = parent
+        QTimer.singleShot(0, self, self.flush_stale)
 
     def eventFilter(self, obj, ev) -> bool:  # noqa: N802
         """Ctrl+wheel zooms time (pyqtgraph's own wheel zoom); a plain wheel scrolls the plots."""
         from PySide6.QtCore import QEvent
 
+        if obj is self._watched:
+            if ev.type() == QEvent.Type.Resize:
+                QTimer.singleShot(0, self, self.flush_stale)
+            return False
         if ev.type() == QEvent.Type.Wheel and not ev.modifiers() & Qt.KeyboardModifier.ControlModifier:
             scroll = self.parentWidget().parentWidget() if self.parentWidget() is not None else None
             bar = getattr(scroll, "verticalScrollBar", None)
