@@ -134,6 +134,44 @@ def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
     assert engines[0].derived == 3 and engines[1].derived == 0
 
 
+def test_full_request_checks_a_derived_problem_and_a_mismatch_stops_deriving(monkeypatch):
+    """The end of a gesture solves the builder's problem even when a derived one is cached for its
+    state; if they ever differ, the engine stops deriving."""
+    from viseme_editor.model import problem as model_problem
+    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+
+    al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
+    state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
+    engine = SolveEngine()
+    engine.run(SolveRequest(1, state, 1.786, "spacetime", FULL), lambda: False)
+    moved = replace(state, track=tr.moved_to(state.track, state.track, [6], 0.02, 1.786))
+    engine.run(SolveRequest(2, moved, 1.786, "spacetime", WINDOW, 1, state), lambda: False)
+    assert engine.derived == 1
+    engine.run(SolveRequest(3, moved, 1.786, "spacetime", FULL, 2, moved), lambda: False)
+    assert engine.derive_enabled and engine.derive_mismatches == 0
+    assert engine.problem(moved, 1.786) == model_problem.build_document_problem(moved, engine._viseme_set(None), 1.786)
+
+    real = model_problem.moved_keys_problem
+
+    def wrong(*args, **kwargs):  # a derivation that misses a change of the builder
+        p, times, moved_ = real(*args, **kwargs)
+        par = p.parameters[0]
+        par = replace(par, targets=(replace(par.targets[0], mean=par.targets[0].mean + 0.1),) + par.targets[1:])
+        return replace(p, parameters=(par,) + p.parameters[1:]), times, {}
+
+    monkeypatch.setattr(model_problem, "moved_keys_problem", wrong)
+    again = replace(state, track=tr.moved_to(state.track, state.track, [6], -0.02, 1.786))
+    engine.run(SolveRequest(4, again, 1.786, "spacetime", WINDOW, 3, moved), lambda: False)
+    out = engine.run(SolveRequest(5, again, 1.786, "spacetime", FULL, 4, again), lambda: False)
+    assert engine.derive_mismatches == 1 and not engine.derive_enabled
+    exact = model_problem.build_document_problem(again, engine._viseme_set(None), 1.786)
+    assert engine.problem(again, 1.786) == exact
+    assert np.array_equal(out["targets"].means[0], [t.mean for t in exact.parameters[0].targets])
+    later = replace(state, track=tr.moved_to(state.track, state.track, [6], 0.01, 1.786))
+    engine.run(SolveRequest(6, later, 1.786, "spacetime", WINDOW, 5, again), lambda: False)
+    assert engine.derived == 2  # no more derivations
+
+
 def test_gesture_merges_into_one_undo_step_and_undo_restores_exactly(doc):
     before = doc.state
     base = doc.track

@@ -89,7 +89,9 @@ class SolveEngine:
 
     A window request (a drag) whose state differs from its base state only in key times gets its
     problem derived from the base problem (model.problem.moved_keys_problem) instead of a full
-    build; a full request always builds in full."""
+    build. A full request (the end of a gesture) always solves the builder's own problem: a derived
+    one cached for its state is built again and compared; should they ever differ (a builder change
+    that makes targets depend on more than key times), derivation is switched off for good."""
 
     def __init__(self) -> None:
         self._sets: dict[str | None, Any] = {}
@@ -99,6 +101,9 @@ class SolveEngine:
         self._restricted: dict = {}
         self._arrays: OrderedDict[int, tuple] = OrderedDict()  # id(Parameter) -> (Parameter, plot arrays)
         self.derived = 0  # problems derived from a base problem (tests, benchmarks)
+        self._derived_keys: set = set()
+        self.derive_enabled = True
+        self.derive_mismatches = 0
 
     def _viseme_set(self, text_json: str | None):
         vs = self._sets.get(text_json)
@@ -111,27 +116,41 @@ class SolveEngine:
             self._sets[text_json] = vs
         return vs
 
-    def _store(self, key, p, times=None) -> None:
+    def _store(self, key, p, times=None, derived: bool = False) -> None:
         self._problems[key] = p
         if times is not None:
             self._times[key] = times
+        if derived:
+            self._derived_keys.add(key)
+        else:
+            self._derived_keys.discard(key)
         while len(self._problems) > ENGINE_CACHE:
             old, _ = self._problems.popitem(last=False)
             self._times.pop(old, None)
+            self._derived_keys.discard(old)
 
-    def problem(self, state, audio_duration, base_state=None):
+    def problem(self, state, audio_duration, base_state=None, exact: bool = False):
         """The problem of `state` (cached); derived from the cached problem of `base_state` when given
-        and only key times differ."""
+        and only key times differ; with `exact`, the builder's own (see the class docstring)."""
         from viseme_editor.model.problem import build_document_problem, moved_keys_problem
 
         key = (state, audio_duration)
         p = self._problems.get(key)
+        if p is not None and exact and key in self._derived_keys:
+            built = build_document_problem(state, self._viseme_set(state.viseme_set_json), audio_duration)
+            if built != p:
+                self.derive_mismatches += 1
+                self.derive_enabled = False
+            else:
+                built = p  # the same problem: keep the object (the solver caches per Parameter)
+            self._store(key, built, self._times.get(key))
+            return built
         if p is not None:
             self._problems.move_to_end(key)
             return p
         vs = self._viseme_set(state.viseme_set_json)
         base_key = (base_state, audio_duration)
-        base = self._problems.get(base_key) if base_state is not None else None
+        base = self._problems.get(base_key) if base_state is not None and self.derive_enabled else None
         if base is not None:
             try:
                 derived = moved_keys_problem(base_state, base, state, vs, audio_duration,
@@ -143,7 +162,7 @@ class SolveEngine:
                 self.derived += 1
                 for j, changed in moved.items():
                     self._derive_arrays(base.parameters[j], p.parameters[j], changed, times)
-                self._store(key, p, times)
+                self._store(key, p, times, derived=True)
                 return p
         p = build_document_problem(state, vs, audio_duration)
         self._store(key, p)
@@ -195,7 +214,8 @@ class SolveEngine:
         window = req.mode == WINDOW and previous is not None and req.base_state is not None
         try:
             base = self.problem(req.base_state, req.audio_duration) if window else None
-            problem = self.problem(req.state, req.audio_duration, req.base_state if window else None)
+            problem = self.problem(req.state, req.audio_duration, req.base_state if window else None,
+                                   exact=req.mode == FULL)
         except (InputError, ValueError) as e:
             out.update(error=f"Cannot solve: {e}", elapsed=time.perf_counter() - t0)
             return out
