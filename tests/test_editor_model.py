@@ -94,10 +94,11 @@ def test_moved_keys_problem_equals_the_full_build(doc):
     for step in range(25):
         idx = sorted(rng.sample(range(len(state.track)), rng.choice((1, 1, 2))))
         new = replace(state, track=tr.moved_to(state.track, state.track, idx, rng.uniform(-0.05, 0.05), dur))
-        derived = moved_keys_problem(state, problem, new, vs, dur)
-        assert derived is not None
         full = build_document_problem(new, vs, dur)
-        assert derived[0] == full, f"step {step}: moving keys {idx} derived another problem than the builder's"
+        for how in ("map", "rebuild"):
+            derived = moved_keys_problem(state, problem, new, vs, dur, constraints=how)
+            assert derived is not None
+            assert derived[0] == full, f"step {step} ({how}): moving keys {idx} derived another problem than the builder's"
         state, problem = new, derived[0]
     # not only times: refused (the caller builds in full)
     relabelled = replace(state, track=tr.replaced(state.track, [2], label="AA1"))

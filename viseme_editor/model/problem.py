@@ -7,11 +7,13 @@ is key i at exactly its time. Then the per-key sigma scale is applied to those t
 `moved_keys_problem` derives the problem of a state whose keys only moved in time (a drag) from the
 problem of the state before, instead of building all n_keys x n_parameters targets again (60 s x 12:
 ~12 ms -> ~2 ms): target i of a parameter gets the builder's new target time of key i (the builder's
-`target_times`), everything else of it stays; a parameter with time-dependent speech constraints
-(value bounds, velocity constraints: the bilabial closures and releases) is built again by the
-builder alone, on a viseme set restricted to those parameters. It returns None whenever it cannot
-be sure (anything but key times changed, the clip length changed, gap targets): build in full then.
-The editor uses it for drag previews only; the full solve at the end of a gesture builds in full.
+`target_times`), everything else of it stays; the speech constraints (value bounds, velocity
+constraints: the bilabial closures at key times and releases at the next key's time) that sat at a
+moved key's old target time move with it (constraints="map"), or the parameters that have them are
+built again by the builder alone on a viseme set restricted to them (constraints="rebuild", exact
+by construction, ~2 ms more at 60 s). It returns None whenever it cannot be sure (anything but key
+times changed, the clip length changed, gap targets): build in full then. The editor uses it for
+drag previews only; the solve engine checks it against a full build at the end of every gesture.
 """
 
 from __future__ import annotations
@@ -104,7 +106,8 @@ def restricted_set(viseme_set: VisemeSet, names: Sequence[str]) -> VisemeSet:
 
 def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state: DocumentState,
                        viseme_set: VisemeSet, audio_duration: float | None,
-                       old_times: np.ndarray | None = None, restricted: dict | None = None):
+                       old_times: np.ndarray | None = None, restricted: dict | None = None,
+                       constraints: str = "map"):
     """The problem of `new_state` derived from `old_problem` (the problem of `old_state`) when only key
     times differ; None when it cannot be derived (build in full). Returns (problem, target times,
     {parameter index: indices of the targets whose time changed} for the parameters derived by
@@ -130,6 +133,18 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
     changed = np.flatnonzero(times != old_times)
     constrained = [p.name for p in old_problem.parameters if p.velocity_constraints or p.value_bounds]
     rebuilt: dict[str, object] = {}
+    if constraints == "map":
+        moves = {float(old_times[i]): float(times[i]) for i in changed}
+
+        def shifted(items):
+            return tuple(replace(c, time=moves[c.time]) if c.time in moves else c for c in items)
+        for par in old_problem.parameters:
+            if par.name in constrained:
+                rebuilt[par.name] = replace(par, velocity_constraints=shifted(par.velocity_constraints),
+                                            value_bounds=shifted(par.value_bounds))
+        constrained = []  # their targets move below like everyone's
+    elif constraints != "rebuild":
+        raise ValueError(f"constraints: expected 'map' or 'rebuild', got {constraints!r}")
     if constrained:
         key = (id(viseme_set), tuple(constrained))
         sub = None if restricted is None else restricted.get(key)
@@ -149,9 +164,10 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
         rebuilt = dict(zip(constrained, part.parameters))
     params, moved = [], {}
     for j, par in enumerate(old_problem.parameters):
-        if par.name in rebuilt:
+        if par.name in rebuilt and par.name in constrained:
             params.append(rebuilt[par.name])
             continue
+        par = rebuilt.get(par.name, par)
         if not len(changed):
             params.append(par)
             moved[j] = changed
