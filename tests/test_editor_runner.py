@@ -60,6 +60,7 @@ def test_window_solve_during_gesture_then_full(qtbot, setup):
         doc.move_keys([8], base, 0.03, merge_key=key)
     assert runner.last_outcome.mode == "window"
     assert solution.result.window is not None
+    assert runner.stats["sent_now"] >= 1, "the drag's request did not go straight to the idle solver process"
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.end_gesture()
     assert runner.last_outcome.mode == "full" and solution.result.window is None

@@ -465,15 +465,36 @@ class ProcessEngine:
     def alive(self) -> bool:
         return self._proc.poll() is None
 
+    @staticmethod
+    def _base(req: SolveRequest, base: tuple | None) -> tuple | None:
+        if base is not None and (req.previous_id is None or base[0] is None or base[1] is None):
+            return None
+        return base
+
+    def send(self, req: SolveRequest, base: tuple | None = None, max_bytes: int | None = None) -> bool:
+        """Send `req` to the child (without waiting for it); False (nothing sent) when its message
+        would be longer than max_bytes. base: see run()."""
+        import pickle
+
+        base = self._base(req, base)
+        wire = dataclasses.replace(req, state=self._memory.encode(req.state),
+                                   base_state=self._memory.encode(req.base_state), cache_key=None)
+        data = pickle.dumps((wire, req.previous_id if base is not None else None), protocol=pickle.HIGHEST_PROTOCOL)
+        if max_bytes is not None and len(data) > max_bytes:
+            return False
+        self._requests.send_bytes(data)
+        self._memory.add(req.id, req.state)
+        return True
+
     def run(self, req: SolveRequest, cancelled, base: tuple | None = None) -> dict:
         """Solve `req` in the child. base: (result, targets) of the request's previous_id as the caller
         holds them; the child then answers with differences from them (decoded here)."""
-        if base is not None and (req.previous_id is None or base[0] is None or base[1] is None):
-            base = None
-        wire = dataclasses.replace(req, state=self._memory.encode(req.state),
-                                   base_state=self._memory.encode(req.base_state), cache_key=None)
-        self._requests.send((wire, req.previous_id if base is not None else None))
-        self._memory.add(req.id, req.state)
+        self.send(req, base)
+        return self.wait(req, cancelled, base)
+
+    def wait(self, req: SolveRequest, cancelled, base: tuple | None = None) -> dict:
+        """The answer to `req` (sent with send() and the same base)."""
+        base = self._base(req, base)
         sent_cancel = False
         while not self._results.poll(0.01):
             if cancelled() and not sent_cancel:

@@ -38,6 +38,8 @@ from PySide6.QtCore import QObject, Signal
 from viseme_editor.model.solve_engine import (CACHE_SIZE, CANCELLED_ERROR, FULL, WINDOW, ProcessEngine, SolveEngine,
                                               SolveOutcome, SolveRequest, Targets)
 
+SEND_NOW_BYTES = 16384  # requests up to this long are sent by the GUI thread when the process is idle
+
 __all__ = ["SolveRunner", "SolveRequest", "SolveOutcome", "Targets", "FULL", "WINDOW"]
 
 class _Worker:
@@ -46,12 +48,14 @@ class _Worker:
     def __init__(self, deliver, in_process: bool) -> None:
         self._deliver = deliver
         self._cond = threading.Condition()
-        self._pending: SolveRequest | None = None
+        self._pending: tuple | None = None  # (request, base) waiting for the worker
+        self._sent: tuple | None = None  # (request, base) the GUI thread sent to the idle solver process
         self._running: SolveRequest | None = None
         self._cancelled: set[int] = set()
         self._stop = False
         self.dropped = 0
         self.cancelled = 0
+        self.sent_now = 0  # requests the GUI thread sent to the idle process itself
         self._engine = SolveEngine() if in_process else None
         self._process = None if in_process else ProcessEngine()
         self._thread = threading.Thread(target=self._loop, name="viseme-solver", daemon=True)
@@ -60,6 +64,12 @@ class _Worker:
     def submit(self, request: SolveRequest, base: tuple | None = None) -> None:
         """base: (result, targets) of request.previous_id (lets the solver process send differences)."""
         with self._cond:
+            if self._pending is None and self._running is None and self._sent is None and self._send_now(request, base):
+                self._sent = (request, base)
+                self._running = request
+                self.sent_now += 1
+                self._cond.notify()
+                return
             if self._pending is not None:
                 self.dropped += 1
             self._pending = (request, base)
@@ -70,6 +80,17 @@ class _Worker:
         # let the woken worker take the GIL now (it sends the request to the solver process in a
         # fraction of a millisecond): else it waits for the GUI thread to block, ~1-2 ms of a drag
         time.sleep(0)
+
+    def _send_now(self, request: SolveRequest, base) -> bool:
+        """With nothing running the solver process is idle, reading its pipe: a short request goes
+        straight to it from here (a drag's: a few hundred bytes), sparing the hand-over to the worker
+        thread (~1-2 ms waiting for the GIL). Longer ones, or a process that died, go the worker's way."""
+        if self._process is None or self._stop or not self._process.alive:
+            return False
+        try:
+            return self._process.send(request, base, max_bytes=SEND_NOW_BYTES)
+        except (BrokenPipeError, OSError):
+            return False
 
     def stop(self, timeout: float = 5.0) -> None:
         with self._cond:
@@ -85,15 +106,21 @@ class _Worker:
     def _loop(self) -> None:
         while True:
             with self._cond:
-                while self._pending is None and not self._stop:
+                while self._pending is None and self._sent is None and not self._stop:
                     self._cond.wait()
                 if self._stop:
                     return
-                (req, base), self._pending = self._pending, None
-                self._running = req
+                sent = self._sent is not None
+                if sent:
+                    (req, base), self._sent = self._sent, None  # already running in the process
+                else:
+                    (req, base), self._pending = self._pending, None
+                    self._running = req
             cancelled = lambda: req.id in self._cancelled or self._stop  # noqa: E731
             try:
-                if self._process is not None:
+                if self._process is not None and sent:
+                    out = self._process.wait(req, cancelled, base)
+                elif self._process is not None:
                     if not self._process.alive:  # the solver process died: start another
                         self._process.close()
                         self._process = ProcessEngine()
@@ -156,7 +183,7 @@ class SolveRunner(QObject):
 
     @property
     def stats(self) -> dict[str, int]:
-        return {"dropped": self._worker.dropped, "cancelled": self._worker.cancelled}
+        return {"dropped": self._worker.dropped, "cancelled": self._worker.cancelled, "sent_now": self._worker.sent_now}
 
     def _on_reset(self) -> None:
         self._cache.clear()
