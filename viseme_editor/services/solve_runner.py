@@ -10,7 +10,10 @@ Flow (napari's _layer_slicer pattern):
    running *full* solve that is now stale is cancelled through the solver's `cancel` callable (window
    solves are short and are left to finish). During a gesture only one window request is in flight:
    edits meanwhile are coalesced and the newest state is sent when it returns, so every result that
-   arrives is the latest request and the curves follow the drag at the solver's pace.
+   arrives is the latest request and the curves follow the drag at the solver's pace. When nothing
+   is running, a short request goes straight from the GUI thread into the idle solver process's
+   pipe (a few hundred bytes: see model/solve_engine.py on what travels) and the worker only
+   waits for its answer.
 3. One worker thread ("viseme-solver") takes requests from the mailbox and hands each to the
    `SolveEngine`, which builds the problem and solves it: during a drag `solver.solve_window` over
    `solver.changed_region(base problem, new problem)` on top of the applied result; otherwise (and
