@@ -7,7 +7,7 @@ import numpy as np
 from . import assemble as asm
 from .assemble import Stacked
 from .ipm import IpmOutcome, IpmState, Rows, feasible_start, initial_state, interior_point, unconstrained_start
-from .result import SolveResult
+from .result import RELAXED, SolveResult
 from .ssn import solve_ssn
 
 # A warm start that has not converged by then is not worth more: restart cold.
@@ -19,7 +19,9 @@ WARM_NEWTON = 40
 
 def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
     """Semismooth Newton first (fast where few limits are active, and from a warm start); the
-    parameters it has not finished within its budget go to the interior point."""
+    parameters it has not finished within its budget go to the interior point. A warm start from a
+    relaxed result goes straight to the interior point: on conflicting limits the elastic rows'
+    linear pieces leave Newton little curvature, and it rarely finished them (measured)."""
     warm = None
     if warm_start is not None:
         frames = slice(st.frame_lo, st.frame_lo + st.n)
@@ -27,6 +29,8 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
         warm = _match_duals(st, warm_start.warm)
     else:
         x0 = unconstrained_start(st)
+    if warm is not None and warm_start.status == RELAXED:
+        return _run_ipm(st, x0, warm, cancel, tol, max_iter)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
     budget = min(max_iter, WARM_NEWTON if warm is not None else COLD_NEWTON)
     fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, cancel=cancel)
@@ -37,15 +41,19 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if fast.status == "optimal":
         return IpmOutcome(state=state, status="optimal", iterations=fast.iterations, residual=fast.residual,
                           message=f"semismooth Newton: {fast.message}")
+    left = max_iter - fast.iterations
+    if left <= 0:
+        return IpmOutcome(state=state, status="max_iterations", iterations=fast.iterations,
+                          residual=fast.residual, message=f"iteration limit reached: {fast.message}")
     rest = np.flatnonzero(~fast.converged)
-    sub, vi, ri = asm.subset(st, rest) if len(rest) < len(st.params) else (st, None, None)
-    pick = (lambda a: a) if vi is None else (lambda a: a[vi])
-    sub_warm = None if warm is None or ri is None else {k: warm[k][ri] for k in ("z_l", "z_u")}
-    sub_warm = warm if ri is None else sub_warm
-    outcome = _run_ipm(sub, pick(x0), sub_warm, cancel, tol, max(1, max_iter - fast.iterations))
-    outcome.iterations += fast.iterations
-    if vi is None:
+    if len(rest) == len(st.params):
+        outcome = _run_ipm(st, x0, warm, cancel, tol, left)
+        outcome.iterations += fast.iterations
         return outcome
+    sub, vi, ri = asm.subset(st, rest)
+    sub_warm = None if warm is None else {k: warm[k][ri] for k in ("z_l", "z_u")}
+    outcome = _run_ipm(sub, x0[vi], sub_warm, cancel, tol, left)
+    outcome.iterations += fast.iterations
     _scatter(state, outcome.state, sub, vi, ri, st.n_hard)
     outcome.state = state
     outcome.residual = max(outcome.residual, fast.residual if np.isfinite(fast.residual) else 0.0)
@@ -69,21 +77,22 @@ def _run_ipm(st: Stacked, x0: np.ndarray, warm: dict | None, cancel, tol: float,
 
 
 def state_from_multipliers(st: Stacked, x: np.ndarray, y: np.ndarray) -> IpmState:
-    """The interior point's view of a semismooth Newton solution: duals z_upper - z_lower = y,
-    slacks and elastic variables measured at x (they matter only to a later warm start)."""
+    """The interior point's view of a semismooth Newton solution: duals z_upper - z_lower = y, and
+    the slacks and elastic variables measured at x (a violated soft row has e = miss / g and a zero
+    slack on its violated side), so the state satisfies the interior point's equality constraints."""
     H = st.n_hard
     cx = Rows(st).mul(x)
     lo, hi = st.lo, st.hi
-    s_lo = np.where(np.isfinite(lo), np.maximum(cx - lo, 0.0), 1.0)
-    s_hi = np.where(np.isfinite(hi), np.maximum(hi - cx, 0.0), 1.0)
+    has_l, has_u = np.isfinite(lo), np.isfinite(hi)
+    d_lo = np.where(has_l, cx - np.where(has_l, lo, 0.0), 1.0)  # signed distance above lo
+    d_hi = np.where(has_u, np.where(has_u, hi, 0.0) - cx, 1.0)
     z_l, z_u = np.maximum(-y, 0.0), np.maximum(y, 0.0)
     g = 1.0 / st.rho[H:]
-    with np.errstate(invalid="ignore"):
-        miss = np.nan_to_num(np.maximum(lo[H:] - cx[H:], cx[H:] - hi[H:]), nan=0.0, neginf=0.0)
-    e = np.maximum(miss, 0.0) / g
-    ss = np.stack([s_lo[H:] + g * e, s_hi[H:] + g * e, e])
+    e = np.maximum(0.0, np.maximum(-d_lo[H:], -d_hi[H:])) / g
+    ss = np.stack([d_lo[H:] + g * e, d_hi[H:] + g * e, e])
     zs = np.stack([z_l[H:], z_u[H:], np.maximum(1.0 - g * (z_l[H:] + z_u[H:]), 0.0)])
-    return IpmState(x=x, e=e, sh=np.stack([s_lo[:H], s_hi[:H]]), zh=np.stack([z_l[:H], z_u[:H]]), ss=ss, zs=zs)
+    sh = np.stack([np.maximum(d_lo[:H], 0.0), np.maximum(d_hi[:H], 0.0)])
+    return IpmState(x=x, e=e, sh=sh, zh=np.stack([z_l[:H], z_u[:H]]), ss=ss, zs=zs)
 
 
 def _iterate(st: Stacked, state: IpmState, tol: float, max_iter: int, cancel) -> IpmOutcome:

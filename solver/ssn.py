@@ -36,6 +36,8 @@ PENALTY_GROWTH = 10.0
 MAX_OUTER = 40
 MAX_NEWTON = 60
 MAX_STEP = 10.0
+# Relative step below which a parameter has stalled (round-off) in an inner solve.
+STALL_STEP = 1e-14
 # Step length below which a row's state change counts as at t = 0+ (ties at kinks).
 TIE_STEP = 1e-12
 
@@ -51,14 +53,13 @@ class SsnOutcome:
     converged: np.ndarray  # bool per parameter position
 
 
-class _Rows:
-    """Row data of the AL: bounds with +-inf, soft penalty caps, and the breakpoint tables."""
+class _Limits:
+    """Per row: the bounds (+-inf where there is none), the soft rows and their penalty caps."""
 
     def __init__(self, st: Stacked) -> None:
         self.lo, self.hi = st.lo, st.hi
         self.soft = st.soft
         self.cap = np.where(st.soft, st.rho, np.inf)
-        self.free = ~st.fixed
         self.param_row = st.param_row
         self.P = len(st.params)
 
@@ -67,17 +68,17 @@ def _project(u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.minimum(np.maximum(u, lo), hi)
 
 
-def _row_derivative(u: np.ndarray, r: np.ndarray, rw: _Rows) -> tuple[np.ndarray, np.ndarray]:
+def _row_derivative(u: np.ndarray, r: np.ndarray, lim: _Limits) -> tuple[np.ndarray, np.ndarray]:
     """g = psi'(u) and the generalised second derivative (r where the row is active, else 0)."""
-    d = u - _project(u, rw.lo, rw.hi)
+    d = u - _project(u, lim.lo, lim.hi)
     raw = r * d
-    g = np.clip(raw, -rw.cap, rw.cap)
-    gp = np.where((raw != 0.0) & (np.abs(raw) < rw.cap), r, 0.0)
+    g = np.clip(raw, -lim.cap, lim.cap)
+    gp = np.where((raw != 0.0) & (np.abs(raw) < lim.cap), r, 0.0)
     return g, gp
 
 
 def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarray, r: np.ndarray,
-                 rw: _Rows) -> np.ndarray:
+                 lim: _Limits) -> np.ndarray:
     """Per parameter, the root of the piecewise linear, increasing phi_p'(t) along the Newton direction
     (the parameters are independent problems, so each takes its own exact step).
 
@@ -89,16 +90,16 @@ def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarra
     bound = np.minimum(2.0 * t_newton, MAX_STEP)
     # rows whose path u .. u + bound delta contains a breakpoint: the hard limits' bounds, and for soft
     # rows the whole elastic band [lo - w, hi + w] (a cheap superset, refined below)
-    end = u + bound[rw.param_row] * delta
+    end = u + bound[lim.param_row] * delta
     a, b = np.minimum(u, end), np.maximum(u, end)
-    w_all = rw.cap / r
-    near = (b > rw.lo - w_all) & (a < rw.hi + w_all) & ((a < rw.lo) | (b > rw.hi) | rw.soft)
+    w_all = lim.cap / r
+    near = (b > lim.lo - w_all) & (a < lim.hi + w_all) & ((a < lim.lo) | (b > lim.hi) | lim.soft)
     cand = np.flatnonzero(near & (delta != 0.0))
     if len(cand) == 0:
         return np.minimum(t_newton, bound)
     um, dm, rm = u[cand], delta[cand], r[cand]
-    lo, hi = rw.lo[cand], rw.hi[cand]
-    pid = rw.param_row[cand]
+    lo, hi = lim.lo[cand], lim.hi[cand]
+    pid = lim.param_row[cand]
     w = w_all[cand]  # inf for hard rows
     limit = bound[pid]
     ts, dslope, owner = [], [], []
@@ -151,7 +152,7 @@ class _System:
     """A stacked system with the helpers every Newton step needs."""
 
     def __init__(self, st: Stacked) -> None:
-        self.st, self.rows, self.rw, self.pp = st, Rows(st), _Rows(st), _PerParameter(st)
+        self.st, self.rows, self.lim, self.pp = st, Rows(st), _Limits(st), _PerParameter(st)
         self.free = (~st.fixed).astype(float)
 
     def per_row(self, v: np.ndarray) -> np.ndarray:
@@ -170,16 +171,19 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
               eps: float, g_tol: np.ndarray, budget: int, cancel) -> _Inner:
     """Minimise phi by semismooth Newton with an exact line search per parameter. When at most half
     of the parameters still move, the rest of the work goes to the subsystem of those (parameters
-    are independent), so one slow parameter does not cost the price of all."""
-    st, rows, rw, pp = sy.st, sy.rows, sy.rw, sy.pp
-    P, n = rw.P, st.n
+    are independent), so one slow parameter does not cost the price of all. A parameter whose step
+    no longer changes its curve (round-off: the gradient of r * dist terms cannot fall below about
+    r * 1e-16 * |u|) stops for this inner solve; the outer update takes over."""
+    st, rows, lim = sy.st, sy.rows, sy.lim
+    P, n = lim.P, st.n
     cx, qx = rows.mul(x), q_mul(st, x)
+    still = frozen.copy()
     steps = 0
     while True:
         u = cx + y / r
-        g, gp = _row_derivative(u, r, rw)
+        g, gp = _row_derivative(u, r, lim)
         grad = (qx + st.q + eps * (x - xbar) + rows.tmul(g)) * sy.free
-        moving = ~frozen & (np.abs(grad).reshape(P, n).max(axis=1) > g_tol)
+        moving = ~still & (np.abs(grad).reshape(P, n).max(axis=1) > g_tol)
         if not moving.any():
             return _Inner(x, steps, "done")
         if steps >= budget:
@@ -205,36 +209,45 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
         D0 = (grad * dx).reshape(P, n).sum(axis=1)
         S0 = (dx * qdx + eps * dx * dx).reshape(P, n).sum(axis=1)
         up = u + TIE_STEP * delta  # the rows' state just after t = 0
-        raw_up = r * (up - _project(up, rw.lo, rw.hi))
-        act = (raw_up != 0.0) & (np.abs(raw_up) < rw.cap)
-        S0 += np.bincount(rw.param_row, r * act * delta * delta, P)
+        raw_up = r * (up - _project(up, lim.lo, lim.hi))
+        act = (raw_up != 0.0) & (np.abs(raw_up) < lim.cap)
+        S0 += np.bincount(lim.param_row, r * act * delta * delta, P)
         moving &= D0 < 0
+        still |= ~moving  # no descent left along Newton's direction
         if not moving.any():
             return _Inner(x, steps, "done")
         S0 = np.where(moving, S0, 1.0)
         D0 = np.where(moving, D0, 0.0)
-        t = np.minimum(_line_search(D0, S0, u, delta, r, rw), MAX_STEP)
+        t = _line_search(D0, S0, u, delta, r, lim)
         tv = np.repeat(t, n)
+        move = np.abs(tv * dx).reshape(P, n).max(axis=1)
+        still |= moving & (move <= STALL_STEP * (1.0 + np.abs(x).reshape(P, n).max(axis=1)))
         x = x + tv * dx
         cx = cx + sy.per_row(t) * delta
         qx = qx + tv * qdx
 
 
-def _residuals(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, scale_q: float):
+def _residuals(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, scale: np.ndarray):
     """The multiplier update and the residuals after an inner solve: per row the primal residual
     |c x - proj(c x + y / r)| = |y_new - y| / r (feasibility and complementarity: a multiplier on a
     row that has come off its bound shows here; hard rows also by their distance to the bounds), and
-    per parameter the largest primal and dual (|Q x + q + C^T y_new|, relative) residuals."""
-    st, rows, rw, pp = sy.st, sy.rows, sy.rw, sy.pp
-    P, n, H = rw.P, st.n, st.n_hard
+    per parameter the largest primal and dual (|Q x + q + C^T y_new| / scale) residuals."""
+    st, rows, lim, pp = sy.st, sy.rows, sy.lim, sy.pp
+    P, n, H = lim.P, st.n, st.n_hard
     cx = rows.mul(x)
-    y_new, _ = _row_derivative(cx + y / r, r, rw)
-    viol = np.abs(cx - _project(cx, rw.lo, rw.hi))
-    pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(rw.soft, 0.0, viol))
+    y_new, _ = _row_derivative(cx + y / r, r, lim)
+    viol = np.abs(cx - _project(cx, lim.lo, lim.hi))
+    pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(lim.soft, 0.0, viol))
     dual = np.abs((q_mul(st, x) + st.q + rows.tmul(y_new)) * sy.free)
     pr_p = pp.max(pr_rows[None, :H], pr_rows[None, H:])
-    du_p = dual.reshape(P, n).max(axis=1) / scale_q
+    du_p = dual.reshape(P, n).max(axis=1) / scale
     return y_new, pr_rows, pr_p, du_p
+
+
+def dual_scale(st: Stacked) -> np.ndarray:
+    """Per parameter: what the stationarity residual is measured against (its own linear term, so a
+    parameter's answer does not depend on the others solved with it)."""
+    return np.maximum(1.0, np.abs(st.q).reshape(len(st.params), st.n).max(axis=1, initial=0.0))
 
 
 def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float = 1e-9,
@@ -242,38 +255,40 @@ def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float 
     """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations. Parameters are
     tested for convergence one by one after every outer step; converged ones leave the system (they
     are independent problems), and `converged` says which finished, so a caller can hand only the
-    others to the interior point."""
+    others to the interior point. A cancelled solve returns the start (x0, y0): the previous curve
+    keeps the physical limits, a half-done iterate need not."""
     P, R = len(st.params), len(st.lo)
     x = np.where(st.fixed, st.fixed_values, x0)
-    y = np.zeros(R) if y0 is None else np.where(np.isfinite(y0), y0, 0.0)
-    y = np.clip(y, -np.where(st.soft, st.rho, np.inf), np.where(st.soft, st.rho, np.inf))
+    cap = np.where(st.soft, st.rho, np.inf)
+    y = np.zeros(R) if y0 is None else np.clip(np.where(np.isfinite(y0), y0, 0.0), -cap, cap)
+    x_start, y_start = x.copy(), y.copy()
     r = np.full(R, PENALTY_START)
-    scale_q = max(1.0, float(np.abs(st.q).max(initial=0.0)))
+    scale = dual_scale(st)
     done = np.zeros(P, bool)
     left = np.arange(P)  # parameter positions still in the system
     cur, vi, ri = st, np.arange(len(x)), np.arange(R)
-    newton, outer, residual = 0, 0, 0.0
-    prev_pr = None
-    while True:
-        part = _outer_steps(_System(cur), x[vi], y[ri], r[ri], None if prev_pr is None else prev_pr[ri], tol,
-                            scale_q, max_newton - newton, MAX_OUTER - outer, cancel)
-        x[vi], y[ri], r[ri] = part.x, part.y, part.r
-        if prev_pr is None:
-            prev_pr = np.full(R, np.inf)
-        prev_pr[ri] = part.prev_pr
+    newton, outer, residual, residual_left = 0, 0, 0.0, np.inf
+    prev_pr = np.full(R, np.inf)
+    while outer < MAX_OUTER:
+        part = _outer_steps(_System(cur), x[vi], y[ri], r[ri], prev_pr[ri], tol, scale[left],
+                            max_newton - newton, MAX_OUTER - outer, cancel)
+        if part.status == "cancelled":
+            return SsnOutcome(x_start, y_start, "cancelled", newton + part.steps, np.inf, "cancelled", done)
+        x[vi], y[ri], r[ri], prev_pr[ri] = part.x, part.y, part.r, part.prev_pr
         newton, outer = newton + part.steps, outer + part.outers
         done[left[part.done]] = True
-        residual = max(residual, part.residual_done)
-        if part.status in ("cancelled", "failed"):
-            return SsnOutcome(x, y, part.status, newton, np.inf, part.status, done)
+        residual, residual_left = max(residual, part.residual_done), part.residual_left
+        if part.status == "failed":
+            return SsnOutcome(x, y, "failed", newton, np.inf, "a Newton matrix could not be factored", done)
         if done.all():
             return SsnOutcome(x, y, "optimal", newton, residual,
                               f"converged in {outer} outer, {newton} Newton steps", done)
         if part.status != "shrink":
-            return SsnOutcome(x, y, "max_iterations", newton, part.residual_left,
-                              f"{int((~done).sum())} parameter(s) not converged in {newton} Newton steps", done)
+            break
         left = np.flatnonzero(~done)
         cur, vi, ri = subset(st, left)
+    return SsnOutcome(x, y, "max_iterations", newton, residual_left,
+                      f"{int((~done).sum())} parameter(s) not converged in {newton} Newton steps", done)
 
 
 @dataclass
@@ -290,34 +305,36 @@ class _Part:
     residual_left: float
 
 
-def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_pr: np.ndarray | None,
-                 tol: float, scale_q: float, budget: int, max_outer: int, cancel) -> _Part:
+def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_pr: np.ndarray, tol: float,
+                 scale: np.ndarray, budget: int, max_outer: int, cancel) -> _Part:
     """Augmented Lagrangian outer steps on one system until every parameter has converged, or a
-    quarter of them has (the caller continues with the rest), or the budget is spent."""
-    P = sy.rw.P
+    quarter of them has (the caller continues with the rest), or the budget is spent. (Capping the
+    Newton steps of one inner solve, so that a slow parameter would not hold back the others'
+    multiplier updates, was tried: inner solves cut short made the outer steps worse - a warm edit
+    that converged in 26 steps did not in 40.)"""
+    P = sy.lim.P
     done = np.zeros(P, bool)
-    steps = 0
-    _, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
+    steps, res_done, res_left = 0, 0.0, np.inf
+    _, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale)
     for outer in range(1, max_outer + 1):
         # inexact inner solves: a tenth of the current residual is enough until the end is near
-        g_tol = np.maximum(0.1 * tol, 0.1 * np.minimum(pr_p, du_p)) * scale_q
+        g_tol = np.maximum(0.1 * tol, 0.1 * np.minimum(pr_p, du_p)) * scale
         inner = _minimise(sy, x, y, r, x.copy(), done, PROXIMAL, g_tol, budget - steps, cancel)
         x, steps = inner.x, steps + inner.steps
         if inner.status in ("cancelled", "failed"):
             return _Part(x, y, r, pr_rows, done, inner.status, steps, outer, np.inf, np.inf)
-        y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale_q)
+        y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale)
         y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # finished parameters keep theirs
         done |= (pr_p <= tol) & (du_p <= tol)
         res_done = float(np.maximum(pr_p, du_p)[done].max(initial=0.0))
         res_left = float(np.maximum(pr_p, du_p)[~done].max(initial=0.0))
         if done.all():
             return _Part(x, y, r, pr_rows, done, "done", steps, outer, res_done, 0.0)
-        if inner.status == "budget":
+        if steps >= budget:
             return _Part(x, y, r, pr_rows, done, "budget", steps, outer, res_done, res_left)
         # raise the penalty where the residual did not fall fast enough
-        if prev_pr is not None:
-            slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
-            r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
+        slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
+        r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
         prev_pr = pr_rows
         if 4 * done.sum() >= P:
             return _Part(x, y, r, prev_pr, done, "shrink", steps, outer, res_done, res_left)

@@ -182,9 +182,42 @@ def test_a_multiplier_on_a_row_off_its_bound_is_not_converged():
     inside = np.isfinite(st.hi) & (cx < st.hi - 1e-3) & ~st.soft
     assert inside.any()
     r = np.full(len(st.lo), ssn.PENALTY_START)
-    scale_q = max(1.0, float(np.abs(st.q).max()))
-    _, _, pr_zero, _ = ssn._residuals(sy, x, np.zeros(len(st.lo)), r, scale_q)
+    scale = ssn.dual_scale(st)
+    _, _, pr_zero, _ = ssn._residuals(sy, x, np.zeros(len(st.lo)), r, scale)
     assert np.all(pr_zero <= 1e-9)  # the solution with zero multipliers: a loose problem has none active
     y = np.where(inside, 1.0, 0.0)  # push on rows that are well inside their bounds
-    _, _, pr_p, _ = ssn._residuals(sy, x, y, r, scale_q)
+    _, _, pr_p, _ = ssn._residuals(sy, x, y, r, scale)
     assert np.all(pr_p > 1e-6)
+
+
+@pytest.mark.parametrize("max_iter", [1, 2, 3, 7])
+def test_max_iter_bounds_the_warm_path(max_iter):
+    """Newton steps and interior-point iterations together never exceed max_iter."""
+    problem = random_problem(6, n_frames=400, n_params=3, limit="active")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 3.0 / problem.fps)
+    res = solver.solve(edited, warm_start=first, max_iter=max_iter)
+    assert res.iterations <= max_iter
+    assert np.all(np.isfinite(res.trajectory))
+
+
+def test_a_cancelled_warm_solve_returns_the_previous_curve():
+    """Cancelled mid-way, the result is where the solve started (the previous curve, which keeps the
+    physical limits), not a half-done iterate that may break them."""
+    problem = random_problem(7, n_frames=400, n_params=2, limit="active")
+    first = solver.solve(problem)
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 3.0 / problem.fps)
+    calls = []
+    res = solver.solve(edited, warm_start=first, cancel=lambda: calls.append(1) or len(calls) > 2)
+    assert res.status == solver.CANCELLED and res.iterations == 2
+    np.testing.assert_array_equal(res.trajectory, first.trajectory)
+
+
+def test_a_relaxed_previous_result_goes_to_the_interior_point():
+    problem = infeasible_problem(1, n_frames=300, n_params=2)
+    first = solver.solve(problem)
+    assert first.status == solver.RELAXED
+    edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    warm = solver.solve(edited, warm_start=first)
+    assert not warm.message.startswith("semismooth Newton")
+    assert warm.status == solver.RELAXED
