@@ -15,6 +15,9 @@ WARM_ITERATIONS = 30
 # Semismooth Newton budgets (factorizations) before the unfinished parameters go to the interior point.
 COLD_NEWTON = 0  # measured: a cold Newton attempt costs more than it saves; 0 still catches parameters whose limits are all inactive
 WARM_NEWTON = 40
+# ... and at most this many of them counted by the share of parameters they ran on: about what the
+# warm interior point needs (10-20 iterations), beyond which handing over is cheaper.
+WARM_WORK = 12.0
 
 
 def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
@@ -33,7 +36,7 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
         return _run_ipm(st, x0, warm, cancel, tol, max_iter)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
     budget = min(max_iter, WARM_NEWTON if warm is not None else COLD_NEWTON)
-    fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, cancel=cancel)
+    fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=WARM_WORK, cancel=cancel)
     state = state_from_multipliers(st, fast.x, fast.y)
     if fast.status == "cancelled":
         return IpmOutcome(state=state, status="cancelled", iterations=fast.iterations, residual=np.inf,

@@ -164,11 +164,12 @@ class _System:
 class _Inner:
     x: np.ndarray
     steps: int
+    work: float  # steps weighted by the share of the parameters they ran on
     status: str  # done | budget | cancelled | failed
 
 
 def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np.ndarray, frozen: np.ndarray,
-              eps: float, g_tol: np.ndarray, budget: int, cancel) -> _Inner:
+              eps: float, g_tol: np.ndarray, budget: int, work_budget: float, weight: float, cancel) -> _Inner:
     """Minimise phi by semismooth Newton with an exact line search per parameter. When at most half
     of the parameters still move, the rest of the work goes to the subsystem of those (parameters
     are independent), so one slow parameter does not cost the price of all. A parameter whose step
@@ -178,31 +179,31 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
     P, n = lim.P, st.n
     cx, qx = rows.mul(x), q_mul(st, x)
     still = frozen.copy()
-    steps = 0
+    steps, work = 0, 0.0
     while True:
         u = cx + y / r
         g, gp = _row_derivative(u, r, lim)
         grad = (qx + st.q + eps * (x - xbar) + rows.tmul(g)) * sy.free
         moving = ~still & (np.abs(grad).reshape(P, n).max(axis=1) > g_tol)
         if not moving.any():
-            return _Inner(x, steps, "done")
-        if steps >= budget:
-            return _Inner(x, steps, "budget")
+            return _Inner(x, steps, work, "done")
+        if steps >= budget or work + weight > work_budget + 1e-12:
+            return _Inner(x, steps, work, "budget")
         if P > 1 and 2 * moving.sum() <= P:
             keep = np.flatnonzero(moving)
             sub, vi, ri = subset(st, keep)
             inner = _minimise(_System(sub), x[vi], y[ri], r[ri], xbar[vi], np.zeros(len(keep), bool), eps,
-                              g_tol[keep], budget - steps, cancel)
+                              g_tol[keep], budget - steps, work_budget - work, weight * len(keep) / P, cancel)
             x = x.copy()
             x[vi] = inner.x
-            return _Inner(x, steps + inner.steps, inner.status)
+            return _Inner(x, steps + inner.steps, work + inner.work, inner.status)
         if cancel is not None and cancel():
-            return _Inner(x, steps, "cancelled")
+            return _Inner(x, steps, work, "cancelled")
         d0, d1, d2 = rows.gram_bands(gp)
         factor = factor_banded(band_matrix(st, d0 + eps, d1, d2))
-        steps += 1
+        steps, work = steps + 1, work + weight
         if factor is None:
-            return _Inner(x, steps, "failed")
+            return _Inner(x, steps, work, "failed")
         dx = -lapack.dpbtrs(factor, grad[:, None], lower=1)[0][:, 0] * np.repeat(moving, n) * sy.free
         delta = rows.mul(dx)
         qdx = q_mul(st, dx)
@@ -215,7 +216,7 @@ def _minimise(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, xbar: np
         moving &= D0 < 0
         still |= ~moving  # no descent left along Newton's direction
         if not moving.any():
-            return _Inner(x, steps, "done")
+            return _Inner(x, steps, work, "done")
         S0 = np.where(moving, S0, 1.0)
         D0 = np.where(moving, D0, 0.0)
         t = _line_search(D0, S0, u, delta, r, lim)
@@ -251,8 +252,10 @@ def dual_scale(st: Stacked) -> np.ndarray:
 
 
 def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float = 1e-9,
-              max_newton: int = MAX_NEWTON, cancel=None) -> SsnOutcome:
-    """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations. Parameters are
+              max_newton: int = MAX_NEWTON, max_work: float = np.inf, cancel=None) -> SsnOutcome:
+    """Solve from x0 (and multipliers y0, when warm) within max_newton factorizations, and within
+    max_work of them counted by the share of the parameters they ran on (a step on 3 of 12
+    parameters costs a quarter: what an interior-point iteration on all costs is the yardstick). Parameters are
     tested for convergence one by one after every outer step; converged ones leave the system (they
     are independent problems), and `converged` says which finished, so a caller can hand only the
     others to the interior point. A cancelled solve returns the start (x0, y0): the previous curve
@@ -267,15 +270,15 @@ def solve_ssn(st: Stacked, x0: np.ndarray, y0: np.ndarray | None, *, tol: float 
     done = np.zeros(P, bool)
     left = np.arange(P)  # parameter positions still in the system
     cur, vi, ri = st, np.arange(len(x)), np.arange(R)
-    newton, outer, residual, residual_left = 0, 0, 0.0, np.inf
+    newton, work, outer, residual, residual_left = 0, 0.0, 0, 0.0, np.inf
     prev_pr = np.full(R, np.inf)
     while outer < MAX_OUTER:
         part = _outer_steps(_System(cur), x[vi], y[ri], r[ri], prev_pr[ri], tol, scale[left],
-                            max_newton - newton, MAX_OUTER - outer, cancel)
+                            max_newton - newton, max_work - work, len(left) / P, MAX_OUTER - outer, cancel)
         if part.status == "cancelled":
             return SsnOutcome(x_start, y_start, "cancelled", newton + part.steps, np.inf, "cancelled", done)
         x[vi], y[ri], r[ri], prev_pr[ri] = part.x, part.y, part.r, part.prev_pr
-        newton, outer = newton + part.steps, outer + part.outers
+        newton, work, outer = newton + part.steps, work + part.work, outer + part.outers
         done[left[part.done]] = True
         residual, residual_left = max(residual, part.residual_done), part.residual_left
         if part.status == "failed":
@@ -300,13 +303,15 @@ class _Part:
     done: np.ndarray
     status: str  # done | shrink (some finished: continue without them) | budget | cancelled | failed
     steps: int
+    work: float
     outers: int
     residual_done: float
     residual_left: float
 
 
 def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_pr: np.ndarray, tol: float,
-                 scale: np.ndarray, budget: int, max_outer: int, cancel) -> _Part:
+                 scale: np.ndarray, budget: int, work_budget: float, weight: float, max_outer: int,
+                 cancel) -> _Part:
     """Augmented Lagrangian outer steps on one system until every parameter has converged, or a
     quarter of them has (the caller continues with the rest), or the budget is spent. (Capping the
     Newton steps of one inner solve, so that a slow parameter would not hold back the others'
@@ -314,28 +319,29 @@ def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_
     that converged in 26 steps did not in 40.)"""
     P = sy.lim.P
     done = np.zeros(P, bool)
-    steps, res_done, res_left = 0, 0.0, np.inf
+    steps, work, res_done, res_left = 0, 0.0, 0.0, np.inf
     _, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale)
     for outer in range(1, max_outer + 1):
         # inexact inner solves: a tenth of the current residual is enough until the end is near
         g_tol = np.maximum(0.1 * tol, 0.1 * np.minimum(pr_p, du_p)) * scale
-        inner = _minimise(sy, x, y, r, x.copy(), done, PROXIMAL, g_tol, budget - steps, cancel)
-        x, steps = inner.x, steps + inner.steps
+        inner = _minimise(sy, x, y, r, x.copy(), done, PROXIMAL, g_tol, budget - steps, work_budget - work,
+                          weight, cancel)
+        x, steps, work = inner.x, steps + inner.steps, work + inner.work
         if inner.status in ("cancelled", "failed"):
-            return _Part(x, y, r, pr_rows, done, inner.status, steps, outer, np.inf, np.inf)
+            return _Part(x, y, r, pr_rows, done, inner.status, steps, work, outer, np.inf, np.inf)
         y_new, pr_rows, pr_p, du_p = _residuals(sy, x, y, r, scale)
         y = np.where(sy.per_row(done.astype(float)) > 0, y, y_new)  # finished parameters keep theirs
         done |= (pr_p <= tol) & (du_p <= tol)
         res_done = float(np.maximum(pr_p, du_p)[done].max(initial=0.0))
         res_left = float(np.maximum(pr_p, du_p)[~done].max(initial=0.0))
         if done.all():
-            return _Part(x, y, r, pr_rows, done, "done", steps, outer, res_done, 0.0)
-        if steps >= budget:
-            return _Part(x, y, r, pr_rows, done, "budget", steps, outer, res_done, res_left)
+            return _Part(x, y, r, pr_rows, done, "done", steps, work, outer, res_done, 0.0)
+        if inner.status == "budget":
+            return _Part(x, y, r, pr_rows, done, "budget", steps, work, outer, res_done, res_left)
         # raise the penalty where the residual did not fall fast enough
         slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
         r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
         prev_pr = pr_rows
         if 4 * done.sum() >= P:
-            return _Part(x, y, r, prev_pr, done, "shrink", steps, outer, res_done, res_left)
-    return _Part(x, y, r, pr_rows, done, "budget", steps, max_outer, res_done, res_left)
+            return _Part(x, y, r, prev_pr, done, "shrink", steps, work, outer, res_done, res_left)
+    return _Part(x, y, r, pr_rows, done, "budget", steps, work, max_outer, res_done, res_left)
