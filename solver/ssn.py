@@ -117,8 +117,14 @@ def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarra
     if not ts:
         return np.minimum(t_newton, bound)
     t, ds, own = np.concatenate(ts), np.concatenate(dslope), np.concatenate(owner)
-    if not np.any(t < t_newton[own]):
-        return np.minimum(t_newton, bound)  # no row changes state before the Newton point: it is exact
+    # only parameters with a breakpoint before their Newton point need the root search: for the
+    # others no row changes state on the way, and the Newton step is exact
+    cut = np.zeros(len(D0), bool)
+    cut[own[t < t_newton[own]]] = True
+    if not cut.any():
+        return np.minimum(t_newton, bound)
+    keep = cut[own]
+    t, ds, own = t[keep], ds[keep], own[keep]
     order = np.lexsort((t, own))
     t, ds, own = t[order], ds[order], own[order]
     cuts = np.flatnonzero(own[1:] != own[:-1]) + 1

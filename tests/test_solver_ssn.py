@@ -155,7 +155,7 @@ def test_cancel_during_the_fast_path():
 def test_multipliers_round_trip_through_the_warm_memo():
     """A solution reached by semismooth Newton, used as a warm start for the same problem, is done
     in one outer step: its multipliers (stored as the interior point's z_upper - z_lower) are exact."""
-    problem = random_problem(8, n_frames=300, n_params=2, limit="active")
+    problem = random_problem(9, n_frames=300, n_params=2, limit="active")
     first = solver.solve(problem)
     edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
     warm = solver.solve(edited, warm_start=first)
