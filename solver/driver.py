@@ -18,13 +18,16 @@ WARM_NEWTON = 40
 # ... and at most this many of them counted by the share of parameters they ran on: about what the
 # warm interior point needs (10-20 iterations), beyond which handing over is cheaper.
 WARM_WORK = 12.0
+# A previous result that missed more than this share of the soft rows skips semismooth Newton.
+WIDELY_RELAXED = 0.02
 
 
 def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
     """Semismooth Newton first (fast where few limits are active, and from a warm start); the
     parameters it has not finished within its budget go to the interior point. A warm start from a
-    relaxed result goes straight to the interior point: on conflicting limits the elastic rows'
-    linear pieces leave Newton little curvature, and it rarely finished them (measured)."""
+    result that missed many soft limits goes straight to the interior point: there the elastic rows'
+    linear pieces leave Newton little curvature, and it rarely finished (measured: random conflicting
+    problems missing 40% of their ranges); a few misses, as in real utterances, are no trouble."""
     warm = None
     if warm_start is not None:
         frames = slice(st.frame_lo, st.frame_lo + st.n)
@@ -32,7 +35,7 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
         warm = _match_duals(st, warm_start.warm)
     else:
         x0 = unconstrained_start(st)
-    if warm is not None and warm_start.status == RELAXED:
+    if warm is not None and _widely_relaxed(warm_start, st):
         return _run_ipm(st, x0, warm, cancel, tol, max_iter)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
     budget = min(max_iter, WARM_NEWTON if warm is not None else COLD_NEWTON)
@@ -61,6 +64,13 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     outcome.state = state
     outcome.residual = max(outcome.residual, fast.residual if np.isfinite(fast.residual) else 0.0)
     return outcome
+
+
+def _widely_relaxed(previous: SolveResult, st: Stacked) -> bool:
+    if previous.status != RELAXED:
+        return False
+    n_soft = int(st.soft.sum())
+    return len(previous.violations) > max(3, WIDELY_RELAXED * n_soft)
 
 
 def _run_ipm(st: Stacked, x0: np.ndarray, warm: dict | None, cancel, tol: float, max_iter: int) -> IpmOutcome:

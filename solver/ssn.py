@@ -238,17 +238,20 @@ def _residuals(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, scale: 
     """The multiplier update and the residuals after an inner solve: per row the primal residual
     |c x - proj(c x + y / r)| = |y_new - y| / r (feasibility and complementarity: a multiplier on a
     row that has come off its bound shows here; hard rows also by their distance to the bounds), and
-    per parameter the largest primal and dual (|Q x + q + C^T y_new| / scale) residuals."""
+    per parameter the largest primal and dual (|Q x + q + C^T y_new| relative to scale + |Q x| + |C^T y|)
+    residuals."""
     st, rows, lim, pp = sy.st, sy.rows, sy.lim, sy.pp
     P, n, H = lim.P, st.n, st.n_hard
     cx = rows.mul(x)
     y_new, _ = _row_derivative(cx + y / r, r, lim)
     viol = np.abs(cx - _project(cx, lim.lo, lim.hi))
     pr_rows = np.maximum(np.abs(y_new - y) / r, np.where(lim.soft, 0.0, viol))
-    dual = np.abs((q_mul(st, x) + st.q + rows.tmul(y_new)) * sy.free)
+    qx, cty = q_mul(st, x) * sy.free, rows.tmul(y_new) * sy.free
+    dual = np.abs(qx + st.q * sy.free + cty).reshape(P, n).max(axis=1)
     pr_p = pp.max(pr_rows[None, :H], pr_rows[None, H:])
-    du_p = dual.reshape(P, n).max(axis=1) / scale
-    return y_new, pr_rows, pr_p, du_p
+    # relative to the size of the terms that cancel, as the interior point measures it
+    size = scale + np.abs(qx).reshape(P, n).max(axis=1) + np.abs(cty).reshape(P, n).max(axis=1)
+    return y_new, pr_rows, pr_p, dual / size
 
 
 def dual_scale(st: Stacked) -> np.ndarray:

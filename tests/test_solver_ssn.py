@@ -213,11 +213,50 @@ def test_a_cancelled_warm_solve_returns_the_previous_curve():
     np.testing.assert_array_equal(res.trajectory, first.trajectory)
 
 
-def test_a_relaxed_previous_result_goes_to_the_interior_point():
+def _spy(monkeypatch) -> list:
+    calls = []
+    real = driver.solve_ssn
+
+    def spy(*args, **kwargs):
+        out = real(*args, **kwargs)
+        calls.append(out.status)
+        return out
+
+    monkeypatch.setattr(driver, "solve_ssn", spy)
+    return calls
+
+
+def test_a_widely_relaxed_previous_result_goes_to_the_interior_point(monkeypatch):
+    """Random conflicting problems miss ~40% of their ranges; there semismooth Newton rarely finished
+    (its budget was spent and the interior point starved), so it is skipped."""
     problem = infeasible_problem(1, n_frames=300, n_params=2)
     first = solver.solve(problem)
-    assert first.status == solver.RELAXED
+    assert first.status == solver.RELAXED and len(first.violations) > 10
     edited = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    calls = _spy(monkeypatch)
     warm = solver.solve(edited, warm_start=first)
-    assert not warm.message.startswith("semismooth Newton")
+    assert calls == []
     assert warm.status == solver.RELAXED
+
+
+def test_a_single_missed_limit_keeps_the_fast_path(monkeypatch):
+    """Real utterances often miss one or two ranges (status relaxed): their edits must still be fast."""
+    import dataclasses
+
+    problem = random_problem(11, n_frames=300, n_params=2, limit="active")
+    par = problem.parameters[0]
+    k = len(par.targets) // 3
+    targets = list(par.targets)
+    targets[k] = dataclasses.replace(targets[k], mean=targets[k].mean + 0.6, sigma=0.001, weight=0.2)
+    problem = dataclasses.replace(problem, parameters=(dataclasses.replace(par, targets=tuple(targets)),)
+                                  + problem.parameters[1:])
+    first = solver.solve(problem)
+    assert first.status == solver.RELAXED and len(first.violations) == 1
+    edited = move_target(problem, None, len(par.targets) // 2, 1.0 / problem.fps)
+    calls = _spy(monkeypatch)
+    warm = solver.solve(edited, warm_start=first)
+    cold = solver.solve(edited)
+    assert calls == ["optimal"]
+    assert warm.status == cold.status == solver.RELAXED
+    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
+    assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= VALUE_TOL
