@@ -253,9 +253,9 @@ def test_a_single_missed_limit_keeps_the_fast_path(monkeypatch):
     first = solver.solve(problem)
     assert first.status == solver.RELAXED and len(first.violations) == 1
     edited = move_target(problem, None, len(par.targets) // 2, 1.0 / problem.fps)
+    cold = solver.solve(edited)
     calls = _spy(monkeypatch)
     warm = solver.solve(edited, warm_start=first)
-    cold = solver.solve(edited)
     assert calls == ["optimal"]
     assert warm.status == cold.status == solver.RELAXED
     assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
