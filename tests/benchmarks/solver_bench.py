@@ -135,6 +135,18 @@ def bench_size(n_frames, n_params, reps, seed):
             else:
                 win = solver.solve_window(edited, first, min(t_old, t_new), max(t_old, t_new))
             edit_times[name].append(time.perf_counter() - t0)
+    # a drag goes on: the next one-frame move, warm from the warm result (what the editor does)
+    edited2 = move_target(edited, None, index, 1.0 / FPS)
+    chain_times = {"cold": [], "chained": []}
+    for rep in range(reps):
+        for name in (["cold", "chained"] if rep % 2 == 0 else ["chained", "cold"]):
+            t0 = time.perf_counter()
+            if name == "cold":
+                cold2 = solver.solve(edited2)
+            else:
+                chained = solver.solve(edited2, warm_start=warm)
+            chain_times[name].append(time.perf_counter() - t0)
+    chain_dev = deviation(edited2, chained.trajectory, ref.target_values(edited2, cold2.trajectory))
     cold_values = ref.target_values(edited, cold.trajectory)
     edit_dev["warm"] = deviation(edited, warm.trajectory, cold_values)
     edit_dev["window"] = float(np.max(np.abs(win.trajectory - cold.trajectory)))
@@ -142,6 +154,8 @@ def bench_size(n_frames, n_params, reps, seed):
     return dict(n_frames=n_frames, n_params=n_params, reps=reps, med=med, dev=dev, status=status, ref=ref_name,
                 ref_check=ref_check,
                 edit=edit_med, edit_dev=edit_dev, edit_status=(cold.status, warm.status, win.status),
+                chain={k: statistics.median(v) for k, v in chain_times.items()}, chain_dev=chain_dev,
+                chain_iters=chained.iterations,
                 iters=(cold.iterations, warm.iterations, win.iterations))
 
 
@@ -198,6 +212,16 @@ def main(argv=None) -> int:
               f"{r['edit_dev']['warm']:.1e} | {r['edit_dev']['window']:.1e} | {'/'.join(r['edit_status'])} |")
         goals.append((f"warm >= 2x faster than cold at {label}", e["cold"] / e["warm"] >= GOAL_WARM,
                       f"{e['cold'] / e['warm']:.2f}x"))
+
+    print("\nA drag goes on: the same viseme moved one more frame, solved warm from the warm result above "
+          "(chained), against a cold solve of that problem:\n")
+    print("| size | cold ms | chained warm ms | cold/chained | iterations | dev vs cold (at targets) |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        c = r["chain"]
+        label = f"{r['n_frames'] / FPS:g} s x {r['n_params']}"
+        print(f"| {label} | {fmt_ms(c['cold'])} | {fmt_ms(c['chained'])} | {c['cold'] / c['chained']:.2f} | "
+              f"{r['chain_iters']} | {r['chain_dev']:.1e} |")
 
     print("\nCost per frame and parameter (ours, ns), to show linearity: "
           + ", ".join(f"{r['n_frames']}x{r['n_params']}: {r['med']['ours'] / (r['n_frames'] * r['n_params']) * 1e9:.0f}"
