@@ -29,12 +29,17 @@ from scipy.linalg import lapack
 from .assemble import Stacked, subset
 from .ipm import Rows, _PerParameter, band_matrix, factor_banded, q_mul
 
+# Proximal weight eps (scaled units): keeps phi strongly convex where Q is only semidefinite (frames
+# without targets). Measured: 1e-5 doubled the outer steps, 1e-3 stopped convergence within 40.
 PROXIMAL = 1e-7
+# Penalty r per row: start, growth where a row's residual fell less than 4x in an outer step, cap.
+# Measured on warm edits: starting at 1e2 took 30 steps where 1e4 took 18 (1e5 17, 1e6 22).
 PENALTY_START = 1e4
 PENALTY_MAX = 1e8
 PENALTY_GROWTH = 10.0
 MAX_OUTER = 40
 MAX_NEWTON = 60
+# Longest step along a Newton direction (the exact line search may go past t = 1 where rows switch off).
 MAX_STEP = 10.0
 # Relative step below which a parameter has stalled (round-off) in an inner solve.
 STALL_STEP = 1e-14
