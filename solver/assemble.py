@@ -159,6 +159,30 @@ def target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     return arrays
 
 
+_LIMIT_CACHE: dict[int, tuple[Parameter, tuple]] = {}
+
+
+def limit_arrays(par: Parameter) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(times, min, max) of the velocity constraints and of the value bounds (NaN: no such side),
+    cached per Parameter object like target_arrays. Do not modify them."""
+    hit = _LIMIT_CACHE.get(id(par))
+    if hit is not None and hit[0] is par:
+        return hit[1]
+
+    def columns(items) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        out = tuple(np.fromiter((np.nan if v is None else v for v in values), float, len(items))
+                    for values in ([c.time for c in items], [c.min for c in items], [c.max for c in items]))
+        for a in out:
+            a.flags.writeable = False
+        return out
+
+    arrays = (columns(par.velocity_constraints), columns(par.value_bounds))
+    if len(_LIMIT_CACHE) >= _TARGET_CACHE_SIZE:
+        _LIMIT_CACHE.pop(next(iter(_LIMIT_CACHE)))
+    _LIMIT_CACHE[id(par)] = (par, arrays)
+    return arrays
+
+
 def _target_arrays(par: Parameter) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     ts = par.targets
     times = np.fromiter((t.time for t in ts), float, len(ts))
@@ -416,17 +440,20 @@ def _add_limits(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_tota
                  kind=REST_END, param=j, item=0, time=(n_total - 1) / fps)
         rows.add(idx0=base + n - 2, c0=-1.0, c1=1.0, c2=0.0, lo=0.0, hi=0.0, soft=True, rho=soft_rho,
                  kind=REST_END, param=j, item=1, time=(n_total - 1) / fps)
-    for i, v in enumerate(par.velocity_constraints):
-        k, _ = sample_position(v.time, fps, n_total)
-        if frame_lo <= k and k + 1 <= frame_hi:
-            lo = -np.inf if v.min is None else v.min / fps / s
-            hi = np.inf if v.max is None else v.max / fps / s
-            rows.add(idx0=base + k - frame_lo, c0=-1.0, c1=1.0, c2=0.0, lo=lo, hi=hi, soft=True, rho=soft_rho,
-                     kind=VELOCITY_AT, param=j, item=i, time=v.time)
-    for i, b in enumerate(par.value_bounds):
-        k, f = sample_position(b.time, fps, n_total)
-        if frame_lo <= k and k + 1 <= frame_hi:
-            lo = -np.inf if b.min is None else (b.min - o) / s
-            hi = np.inf if b.max is None else (b.max - o) / s
-            rows.add(idx0=base + k - frame_lo, c0=1.0 - f, c1=f, c2=0.0, lo=lo, hi=hi, soft=True, rho=soft_rho,
-                     kind=VALUE_BOUND, param=j, item=i, time=b.time)
+    (v_times, v_min, v_max), (b_times, b_min, b_max) = limit_arrays(par)
+    if len(v_times):
+        k, _ = sample_positions(v_times, fps, n_total)
+        items = np.flatnonzero((frame_lo <= k) & (k + 1 <= frame_hi))
+        if len(items):
+            rows.add(idx0=base + k[items] - frame_lo, c0=-1.0, c1=1.0, c2=0.0,
+                     lo=np.where(np.isnan(v_min[items]), -np.inf, v_min[items] / fps / s),
+                     hi=np.where(np.isnan(v_max[items]), np.inf, v_max[items] / fps / s), soft=True,
+                     rho=soft_rho, kind=VELOCITY_AT, param=j, item=items, time=v_times[items])
+    if len(b_times):
+        k, f = sample_positions(b_times, fps, n_total)
+        items = np.flatnonzero((frame_lo <= k) & (k + 1 <= frame_hi))
+        if len(items):
+            rows.add(idx0=base + k[items] - frame_lo, c0=1.0 - f[items], c1=f[items], c2=0.0,
+                     lo=np.where(np.isnan(b_min[items]), -np.inf, (b_min[items] - o) / s),
+                     hi=np.where(np.isnan(b_max[items]), np.inf, (b_max[items] - o) / s), soft=True,
+                     rho=soft_rho, kind=VALUE_BOUND, param=j, item=items, time=b_times[items])

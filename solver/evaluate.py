@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import assemble as asm
-from .assemble import Stacked, sample_position
+from .assemble import Stacked
 from .driver import row_keys
 from .ipm import IpmOutcome
 from .problem import Problem
@@ -23,9 +23,11 @@ def _samples(x: np.ndarray, times: np.ndarray, fps: float) -> np.ndarray:
     return (1 - f) * x[k] + f * x[k + 1]
 
 
-def _sample(traj: np.ndarray, time: float, fps: float) -> float:
-    k, f = sample_position(time, fps, traj.shape[0])
-    return float((1 - f) * traj[k] + f * traj[k + 1])
+def _miss(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """How far each value lies outside [lo, hi] (NaN: no bound on that side)."""
+    below = np.where(np.isnan(lo), 0.0, lo - values)
+    above = np.where(np.isnan(hi), 0.0, values - hi)
+    return np.maximum(0.0, np.maximum(below, above))
 
 
 def evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, list[np.ndarray], list[Violation]]:
@@ -58,18 +60,16 @@ def evaluate(problem: Problem, trajectory: np.ndarray) -> tuple[float, float, li
                 if miss > tol:
                     violations.append(Violation(par.name, kind, 0, 0.0 if kind == "rest_start" else
                                                 problem.duration, float(miss)))
-        for i, v in enumerate(par.velocity_constraints):
-            k, _ = sample_position(v.time, fps, len(x))
-            vel = (x[k + 1] - x[k]) * fps
-            miss = max(0.0, (v.min - vel) if v.min is not None else 0.0, (vel - v.max) if v.max is not None else 0.0)
-            if miss > tol * fps:
-                violations.append(Violation(par.name, "velocity", i, v.time, float(miss)))
-        for i, b in enumerate(par.value_bounds):
-            value = _sample(x, b.time, fps)
-            miss = max(0.0, (b.min - value) if b.min is not None else 0.0,
-                       (value - b.max) if b.max is not None else 0.0)
-            if miss > tol:
-                violations.append(Violation(par.name, "value_bound", i, b.time, float(miss)))
+        (v_times, v_min, v_max), (b_times, b_min, b_max) = asm.limit_arrays(par)
+        if len(v_times):
+            k, _ = asm.sample_positions(v_times, fps, len(x))
+            miss = _miss((x[k + 1] - x[k]) * fps, v_min, v_max)
+            for i in np.flatnonzero(miss > tol * fps):
+                violations.append(Violation(par.name, "velocity", int(i), float(v_times[i]), float(miss[i])))
+        if len(b_times):
+            miss = _miss(_samples(x, b_times, fps), b_min, b_max)
+            for i in np.flatnonzero(miss > tol):
+                violations.append(Violation(par.name, "value_bound", int(i), float(b_times[i]), float(miss[i])))
     return objective, smoothing, target_viol, violations
 
 
