@@ -18,6 +18,11 @@ WARM_NEWTON = 40
 # ... and at most this many of them counted by the share of parameters they ran on: about what the
 # warm interior point needs (10-20 iterations), beyond which handing over is cheaper.
 WARM_WORK = 12.0
+# A cold start with exact soft rows (sigma 0 targets) tries semismooth Newton first, within this budget:
+# the interior point stalls on them (measured: 100 iterations, then "reduced accuracy" 4e-4 off).
+COLD_NEWTON_EXACT = 30
+# Newton steps allowed for polishing the interior point's answer where soft rows are exact.
+POLISH_NEWTON = 10
 # A previous result that missed more than this share of the soft rows skips semismooth Newton.
 WIDELY_RELAXED = 0.02
 
@@ -36,10 +41,15 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     else:
         x0 = unconstrained_start(st)
     if warm is not None and _widely_relaxed(warm_start, st):
-        return _run_ipm(st, x0, warm, cancel, tol, max_iter)
+        return _polish_exact_rows(st, _run_ipm(st, x0, warm, cancel, tol, max_iter), tol, max_iter, cancel)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
-    budget = min(max_iter, WARM_NEWTON if warm is not None else COLD_NEWTON)
-    fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=WARM_WORK, cancel=cancel)
+    if warm is not None:
+        budget = WARM_NEWTON
+    else:  # exact soft rows (sigma 0) stall the interior point: Newton gets a real try there
+        budget = COLD_NEWTON_EXACT if np.any(st.soft & (st.lo == st.hi)) else COLD_NEWTON
+    budget = min(max_iter, budget)
+    work = WARM_WORK if warm is not None else float(budget)
+    fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=work, cancel=cancel)
     state = state_from_multipliers(st, fast.x, fast.y)
     if fast.status == "cancelled":
         return IpmOutcome(state=state, status="cancelled", iterations=fast.iterations, residual=np.inf,
@@ -55,7 +65,7 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if len(rest) == len(st.params):
         outcome = _run_ipm(st, x0, warm, cancel, tol, left)
         outcome.iterations += fast.iterations
-        return outcome
+        return _polish_exact_rows(st, outcome, tol, max_iter, cancel)
     sub, vi, ri = asm.subset(st, rest)
     sub_warm = None if warm is None else {k: warm[k][ri] for k in ("z_l", "z_u")}
     outcome = _run_ipm(sub, x0[vi], sub_warm, cancel, tol, left)
@@ -63,6 +73,30 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     _scatter(state, outcome.state, sub, vi, ri, st.n_hard)
     outcome.state = state
     outcome.residual = max(outcome.residual, fast.residual if np.isfinite(fast.residual) else 0.0)
+    return _polish_exact_rows(st, outcome, tol, max_iter, cancel)
+
+
+def _polish_exact_rows(st: Stacked, outcome: IpmOutcome, tol: float, max_iter: int, cancel) -> IpmOutcome:
+    """Semismooth Newton from the interior point's answer for the parameters with exact soft rows
+    (sigma 0: lo == hi). There the interior point stops "converged" but measurably off (values 4e-4
+    of the range, objective 5e-2 relative, against Clarabel and PIQP), while Newton, started from its
+    point and duals, lands on the vertex in a few steps. Kept only when every such parameter converges."""
+    exact = st.soft & (st.lo == st.hi)
+    left = max_iter - outcome.iterations
+    if outcome.status != "optimal" or not exact.any() or left <= 0:
+        return outcome
+    params = np.unique(st.param_row[exact])
+    if len(params) < len(st.params):
+        sub, vi, ri = asm.subset(st, params)
+    else:
+        sub, vi, ri = st, np.arange(len(outcome.state.x)), np.arange(len(st.lo))
+    y = (outcome.state.z_upper - outcome.state.z_lower)[ri]
+    fast = solve_ssn(sub, outcome.state.x[vi], y, tol=tol, max_newton=min(POLISH_NEWTON, left),
+                     max_work=POLISH_NEWTON, cancel=cancel)
+    outcome.iterations += fast.iterations
+    if fast.status == "optimal":
+        _scatter(outcome.state, state_from_multipliers(sub, fast.x, fast.y), sub, vi, ri, st.n_hard)
+        outcome.message += f"; polished by semismooth Newton ({fast.iterations} steps)"
     return outcome
 
 

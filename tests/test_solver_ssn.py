@@ -260,3 +260,28 @@ def test_a_single_missed_limit_keeps_the_fast_path(monkeypatch):
     assert warm.status == cold.status == solver.RELAXED
     assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
     assert max_value_error(edited, warm.trajectory, ref.target_values(edited, cold.trajectory)) <= VALUE_TOL
+
+
+@pytest.mark.parametrize("seed,limit,weight0", [(8, "loose", True), (8, "loose", False), (4, "loose", True),
+                                                (9, "active", False)])
+def test_exact_targets_cold_match_the_references(seed, limit, weight0):
+    """sigma-0 targets are exact soft rows (lo == hi); the interior point stalled on them and stopped
+    'converged' 4e-4 of the range off (found by review). A cold solve with such rows tries semismooth
+    Newton first."""
+    import dataclasses
+
+    rng = np.random.default_rng(seed)
+    base = random_problem(seed, n_frames=int(rng.integers(5, 200)), n_params=int(rng.integers(1, 4)), limit=limit,
+                          extras=seed % 2 == 0)
+    par = base.parameters[0]
+    every = 4 if weight0 else 3
+    targets = tuple(dataclasses.replace(t, sigma=0.0, weight=0.0 if weight0 else t.weight) if i % every == 0 else t
+                    for i, t in enumerate(par.targets))
+    problem = dataclasses.replace(base, parameters=(dataclasses.replace(par, targets=targets),) + base.parameters[1:])
+    res = solver.solve(problem)
+    results = ref.solve_all(problem, solvers=("clarabel", "piqp"), polished=True, rest_rows=ref.rest_mode(problem))
+    c = ref.consensus(problem, results)
+    assert c.ok, c.note
+    assert res.status in (solver.OPTIMAL, solver.RELAXED)
+    assert res.objective == pytest.approx(c.objective, rel=OBJ_RTOL, abs=1e-8)
+    assert max_value_error(problem, res.trajectory, c.target_values) <= VALUE_TOL
