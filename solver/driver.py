@@ -18,9 +18,10 @@ WARM_NEWTON = 40
 # ... and at most this many of them counted by the share of parameters they ran on: about what the
 # warm interior point needs (10-20 iterations), beyond which handing over is cheaper.
 WARM_WORK = 12.0
-# A cold start with exact soft rows (sigma 0 targets) tries semismooth Newton first, within this budget:
-# the interior point stalls on them (measured: 100 iterations, then "reduced accuracy" 4e-4 off).
-COLD_NEWTON_EXACT = 30
+# With exact soft rows (sigma 0 targets) semismooth Newton gets this budget, cold or warm: the interior
+# point stalls on them (measured: 100 iterations, then "converged to reduced accuracy" 4e-4 to 2e-3 of
+# the range off Clarabel/PIQP; Newton matched them in 26-57 steps on 4 of 5 such problems).
+EXACT_NEWTON = 60
 # Newton steps allowed for polishing the interior point's answer where soft rows are exact.
 POLISH_NEWTON = 10
 # A previous result that missed more than this share of the soft rows skips semismooth Newton.
@@ -43,12 +44,14 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if warm is not None and _widely_relaxed(warm_start, st):
         return _polish_exact_rows(st, _run_ipm(st, x0, warm, cancel, tol, max_iter), tol, max_iter, cancel)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
-    if warm is not None:
-        budget = WARM_NEWTON
-    else:  # exact soft rows (sigma 0) stall the interior point: Newton gets a real try there
-        budget = COLD_NEWTON_EXACT if np.any(st.soft & (st.lo == st.hi)) else COLD_NEWTON
+    # exact soft rows (sigma 0) stall the interior point: there Newton gets a real try, cold or warm
+    exact_rows = bool(np.any(st.soft & (st.lo == st.hi)))
+    if exact_rows:
+        budget = EXACT_NEWTON
+    else:
+        budget = WARM_NEWTON if warm is not None else COLD_NEWTON
     budget = min(max_iter, budget)
-    work = WARM_WORK if warm is not None else float(budget)
+    work = float(budget) if exact_rows or warm is None else WARM_WORK
     fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=work, cancel=cancel)
     state = state_from_multipliers(st, fast.x, fast.y)
     if fast.status == "cancelled":
