@@ -1,4 +1,5 @@
-"""Running the interior point on a stacked system: cold and warm starts, per-parameter convergence."""
+"""Solving a stacked system: semismooth Newton first where it pays (warm starts, exact targets), the
+interior point for what it leaves; cold and warm starts, per-parameter convergence."""
 
 from __future__ import annotations
 
@@ -44,14 +45,7 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if warm is not None and _widely_relaxed(warm_start, st):
         return _polish_exact_rows(st, _run_ipm(st, x0, warm, cancel, tol, max_iter), tol, max_iter, cancel)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
-    # exact soft rows (sigma 0) stall the interior point: there Newton gets a real try, cold or warm
-    exact_rows = bool(np.any(st.soft & (st.lo == st.hi)))
-    if exact_rows:
-        budget = EXACT_NEWTON
-    else:
-        budget = WARM_NEWTON if warm is not None else COLD_NEWTON
-    budget = min(max_iter, budget)
-    work = float(budget) if exact_rows or warm is None else WARM_WORK
+    budget, work = _newton_budget(st, warm is not None, max_iter)
     fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=work, cancel=cancel)
     state = state_from_multipliers(st, fast.x, fast.y)
     if fast.status == "cancelled":
@@ -60,6 +54,25 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if fast.status == "optimal":
         return IpmOutcome(state=state, status="optimal", iterations=fast.iterations, residual=fast.residual,
                           message=f"semismooth Newton: {fast.message}")
+    return _hand_over(st, fast, state, x0, warm, cancel, tol, max_iter)
+
+
+def _newton_budget(st: Stacked, warm: bool, max_iter: int) -> tuple[int, float]:
+    """Factorizations semismooth Newton may use, and the same counted by the share of parameters
+    they ran on. Exact soft rows (sigma 0) stall the interior point, so there Newton gets a real try."""
+    if np.any(st.soft & (st.lo == st.hi)):
+        budget = min(max_iter, EXACT_NEWTON)
+        return budget, float(budget)
+    if warm:
+        return min(max_iter, WARM_NEWTON), WARM_WORK
+    budget = min(max_iter, COLD_NEWTON)
+    return budget, float(budget)
+
+
+def _hand_over(st: Stacked, fast, state: IpmState, x0: np.ndarray, warm: dict | None, cancel, tol: float,
+               max_iter: int) -> IpmOutcome:
+    """The interior point for the parameters semismooth Newton did not finish (from the original
+    start: Newton's unfinished iterate is no better a start), merged into Newton's state."""
     left = max_iter - fast.iterations
     if left <= 0:
         return IpmOutcome(state=state, status="max_iterations", iterations=fast.iterations,
