@@ -236,8 +236,11 @@ class _RowBuffer:
             elif all(isinstance(p, _SCALARS) for p in parts):
                 out[key] = np.repeat(np.asarray(parts, dt), counts)
             else:
-                out[key] = np.concatenate([np.full(m, p, dt) if isinstance(p, _SCALARS) else p.astype(dt, copy=False)
-                                           for p, m in zip(parts, counts)])
+                col, pos = np.empty(int(counts.sum()), dt), 0
+                for p, m in zip(parts, counts):
+                    col[pos:pos + m] = p
+                    pos += m
+                out[key] = col
         return out
 
 

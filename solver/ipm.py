@@ -121,7 +121,8 @@ class Rows:
                 Y[:, a:a + m] += ca * V
         y = Y.reshape(-1)
         if self.n_generic:
-            y += np.bincount(self.idx3, weights=self.c3 * np.tile(v[self.g0:], 3), minlength=self.N + 2)[:self.N]
+            vg = v[self.g0:]
+            y += np.bincount(self.idx3, weights=self.c3 * np.concatenate((vg, vg, vg)), minlength=self.N + 2)[:self.N]
         return y
 
     def gram_bands(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -136,8 +137,8 @@ class Rows:
         diag, off1, off2 = (band.reshape(-1) for band in bands)
         if self.n_generic:
             dg = d[self.g0:]
-            diag += np.bincount(self.idx3, weights=self.cc_diag * np.tile(dg, 3), minlength=N + 2)[:N]
-            off1 += np.bincount(self.idx2, weights=self.cc_off1 * np.tile(dg, 2), minlength=N + 2)[:N]
+            diag += np.bincount(self.idx3, weights=self.cc_diag * np.concatenate((dg, dg, dg)), minlength=N + 2)[:N]
+            off1 += np.bincount(self.idx2, weights=self.cc_off1 * np.concatenate((dg, dg)), minlength=N + 2)[:N]
             off2 += np.bincount(self.i0, weights=self.cc_off2 * dg, minlength=N + 2)[:N]
         return diag, off1, off2
 

@@ -65,6 +65,7 @@ class _Limits:
         self.lo, self.hi = st.lo, st.hi
         self.soft = st.soft
         self.cap = np.where(st.soft, st.rho, np.inf)
+        self.neg_cap = -self.cap
         self.param_row = st.param_row
         self.P = len(st.params)
 
@@ -77,7 +78,7 @@ def _row_derivative(u: np.ndarray, r: np.ndarray, lim: _Limits) -> tuple[np.ndar
     """g = psi'(u) and the generalised second derivative (r where the row is active, else 0)."""
     d = u - _project(u, lim.lo, lim.hi)
     raw = r * d
-    g = np.clip(raw, -lim.cap, lim.cap)
+    g = np.minimum(np.maximum(raw, lim.neg_cap), lim.cap)
     gp = np.where((raw != 0.0) & (np.abs(raw) < lim.cap), r, 0.0)
     return g, gp
 
