@@ -168,8 +168,8 @@ class _System:
         self.free = (~st.fixed).astype(float)
 
     def per_row(self, v: np.ndarray) -> np.ndarray:
-        _, h, s = self.pp.expand(v)
-        return np.concatenate([h, s])
+        """A per-parameter value on every row of that parameter."""
+        return v[self.lim.param_row]
 
 
 @dataclass
