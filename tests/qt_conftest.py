@@ -73,6 +73,7 @@ class RecordingPrompter:
     def __init__(self) -> None:
         self.errors: list[tuple[str, str]] = []
         self.infos: list[tuple[str, str]] = []
+        self.items: list[tuple[str, str]] = []  # (title, preset text) of every pick-or-type question
         self.answers: dict[str, list] = {}
 
     def answer(self, kind: str, *values) -> None:
@@ -107,6 +108,7 @@ class RecordingPrompter:
         return self._next("directory", None)
 
     def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:
+        self.items.append((title, current))
         return self._next("item", None)
 
 

@@ -234,6 +234,29 @@ def test_relabel_from_the_inspector(qtbot, editor):
     assert ed.document.track[3].label == "UW" and ed.prompter.errors
 
 
+def test_typing_a_phoneme_on_the_track_relabels(qtbot, editor):
+    """Click a viseme, type: the Relabel dialog opens with the typed letter, and its answer (the
+    animator completes the phoneme) relabels the selection in one undo step. Letters with Ctrl, or
+    with nothing selected, do nothing."""
+    ed = editor
+    doc, sel, prompter = ed.document, ed.selection, ed.prompter
+    viewport, view = ed.window.timeline.view.viewport(), ed.window.timeline.view
+    qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[4].time))
+    assert sel.indices == (4,)
+    before, steps = doc.track[4].label, doc.undo_stack.count()
+    prompter.answer("item", "OW1")
+    view.setFocus()
+    qtbot.keyClick(view, Qt.Key.Key_O, Qt.KeyboardModifier.ShiftModifier)
+    assert prompter.items == [("Relabel", "O")]
+    assert doc.track[4].label == "OW1" != before
+    assert doc.undo_stack.count() == steps + 1
+    qtbot.keyClick(view, Qt.Key.Key_A, Qt.KeyboardModifier.ControlModifier)  # select all, not a label
+    assert len(prompter.items) == 1
+    sel.set([])
+    qtbot.keyClick(view, Qt.Key.Key_M)
+    assert len(prompter.items) == 1 and doc.track[4].label == "OW1"
+
+
 def _slider_drag(qtbot, slider, fractions) -> None:
     def pos(f):
         return QPoint(int(8 + f * (slider.width() - 16)), slider.height() // 2)

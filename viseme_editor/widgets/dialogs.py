@@ -39,6 +39,12 @@ class QtPrompter:
         return text if ok else None
 
     def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:
-        index = items.index(current) if current in items else 0
-        text, ok = QInputDialog.getItem(self.parent, title, label, items, index, True)
-        return text if ok else None
+        """Pick from `items` or type; `current` is preset even when it is not one of them (typing on
+        the track starts the text with the typed letter)."""
+        dialog = QInputDialog(self.parent)
+        dialog.setWindowTitle(title)
+        dialog.setLabelText(label)
+        dialog.setComboBoxItems(items)
+        dialog.setComboBoxEditable(True)
+        dialog.setTextValue(current)
+        return dialog.textValue() if dialog.exec() else None

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QEvent, QObject, Qt, Signal
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QWidget
 
@@ -54,6 +54,7 @@ class MainWindow(QMainWindow):
         self.statusBar().addPermanentWidget(self.time_label)
 
         self._build_actions()
+        self.timeline.view.installEventFilter(self)  # type a phoneme on the track to relabel
         document.path_changed.connect(self._update_title)
         document.dirty_changed.connect(self._update_title)
         document.reset.connect(self._update_title)
@@ -111,7 +112,8 @@ class MainWindow(QMainWindow):
                      "Insert a viseme at the playhead (double-click on the track does the same)")
         self._action(m, "&Delete Viseme", lambda: doc.delete_keys(sel.indices), [QKeySequence("Delete"),
                      QKeySequence("Backspace")], "Delete the selected visemes", local=True)
-        self._action(m, "Re&label...", self.relabel_dialog, "F2", "Relabel the selected visemes")
+        self._action(m, "Re&label...", lambda: self.relabel_dialog(), "F2",
+                     "Relabel the selected visemes (or just type the phoneme on the track)")
         self._action(m, "Select &All", lambda: sel.set(range(len(doc.track))), S.SelectAll, "Select every viseme",
                      local=True)
         self._action(m, "Nudge &Left", lambda: doc.nudge(sel.indices, -1), "Left",
@@ -189,12 +191,30 @@ class MainWindow(QMainWindow):
             return
         self.selection.set([index])
 
-    def relabel_dialog(self) -> None:
+    def eventFilter(self, watched: QObject, event: QEvent) -> bool:
+        if watched is self.timeline.view and event.type() == QEvent.Type.KeyPress and self._typed_label(event):
+            return True
+        return super().eventFilter(watched, event)
+
+    def _typed_label(self, event) -> bool:
+        """A letter typed on the track with visemes selected opens Relabel with it."""
+        text = event.text()
+        extra = event.modifiers() & ~Qt.KeyboardModifier.ShiftModifier
+        if len(text) != 1 or not text.isalpha() or extra != Qt.KeyboardModifier.NoModifier:
+            return False
+        if not self.selection.indices:
+            return False
+        self.relabel_dialog(text.upper())
+        return True
+
+    def relabel_dialog(self, typed: str = "") -> None:
+        """Relabel the selection from a list or by typing; `typed` starts the text (a letter typed on
+        the track opens this dialog with it)."""
         sel = self.selection.indices
         if not sel:
             return
         labels = list(self.document.viseme_set.labels(self.document.label_set))
-        label = self.prompter.item("Relabel", "Phoneme or viseme:", labels, self.document.track[sel[0]].label)
+        label = self.prompter.item("Relabel", "Phoneme or viseme:", labels, typed or self.document.track[sel[0]].label)
         if label:
             try:
                 self.document.relabel(sel, label.strip())
