@@ -482,6 +482,8 @@ CLARABEL_TIGHT = dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_
 OSQP_TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=1_000_000, polish_refine_iter=10)
 # a tight Clarabel solve sometimes stops with InsufficientProgress / AlmostSolved (DESIGN.md): retry here
 CLARABEL_RETRY = dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-8, max_iter=500)
+# active-set guesses for the polish, tried in turn: an interior point's answer can sit ~1e-6 off its bounds
+POLISH_ACTIVE_TOLERANCES = (1e-7, 1e-5)
 PIQP_TIGHT = dict(eps_abs=1e-10, eps_rel=1e-11, max_iter=500)
 
 
@@ -655,10 +657,15 @@ def solve_reference(problem: Problem, solver: str = "clarabel", *, qp: QP | None
         z2, status2, ok2, dt2, it2 = run(qp, solver, SETUP[solver](qp, CLARABEL_RETRY))
         if ok2:
             z, status, ok, dt, it = z2, f"{status2} (retry at 1e-10 after {status})", ok2, dt2, it2
-    if polished and ok:
-        z, accepted = polish(qp, z)
-        if accepted:
-            status += " +polished"
+    if polished and z is not None:
+        # the polish checks the KKT conditions itself, so it can also certify an answer whose solver stopped
+        # just short of its tolerances (Clarabel's AlmostSolved); a wider active-set guess is the fallback
+        for act_tol in POLISH_ACTIVE_TOLERANCES:
+            z, accepted = polish(qp, z, act_tol=act_tol)
+            if accepted:
+                status += " +polished" if ok else " +polished (KKT-certified)"
+                ok = True
+                break
     return make_result(problem, qp, solver, z, status, ok, dt, it, elastic_penalty=elastic_penalty, rest_rows=rest_rows)
 
 
@@ -748,7 +755,7 @@ def consensus(problem: Problem, results: dict[str, RefResult], *, rtol: float = 
 
     agreeing = sorted({x for a in good for b in good if a != b and agree(a, b) for x in (a, b)})
     notes = [f"{k}: {r.status}, total {r.total:.12g}, hard {r.hard_violation_scaled:.1e}" for k, r in results.items()]
-    polished = [k for k in good if results[k].status.endswith("+polished")]
+    polished = [k for k in good if "+polished" in results[k].status]
     if agreeing:
         best = min(agreeing, key=lambda k: results[k].total)
     elif polished:  # no two agree, but a KKT-checked answer exists (e.g. Clarabel stopped early)
