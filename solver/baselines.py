@@ -34,6 +34,11 @@ DEFAULT_CARRYOVER_RATE = 20.0
 
 # Bound on frames x targets per block of the dominance matrix (~8 MB per float64 array).
 _MAX_BLOCK = 1 << 20
+# Frames per block of the truncated blend, and the truncation: a dominance below exp(-50) of a
+# frame's strongest adds less than 2e-22 relative, under round-off (exact to rounding, and linear in
+# the length: a 60 s x 12 blend went from 595 ms dense to tens of ms).
+_CM_BLOCK_FRAMES = 128
+_CM_CUT = 50.0
 
 
 # ----------------------------------------------------------------------------- shared helpers
@@ -146,11 +151,37 @@ def _cm_curve(par: Parameter, times: np.ndarray, duration: float, alpha: float,
     t, mu, a = _cm_targets(par, duration, alpha, use_weights)
     if t.size == 0:
         return _rest_fallback(par, times)
+    log_a = np.log(a)
     out = np.empty(times.shape)
-    step = max(1, _MAX_BLOCK // t.size)
-    for lo in range(0, times.size, step):
-        out[lo:lo + step] = _cm_block(times[lo:lo + step], t, mu, np.log(a), rates, exponent)
+    if min(rates) == 0.0:  # a dominance that never decays: every target reaches every frame
+        step = max(1, _MAX_BLOCK // t.size)
+        for lo in range(0, times.size, step):
+            out[lo:lo + step] = _cm_block(times[lo:lo + step], t, mu, log_a, rates, exponent)
+        return out
+    starts = np.arange(0, times.size, _CM_BLOCK_FRAMES)
+    ends = np.minimum(starts + _CM_BLOCK_FRAMES, times.size)
+    reach = _cm_reach(times[starts], times[ends - 1], t, log_a, rates, exponent)
+    for lo, hi, row in zip(starts, ends, reach):
+        idx = np.flatnonzero(row)
+        out[lo:hi] = _cm_block(times[lo:hi], t[idx], mu[idx], log_a[idx], rates, exponent)
     return out
+
+
+def _cm_reach(b0: np.ndarray, b1: np.ndarray, t: np.ndarray, log_a: np.ndarray, rates: tuple[float, float],
+              exponent: float) -> np.ndarray:
+    """Per block of frames [b0, b1] (rows) the targets (columns) whose dominance can come within
+    exp(-_CM_CUT) of the strongest one at some frame of the block; the others add less than round-off.
+
+    A target's best in the block is at the block's nearest frame; every frame's strongest dominance
+    is at least the best over targets of their worst in the block (at its farthest frame)."""
+    after, before = t[None, :] - b0[:, None], b1[:, None] - t[None, :]  # > 0: frames before / after t
+    near_gap = np.maximum(np.maximum(t[None, :] - b1[:, None], b0[:, None] - t[None, :]), 0.0)
+    near_rate = np.where(t[None, :] > b1[:, None], rates[0], rates[1])
+    best = log_a[None, :] - near_rate * near_gap ** exponent
+    worst = log_a[None, :] - np.maximum(rates[0] * np.maximum(after, 0.0) ** exponent,
+                                        rates[1] * np.maximum(before, 0.0) ** exponent)
+    floor = worst.max(axis=1, keepdims=True) - _CM_CUT
+    return best >= floor
 
 
 def _cm_targets(par: Parameter, duration: float, alpha: float,
@@ -172,7 +203,8 @@ def _cm_block(frames: np.ndarray, t: np.ndarray, mu: np.ndarray, log_a: np.ndarr
               rates: tuple[float, float], exponent: float) -> np.ndarray:
     tau = frames[:, None] - t[None, :]
     theta = np.where(tau < 0, rates[0], rates[1])
-    log_d = log_a[None, :] - theta * np.abs(tau) ** exponent
+    dist = np.abs(tau) if exponent == 1.0 else np.abs(tau) ** exponent
+    log_d = log_a[None, :] - theta * dist
     # Work relative to each frame's strongest dominance: far from every target exp() would
     # underflow to 0/0; after the shift the largest term is exactly 1, so the sum is >= 1.
     d = np.exp(log_d - log_d.max(axis=1, keepdims=True))

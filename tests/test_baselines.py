@@ -107,13 +107,45 @@ def test_cm_chunked_large_problem_matches_direct_formula(monkeypatch):
     means, weights = rng.uniform(-1, 1, m), rng.uniform(0.05, 1, m)
     p = Problem(fps=FPS, n_frames=n, parameters=(Parameter(
         "p", targets=tuple(Target(f / FPS, mu, w) for f, mu, w in zip(frames, means, weights))),))
-    monkeypatch.setattr(baselines, "_MAX_BLOCK", 50_000)  # force many blocks
+    monkeypatch.setattr(baselines, "_CM_BLOCK_FRAMES", 37)  # many blocks, a partial last one
     x = cohen_massaro(p).curve("p")
     check = np.arange(0, n, 97)
-    tau = check[:, None] / FPS - frames[None, :] / FPS
-    d = weights * np.exp(-np.where(tau < 0, baselines.DEFAULT_ANTICIPATORY_RATE,
-                                   baselines.DEFAULT_CARRYOVER_RATE) * np.abs(tau))
-    np.testing.assert_allclose(x[check], (d @ means) / d.sum(axis=1), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(x[check], direct_cm(check / FPS, frames / FPS, means, weights), rtol=1e-10, atol=1e-12)
+
+
+def direct_cm(t, t_i, means, weights, rates=None, c=1.0):
+    """The dense Cohen-Massaro formula, term by term, in extended precision where it matters."""
+    ra, rc = rates or (baselines.DEFAULT_ANTICIPATORY_RATE, baselines.DEFAULT_CARRYOVER_RATE)
+    tau = t[:, None] - t_i[None, :]
+    log_d = np.log(weights)[None, :] - np.where(tau < 0, ra, rc) * np.abs(tau) ** c
+    d = np.exp(log_d - log_d.max(axis=1, keepdims=True))
+    return (d @ means) / d.sum(axis=1)
+
+
+def test_cm_truncation_keeps_a_far_strong_target_over_near_weak_ones():
+    # frames 0..600 sit between targets of weight 1e-12; one target of weight 1 is 6 s away: the
+    # truncated blend must still find it (it dominates exp(-12 * 6) ~ 5e-32 vs 1e-12 * ...)
+    near = [(f, 5.0, 1e-12) for f in range(0, 700, 10)]
+    p = problem(*near, (1300, -3.0, 1.0), n_frames=1400)
+    x = cohen_massaro(p).curve("p")
+    frames = np.array([f for f, _, _ in near] + [1300.0]) / FPS
+    means = np.array([m for _, m, _ in near] + [-3.0])
+    weights = np.array([w for _, _, w in near] + [1.0])
+    np.testing.assert_allclose(x, direct_cm(np.arange(1400) / FPS, frames, means, weights), rtol=1e-12, atol=1e-12)
+    assert x[900] < -2.9 and x[300] > 4.9
+
+
+@pytest.mark.parametrize("rates,c", [((12.0, 20.0), 1.0), ((3.0, 40.0), 1.7), ((0.0, 20.0), 1.0), ((25.0, 0.0), 0.5)])
+def test_cm_blocked_blend_equals_dense_formula(rates, c):
+    rng = np.random.default_rng(11)
+    n, m = 2000, 180
+    frames = np.sort(rng.uniform(0, n - 1, m))
+    means, weights = rng.uniform(-1, 1, m), 10.0 ** rng.uniform(-6, 0, m)
+    p = Problem(fps=FPS, n_frames=n, parameters=(Parameter(
+        "p", targets=tuple(Target(f / FPS, mu, w) for f, mu, w in zip(frames, means, weights))),))
+    x = cohen_massaro(p, anticipatory_rate=rates[0], carryover_rate=rates[1], exponent=c).curve("p")
+    np.testing.assert_allclose(x, direct_cm(np.arange(n) / FPS, frames / FPS, means, weights, rates, c),
+                               rtol=1e-11, atol=1e-12)
 
 
 def test_cm_rest_poses_act_as_targets_at_the_ends():
