@@ -317,6 +317,37 @@ def test_model_switch_and_overlay(qtbot, editor):
     assert y is not None and np.allclose(y, ed.solution.overlay.curve("jaw_open"))
 
 
+def test_overlay_is_faded_while_a_drag_streams_and_resolved_at_its_end(qtbot, editor):
+    from viseme_editor.widgets.timeline import OVERLAY_STALE_ALPHA
+
+    ed = editor
+    doc = ed.document
+    with wait_latest(qtbot, ed, mode="full"):
+        doc.set_settings(overlay="spline")
+    plot = ed.window.timeline.param_plots["lip_aperture"]
+    j = ed.solution.overlay.parameter_names.index("lip_aperture")
+    old_overlay = ed.solution.overlay.trajectory[:, j].copy()
+    assert plot.overlay.opts["pen"].color().alpha() == 255
+    i = 10
+    start = track_pos(ed, doc.track[i].time)
+    viewport = ed.window.timeline.view.viewport()
+    qtbot.mousePress(viewport, Qt.MouseButton.LeftButton, pos=start)
+    with wait_latest(qtbot, ed, mode="window"):
+        for s in range(1, 5):
+            qtbot.wait(12)
+            qtbot.mouseMove(viewport, pos=start + QPoint(int(0.015 * s * x_per_second(ed)), 0))
+    # mid-drag: the curve follows, the overlay (not re-solved for previews) is the old one, faded
+    assert plot.overlay.opts["pen"].color().alpha() == OVERLAY_STALE_ALPHA
+    _, y = plot.overlay.getOriginalDataset()
+    assert np.array_equal(y, old_overlay)
+    with wait_latest(qtbot, ed, mode="full"):
+        qtbot.mouseRelease(viewport, Qt.MouseButton.LeftButton, pos=start + QPoint(int(0.06 * x_per_second(ed)), 0))
+    assert plot.overlay.opts["pen"].color().alpha() == 255
+    _, y = plot.overlay.getOriginalDataset()
+    assert np.array_equal(y, ed.solution.overlay.trajectory[:, j])
+    assert np.abs(y - old_overlay).max() > 0.01, "the overlay was not solved again for the moved viseme"
+
+
 @pytest.mark.parametrize("name, content", [
     ("broken.vproj", b'{"format": "viseme-editor-project", "version": 1, "track": [{"time": -1, "label": "M"}]}'),
     ("garbage.wav", b"RIFF\x00\x00\x00\x00WAVEjunk"),

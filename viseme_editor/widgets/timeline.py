@@ -17,6 +17,7 @@ AXIS_WIDTH = 96
 DEFAULT_PARAMETERS = ("jaw_open", "lip_aperture", "lip_width", "lip_protrusion")
 CURVE = QColor(20, 90, 170)
 OVERLAY = QColor(200, 60, 140)
+OVERLAY_STALE_ALPHA = 70  # the overlay while a drag's previews stream (it is re-solved at the end)
 TARGET = QColor(90, 90, 90)
 ROW_HEIGHTS = {"wave": 90, "words": 30, "track": 60, "param": 120}
 
@@ -150,7 +151,13 @@ class ParameterPlot:
         self.targets = TargetsItem()
         # a stand-in for the legend (the targets item has no legend sample of its own)
         self.targets_legend = pg.ScatterPlotItem(size=7, pen=pg.mkPen(None), brush=pg.mkBrush(TARGET))
-        self.overlay = pg.PlotDataItem(pen=pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine))
+        # the overlay is solved with the exact solve at the end of a gesture: during a drag it is the
+        # one from before, drawn faded so nobody compares against a stale curve
+        faded = QColor(OVERLAY)
+        faded.setAlpha(OVERLAY_STALE_ALPHA)
+        self.overlay_pens = {False: pg.mkPen(OVERLAY, width=1.5, style=Qt.PenStyle.DashLine),
+                             True: pg.mkPen(faded, width=1.5, style=Qt.PenStyle.DashLine)}  # {draft: pen}
+        self.overlay = pg.PlotDataItem(pen=self.overlay_pens[False])
         self.pens = {False: pg.mkPen(CURVE, width=2), True: pg.mkPen(CURVE, width=1)}  # {draft: pen}
         self.draft = False
         self.curve = pg.PlotDataItem(pen=self.pens[False])
@@ -187,6 +194,7 @@ class ParameterPlot:
         if draft != self.draft:
             self.draft = draft
             self.curve.setPen(self.pens[draft])
+            self.overlay.setPen(self.overlay_pens[draft])
 
     def set_curve(self, t, y) -> bool:
         """Show y over t (t: the shared frame times of the result); False when it was shown already."""
