@@ -152,11 +152,41 @@ def bench_size(n_frames, n_params, reps, seed):
     edit_dev["window"] = float(np.max(np.abs(win.trajectory - cold.trajectory)))
     edit_med = {k: statistics.median(v) for k, v in edit_times.items()}
     return dict(n_frames=n_frames, n_params=n_params, reps=reps, med=med, dev=dev, status=status, ref=ref_name,
+                n_rows=qp.A.shape[0],
                 ref_check=ref_check,
                 edit=edit_med, edit_dev=edit_dev, edit_status=(cold.status, warm.status, win.status),
                 chain={k: statistics.median(v) for k, v in chain_times.items()}, chain_dev=chain_dev,
                 chain_iters=chained.iterations,
                 iters=(cold.iterations, warm.iterations, win.iterations))
+
+
+def linear_algebra_floor(n_unknowns: int, n_rows: int, reps: int = 200) -> tuple[float, float, float]:
+    """Median ms of dpbtrf and of dpbtrs on a pentadiagonal SPD matrix of n_unknowns, and of 60
+    elementwise multiplies of n_rows doubles (the vector work of one iteration, at its cheapest)."""
+    from scipy.linalg import lapack
+
+    ab = np.zeros((3, n_unknowns))
+    ab[0], ab[1], ab[2] = 6.0, -4.0, 1.0
+    ab[0] += 1e-3
+    factor, info = lapack.dpbtrf(ab, lower=1)
+    assert info == 0
+    rhs = np.ones((n_unknowns, 1))
+    a, b = np.random.default_rng(0).random((2, n_rows))
+
+    def med(fn, k=reps):
+        out = []
+        for _ in range(k):
+            t0 = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - t0)
+        return statistics.median(out) * 1e3
+
+    def vector_ops():
+        for _ in range(60):
+            np.multiply(a, b)
+
+    return (med(lambda: lapack.dpbtrf(ab, lower=1)), med(lambda: lapack.dpbtrs(factor, rhs, lower=1)),
+            med(vector_ops, max(20, reps // 10)))
 
 
 def main(argv=None) -> int:
@@ -226,6 +256,18 @@ def main(argv=None) -> int:
     print("\nCost per frame and parameter (ours, ns), to show linearity: "
           + ", ".join(f"{r['n_frames']}x{r['n_params']}: {r['med']['ours'] / (r['n_frames'] * r['n_params']) * 1e9:.0f}"
                       for r in rows))
+    print("\nWhat numpy/scipy cannot go below: one interior-point iteration needs at least one banded Cholesky "
+          "(LAPACK dpbtrf, bandwidth 2) and two solves (dpbtrs) of the stacked system, plus ~60 vector "
+          "operations over its rows (timed here: a multiply of that length each). 'fit' = how many such bare "
+          "iterations fit in a third of PIQP's time; our interior point needs 8-22, PIQP itself 10-20.\n")
+    print("| size | dpbtrf ms | 2 x dpbtrs ms | 60 vector ops ms | bare iteration ms | PIQP / 3 ms | fit |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        f_ms, s_ms, v_ms = linear_algebra_floor(r["n_frames"] * r["n_params"], r["n_rows"])
+        bare = f_ms + 2 * s_ms + v_ms
+        third = r["med"]["piqp"] * 1e3 / 3
+        print(f"| {r['n_frames'] / FPS:g} s x {r['n_params']} | {f_ms:.3f} | {2 * s_ms:.3f} | {v_ms:.3f} | "
+              f"{bare:.3f} | {third:.3f} | {third / bare:.1f} |")
     print("\n## Goals\n")
     for text, ok, value in goals:
         print(f"- [{'x' if ok else ' '}] {text}: {value} -> {'met' if ok else 'NOT met'}")
