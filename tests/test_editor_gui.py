@@ -289,6 +289,48 @@ def test_slider_gesture_is_one_undo_step(qtbot, editor):
     assert doc.undo_stack.count() == 1  # the undone step was replaced by this one gesture
 
 
+def test_constraint_slider_previews_only_the_range_on_screen(qtbot, editor):
+    """A global slider changes the whole clip: while it moves, previews solve what is on screen; the
+    full solve at release does the rest."""
+    from viseme_editor.io.audio import Audio
+    from viseme_editor.model.track import DocumentState, SolveSettings, VisemeKey
+
+    ed = editor
+    doc = ed.document
+    rng = np.random.default_rng(3)
+    labels = ["AA", "M", "IY", "F", "UW", "S", "OW", "P", "EH", "L"]
+    keys = [VisemeKey(0.15, "sil")] + [VisemeKey(round(0.3 + 0.1 * k, 4), labels[k % len(labels)])
+                                        for k in range(95)] + [VisemeKey(9.85, "sil")]
+    audio = Audio((rng.standard_normal((10 * 22050, 1)) * 0.1).astype(np.float32), 22050)
+    with wait_latest(qtbot, ed, mode="full", timeout=30000):
+        doc.load(DocumentState(track=tuple(keys), settings=SolveSettings(fps=60.0)), audio=audio, name="ten")
+    before = ed.solution.result.trajectory.copy()
+    ed.window.timeline.wave_plot.setXRange(1.0, 3.0, padding=0)
+    qtbot.wait(50)
+    ed.window.inspector_dock.raise_()
+    slider = ed.window.inspector.constraint
+    outcomes = []
+    ed.runner.applied.connect(outcomes.append)
+    handle = QPoint(int(8 + (slider.value() - slider.minimum()) / (slider.maximum() - slider.minimum())
+                        * (slider.width() - 16)), slider.height() // 2)
+    qtbot.mousePress(slider, Qt.MouseButton.LeftButton, pos=handle)
+    with wait_latest(qtbot, ed, mode="window", timeout=30000):
+        for dx in (10, 20, 30):
+            qtbot.wait(12)
+            qtbot.mouseMove(slider, pos=handle + QPoint(dx, 0))
+    preview = outcomes[-1]
+    assert preview.mode == "window" and preview.request.focus == pytest.approx((1.0, 3.0), abs=0.02)
+    times = np.arange(before.shape[0]) / 60.0
+    moved = np.abs(ed.solution.result.trajectory - before).max(axis=1)
+    assert moved[(times > 1.5) & (times < 2.5)].max() > 1e-3, "the preview did not change what is on screen"
+    assert moved[times > 4.5].max() == 0.0, "the preview solved far off screen"
+    with wait_latest(qtbot, ed, mode="full", timeout=30000):
+        qtbot.mouseRelease(slider, Qt.MouseButton.LeftButton, pos=handle + QPoint(30, 0))
+    moved = np.abs(ed.solution.result.trajectory - before).max(axis=1)
+    assert moved[times > 4.5].max() > 1e-3, "the full solve at release did not cover the whole clip"
+    assert doc.undo_stack.count() == 1
+
+
 def test_relaxed_visemes_are_marked(qtbot, editor):
     ed = editor
     doc = ed.document

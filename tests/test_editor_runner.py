@@ -157,3 +157,18 @@ def test_process_engine_differences_decode_to_exactly_the_in_process_results():
     token = memory.encode(moved)
     assert isinstance(token, _Delta) and [i for i, _ in token.changes] == [3]
     assert far.decode(token) == moved and far.decode(_Ref(1)) is state
+
+
+def test_focus_cuts_wide_preview_regions_to_the_screen_and_leaves_narrow_ones():
+    from types import SimpleNamespace
+
+    from viseme_editor.model.solve_engine import _focused
+
+    problem = SimpleNamespace(duration=10.0, parameter_names=("a", "b"))
+    assert _focused((["a"], 2.0, 2.1), None, problem) == (["a"], 2.0, 2.1)  # no focus: as it was
+    assert _focused((["a"], 2.0, 2.1), (1.0, 3.0), problem) == (["a"], 2.0, 2.1)  # inside the screen
+    assert _focused((["a"], 0.5, 8.0), (1.0, 3.0), problem) == (["a"], 1.0, 3.0)  # reaches beyond: cut
+    assert _focused((["a"], 5.0, 6.0), (1.0, 3.0), problem) == (["a"], 5.0, 6.0)  # off screen: kept
+    assert _focused(None, (1.0, 3.0), problem) == (["a", "b"], 1.0, 3.0)  # limits changed: the screen
+    assert _focused(None, (-2.0, 30.0), problem) == (["a", "b"], 0.0, 10.0)  # clipped to the clip
+    assert _focused(([], 0.0, 0.0), (1.0, 3.0), problem) == ([], 0.0, 0.0)  # nothing changed

@@ -74,6 +74,7 @@ class Editor:
         self.session = Session(self.document, self.prompter, self.autosaver, self.selection)
         self.window = MainWindow(self.document, self.selection, self.solution, self.playhead, self.session,
                                  self.prompter)
+        self.runner.set_focus(self.window.timeline.visible_range)
         if isinstance(self.prompter, QtPrompter):
             self.prompter.parent = self.window
         self.player = None

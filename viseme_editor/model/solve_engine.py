@@ -52,6 +52,9 @@ class SolveRequest:
     base_state: Any = None  # the state that result belongs to
     overlay: str | None = None
     cache_key: Hashable = None
+    # WINDOW mode: the time range on screen (s). An edit that reaches further (a global slider) is
+    # previewed there only; the full solve at the end of the gesture does the rest.
+    focus: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -224,7 +227,7 @@ class SolveEngine:
         try:
             change = None
             if window and previous is not None and base.parameter_names == problem.parameter_names:
-                change = solver.changed_region(base, problem)
+                change = _focused(solver.changed_region(base, problem), req.focus, problem)
             if change is not None and not change[0]:
                 result, mode = previous, WINDOW  # nothing the solver sees changed
             elif change is not None:
@@ -256,6 +259,22 @@ class SolveEngine:
                    overlay=None if overlay is None else dataclasses.replace(overlay, warm=None),
                    targets=self.targets(problem), mode=mode, elapsed=time.perf_counter() - t0)
         return out
+
+
+def _focused(change, focus, problem):
+    """A drag preview's region: the edit's, cut to the range on screen when it reaches beyond it, and
+    the range on screen for an edit of the limits (which changed_region leaves to a full solve)."""
+    if focus is None:
+        return change
+    f0, f1 = max(0.0, float(focus[0])), min(problem.duration, float(focus[1]))
+    if not f1 > f0:
+        return change
+    if change is None:
+        return list(problem.parameter_names), f0, f1
+    names, start, end = change
+    if names and start < f1 and end > f0 and (start < f0 or end > f1):
+        return names, max(start, f0), min(end, f1)
+    return change
 
 
 # ----------------------------------------------------------------------------- the wire (process engine)

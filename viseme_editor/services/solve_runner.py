@@ -172,6 +172,7 @@ class SolveRunner(QObject):
         self._cache: OrderedDict[Hashable, SolveOutcome] = OrderedDict()
         self._in_flight: int | None = None  # the window request the worker is on during a gesture
         self._deferred = False  # the document changed while it was in flight
+        self._focus = None  # callable -> (start, end) s on screen, for previews during a gesture
         self._delivered.connect(self._on_delivered)
         self._worker = _Worker(self._delivered.emit, in_process)
         if auto:
@@ -179,6 +180,12 @@ class SolveRunner(QObject):
             document.reset.connect(self._on_reset)
             document.audio_changed.connect(self.schedule)
             document.gesture_finished.connect(self.schedule)
+
+    def set_focus(self, visible_range) -> None:
+        """visible_range() -> (start, end) in seconds: what is on screen. During a gesture whose edit
+        reaches beyond it (the constraint slider, a frame-rate-free global change), previews solve
+        only there; the full solve at its end covers the whole clip."""
+        self._focus = visible_range
 
     @property
     def busy(self) -> bool:
@@ -223,8 +230,9 @@ class SolveRunner(QObject):
         if same_model and settings.model == "spacetime":
             previous_id, base_state = last.request.id, self._applied_state
         mode = WINDOW if doc.gesture_active and previous_id is not None else FULL
+        focus = self._focus() if mode == WINDOW and self._focus is not None else None
         req = SolveRequest(rid, doc.state, doc.audio_duration, settings.model, mode, previous_id, base_state,
-                           settings.overlay, cache_key=key if mode == FULL else None)
+                           settings.overlay, cache_key=key if mode == FULL else None, focus=focus)
         self._in_flight = rid if doc.gesture_active else None
         self._worker.submit(req, (last.result, last.targets) if previous_id is not None else None)
         return req

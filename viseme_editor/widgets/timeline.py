@@ -461,6 +461,11 @@ class TimelineWidget(QWidget):
             self._times_key, self._times = key, r.times
         return self._times
 
+    def visible_range(self) -> tuple[float, float]:
+        """The time range on screen, in seconds (the shared x axis)."""
+        (x0, x1), _ = self.wave_plot.vb.viewRange()
+        return float(x0), float(x1)
+
     def on_screen(self, name: str) -> bool:
         """Whether the plot of `name` is at least partly inside the visible part of the view (always
         True while the timeline is not shown: nothing is deferred then)."""
