@@ -37,6 +37,8 @@ PROXIMAL = 1e-7
 PENALTY_START = 1e4
 PENALTY_MAX = 1e8
 PENALTY_GROWTH = 10.0
+# A row whose residual fell by less than this factor in an outer step gets a higher penalty.
+PENALTY_SLOW = 0.25
 MAX_OUTER = 40
 MAX_NEWTON = 60
 # Longest step along a Newton direction (the exact line search may go past t = 1 where rows switch off).
@@ -354,7 +356,7 @@ def _outer_steps(sy: _System, x: np.ndarray, y: np.ndarray, r: np.ndarray, prev_
         if inner.status == "budget":
             return _Part(x, y, r, pr_rows, done, "budget", steps, work, outer, res_done, res_left)
         # raise the penalty where the residual did not fall fast enough
-        slow = (pr_rows > 0.25 * prev_pr) & (pr_rows > tol)
+        slow = (pr_rows > PENALTY_SLOW * prev_pr) & (pr_rows > tol)
         r = np.where(slow, np.minimum(r * PENALTY_GROWTH, PENALTY_MAX), r)
         prev_pr = pr_rows
         if 4 * done.sum() >= P:
