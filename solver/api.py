@@ -49,16 +49,18 @@ def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Ca
     if not params:
         outcome, st = _no_work(warm_start), None
     else:
-        st, outcome = _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty)
+        limits_changed = _limits_changed(problem, warm_start, params)
+        st, outcome = _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty,
+                                     limits_changed)
         trajectory[:, params] = unscale(st, outcome.state.x)
     return make_result(problem, trajectory, outcome, st, _time.perf_counter() - start,
                        previous=warm_start, elastic_penalty=elastic_penalty, tol=tol)
 
 
 def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult | None, cancel, tol: float,
-                   max_iter: int, elastic_penalty: float) -> tuple[Stacked, IpmOutcome]:
+                   max_iter: int, elastic_penalty: float, limits_changed: bool = False) -> tuple[Stacked, IpmOutcome]:
     st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=not _rests_conflict(problem, params))
-    outcome = run(st, warm_start, cancel, tol, max_iter)
+    outcome = run(st, warm_start, cancel, tol, max_iter, limits_changed=limits_changed)
     pinned_conflict = st.fixed.any() and hard_violation(problem, params, unscale(st, outcome.state.x)) > HARD_TOLERANCE
     left = max_iter - outcome.iterations
     if st.fixed.any() and outcome.status != "cancelled" and left > 0 and \
@@ -70,6 +72,17 @@ def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult 
         if retry.status in ("optimal", "cancelled") or outcome.status != "optimal":
             st, outcome = soft, retry
     return st, outcome
+
+
+def _limits_changed(problem: Problem, previous: SolveResult | None, params) -> bool:
+    """Whether a parameter to solve has other whole-clip limits than the previous result was solved
+    with (the constraint slider): a warm start is then far from the answer in every frame."""
+    if previous is None:
+        return False
+    old = (previous.warm or {}).get("limits")
+    if old is None or len(old) != len(problem.parameters):
+        return False
+    return any(old[j] is not None and old[j] != problem.parameters[j].limits for j in params)
 
 
 def _rests_conflict(problem: Problem, params: list[int]) -> bool:
@@ -150,7 +163,7 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     st = assemble(problem, params=params, frame_lo=lo, frame_hi=hi, pins=pins, elastic_penalty=elastic_penalty)
     # warm: the previous curve with its duals (a start from the curve alone, duals not centred, made
     # the interior point cycle); run() restarts cold when that does not converge quickly
-    outcome = run(st, previous, cancel, tol, max_iter)
+    outcome = run(st, previous, cancel, tol, max_iter, limits_changed=_limits_changed(problem, previous, params))
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = unscale(st, outcome.state.x)
     result = make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,
@@ -176,10 +189,7 @@ def changed_region(old: Problem, new: Problem) -> tuple[list[str], float, float]
     for a, b in zip(old.parameters, new.parameters):
         if a is b:
             continue
-        same_limits = all(getattr(a, k) == getattr(b, k) for k in
-                          ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
-                           "value_min", "value_max"))
-        if not same_limits:
+        if a.limits != b.limits:
             return None
         times = _differing_target_times(a, b) + _differing_times(a.velocity_constraints,
                                                                            b.velocity_constraints) \

@@ -19,6 +19,11 @@ WARM_NEWTON = 40
 # ... and at most this many of them counted by the share of parameters they ran on: about what the
 # warm interior point needs (10-20 iterations), beyond which handing over is cheaper.
 WARM_WORK = 12.0
+# ... and after a change of the whole-clip limits (the constraint slider): the warm start is off in every
+# frame, and with several parameters Newton rarely finished them all (measured, 600-3600 frames x 12,
+# acceleration limits x0.8 / x1.5: warm took 35-49 steps where a cold solve took 14-23 iterations); a
+# single parameter still finishes in about 3 steps (cold: 8-15).
+LIMITS_WORK = 3.0
 # With exact soft rows (sigma 0 targets) semismooth Newton gets this budget, cold or warm: the interior
 # point stalls on them (measured: 100 iterations, then "converged to reduced accuracy" 4e-4 to 2e-3 of
 # the range off Clarabel/PIQP; Newton matched them in 26-57 steps on 4 of 5 such problems).
@@ -29,7 +34,8 @@ POLISH_NEWTON = 10
 WIDELY_RELAXED = 0.02
 
 
-def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int) -> IpmOutcome:
+def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_iter: int, *,
+        limits_changed: bool = False) -> IpmOutcome:
     """Semismooth Newton first (fast where few limits are active, and from a warm start); the
     parameters it has not finished within its budget go to the interior point. A warm start from a
     result that missed many soft limits goes straight to the interior point: there the elastic rows'
@@ -45,7 +51,7 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     if warm is not None and _widely_relaxed(warm_start, st):
         return _polish_exact_rows(st, _run_ipm(st, x0, warm, cancel, tol, max_iter), tol, max_iter, cancel)
     y0 = None if warm is None else warm["z_u"] - warm["z_l"]
-    budget, work = _newton_budget(st, warm is not None, max_iter)
+    budget, work = _newton_budget(st, warm is not None, max_iter, limits_changed)
     fast = solve_ssn(st, x0, y0, tol=tol, max_newton=budget, max_work=work, cancel=cancel)
     state = state_from_multipliers(st, fast.x, fast.y)
     if fast.status == "cancelled":
@@ -57,14 +63,14 @@ def run(st: Stacked, warm_start: SolveResult | None, cancel, tol: float, max_ite
     return _hand_over(st, fast, state, x0, warm, cancel, tol, max_iter)
 
 
-def _newton_budget(st: Stacked, warm: bool, max_iter: int) -> tuple[int, float]:
+def _newton_budget(st: Stacked, warm: bool, max_iter: int, limits_changed: bool = False) -> tuple[int, float]:
     """Factorizations semismooth Newton may use, and the same counted by the share of parameters
     they ran on. Exact soft rows (sigma 0) stall the interior point, so there Newton gets a real try."""
     if np.any(st.soft & (st.lo == st.hi)):
         budget = min(max_iter, EXACT_NEWTON)
         return budget, float(budget)
     if warm:
-        return min(max_iter, WARM_NEWTON), WARM_WORK
+        return min(max_iter, WARM_NEWTON), LIMITS_WORK if limits_changed else WARM_WORK
     budget = min(max_iter, COLD_NEWTON)
     return budget, float(budget)
 

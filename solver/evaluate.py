@@ -125,6 +125,9 @@ def make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, s
     )
 
 
+MIXED_LIMITS = "mixed"  # a window solved with other whole-clip limits than the rest of the column
+
+
 def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previous: SolveResult | None,
                elastic_penalty: float, exact: bool = True) -> dict:
     """What a later warm start needs: the problem's parameters and the duals of every row."""
@@ -152,7 +155,23 @@ def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previo
         old = (previous.warm or {}).get("parameters") if previous is not None else None
         redone = set(st.params) if st is not None else set()
         solved = tuple(None if (old is None or j in redone) else old[j] for j in range(len(problem.parameters)))
-    return {"keys": keys, "z_l": z_l, "z_u": z_u, "parameters": solved,
+    # "limits": per column the whole-clip limits it was solved with; MIXED_LIMITS after a window solve
+    # with other limits than the frames outside it; None: not known
+    old_limits = (previous.warm or {}).get("limits") if previous is not None else None
+    if old_limits is not None and len(old_limits) != len(problem.parameters):
+        old_limits = None
+    redone = set(st.params) if st is not None else set()
+
+    def solved_with(j: int, par) -> object:
+        before = None if old_limits is None else old_limits[j]
+        if exact:
+            return par.limits
+        if j not in redone:
+            return before
+        return par.limits if before == par.limits else MIXED_LIMITS
+
+    limits = tuple(solved_with(j, par) for j, par in enumerate(problem.parameters))
+    return {"keys": keys, "z_l": z_l, "z_u": z_u, "parameters": solved, "limits": limits,
             "grid": (problem.fps, problem.n_frames, problem.smoothing, elastic_penalty)}
 
 

@@ -91,6 +91,16 @@ class Parameter:
     value_min: float | None = None
     value_max: float | None = None
 
+    @property
+    def limits(self) -> tuple:
+        """The whole-clip limits (not the per-time ones), to tell whether two versions differ in them."""
+        return tuple(getattr(self, key) for key in LIMIT_FIELDS)
+
+
+# the Parameter fields that hold whole-clip limits
+LIMIT_FIELDS = ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
+                "value_min", "value_max")
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -248,8 +258,7 @@ def _interval_from_dict(raw: Any, where: str, keys: set[str], cls: type) -> Any:
 
 def _parameter_to_dict(p: Parameter) -> dict[str, Any]:
     out: dict[str, Any] = {"name": p.name}
-    for key in ("accel_limit", "range_sigmas", "rise_limit", "fall_limit", "rest_start", "rest_end",
-                "value_min", "value_max"):
+    for key in LIMIT_FIELDS:
         value = getattr(p, key)
         if value is not None or key == "range_sigmas":
             out[key] = value

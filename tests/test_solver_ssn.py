@@ -285,3 +285,57 @@ def test_exact_targets_cold_match_the_references(seed, limit, weight0):
     assert res.status in (solver.OPTIMAL, solver.RELAXED)
     assert res.objective == pytest.approx(c.objective, rel=OBJ_RTOL, abs=1e-8)
     assert max_value_error(problem, res.trajectory, c.target_values) <= VALUE_TOL
+
+
+def _work_spy(monkeypatch) -> list:
+    works = []
+    real = driver.solve_ssn
+
+    def spy(*args, **kwargs):
+        works.append(kwargs.get("max_work"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(driver, "solve_ssn", spy)
+    return works
+
+
+def _scaled_accel(problem, factor):
+    import dataclasses
+
+    return dataclasses.replace(problem, parameters=tuple(
+        dataclasses.replace(p, accel_limit=p.accel_limit * factor) for p in problem.parameters))
+
+
+def test_a_change_of_limits_gives_newton_a_short_budget_and_still_matches_cold(monkeypatch):
+    """The constraint slider changes every parameter's acceleration limit: the previous curve is off in
+    every frame, and with 12 parameters Newton spent its whole budget (35-49 steps against 14-23 cold
+    iterations). Newton gets LIMITS_WORK then; edits of targets keep WARM_WORK. The window solves
+    of a slider's previews remember the limits they were solved with."""
+    problem = random_problem(2636, n_frames=300, n_params=6, limit="mixed")
+    first = solver.solve(problem)
+    works = _work_spy(monkeypatch)
+    moved = move_target(problem, None, len(problem.parameters[0].targets) // 2, 1.0 / problem.fps)
+    solver.solve(moved, warm_start=first)
+    assert works == [driver.WARM_WORK]
+    tighter = _scaled_accel(problem, 0.8)
+    works.clear()
+    warm = solver.solve(tighter, warm_start=first)
+    assert works[0] == driver.LIMITS_WORK
+    cold = solver.solve(tighter)
+    assert warm.status == cold.status
+    assert warm.objective == pytest.approx(cold.objective, rel=OBJ_RTOL, abs=1e-8)
+    assert max_value_error(tighter, warm.trajectory, ref.target_values(tighter, cold.trajectory)) <= VALUE_TOL
+    # a preview's window solve with the new limits, then the next slider step from that result
+    works.clear()
+    preview = solver.solve_window(tighter, first, 1.0, 2.0)
+    assert works[0] == driver.LIMITS_WORK
+    works.clear()
+    solver.solve_window(_scaled_accel(problem, 0.7), preview, 1.0, 2.0)
+    assert works[0] == driver.LIMITS_WORK
+    works.clear()
+    solver.solve(tighter, warm_start=preview)  # the slider's release: outside the window, the old limits
+    assert works[0] == driver.LIMITS_WORK
+    full = solver.solve(tighter)
+    works.clear()
+    solver.solve(move_target(tighter, None, 3, 1.0 / problem.fps), warm_start=full)
+    assert works == [driver.WARM_WORK]

@@ -408,6 +408,7 @@ def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
     sent: OrderedDict[int, Targets] = OrderedDict()  # the targets sent with each result (for deltas)
     cancelled: set[int] = set()
     stop = [False]
+    warmed = False
 
     def drain() -> None:
         try:
@@ -458,6 +459,15 @@ def _serve(request_fd: int, result_fd: int, cancel_fd: int) -> None:
             results.send(out)
         except (BrokenPipeError, OSError):
             return
+        if not warmed and not requests.poll():
+            _warm_up()  # idle: load what a later request would otherwise wait for
+            warmed = True
+
+
+def _warm_up() -> None:
+    """Import the baseline models (scipy.interpolate: ~0.2 s) while the process is idle, so the first
+    model switch or comparison overlay does not stall on it (the first solve does not wait for it)."""
+    import solver.baselines  # noqa: F401
 
 
 class ProcessEngine:
