@@ -132,34 +132,46 @@ def _line_search(D0: np.ndarray, S0: np.ndarray, u: np.ndarray, delta: np.ndarra
     if not cut.any():
         return np.minimum(t_newton, bound)
     keep = cut[own]
-    t, ds, own = t[keep], ds[keep], own[keep]
-    order = np.lexsort((t, own))
-    t, ds, own = t[order], ds[order], own[order]
-    cuts = np.flatnonzero(own[1:] != own[:-1]) + 1
     out = t_newton.copy()
-    # one group per parameter; cumulative sums must not run across groups (their magnitudes differ
-    # by orders, and the round-off of one would swamp another)
-    for tg, dg, p in zip(np.split(t, cuts), np.split(ds, cuts), own[np.concatenate([[0], cuts])]):
-        out[p] = _root(float(D0[p]), float(S0[p]), tg, dg)
+    params = np.flatnonzero(cut)
+    out[params] = _roots(D0[params], S0[params], t[keep], ds[keep], np.searchsorted(params, own[keep]))
     return np.minimum(out, bound)
 
 
-def _root(D0: float, S0: float, t: np.ndarray, ds: np.ndarray) -> float:
-    """Root of phi'(t) = D0 + integral of the slope, which starts at S0 and jumps by ds[k] at t[k]
-    (sorted)."""
-    if t[0] >= -D0 / S0:
-        return -D0 / S0
-    slopes = S0 + np.concatenate([[0.0], np.cumsum(ds)])  # slopes[k]: on the segment before t[k]
-    seg = np.diff(np.concatenate([[0.0], t]))
-    values = D0 + np.cumsum(slopes[:-1] * seg)  # phi' at each breakpoint
-    k = int(np.argmax(values >= 0.0)) if values[-1] >= 0.0 else len(t)
-    if k < len(t):
-        t_prev = t[k - 1] if k > 0 else 0.0
-        v_prev = values[k - 1] if k > 0 else D0
-        s = slopes[k]
-    else:
-        t_prev, v_prev, s = t[-1], values[-1], slopes[-1]
-    return float(t_prev - v_prev / s) if s > 0 else float(t_prev)
+def _roots(D0: np.ndarray, S0: np.ndarray, t: np.ndarray, ds: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Per group g, the root of phi_g'(t) = D0[g] + the integral of a slope that starts at S0[g] and
+    jumps by ds[k] at t[k] (the k with group[k] == g, in any order). Each group is a row of a padded
+    table, so its cumulative sums never run into another group's (their magnitudes differ by orders,
+    and the round-off of one would swamp another)."""
+    order = np.lexsort((t, group))
+    t, ds, group = t[order], ds[order], group[order]
+    G = len(D0)
+    counts = np.bincount(group, minlength=G)
+    first = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    col = np.arange(len(t)) - first[group]
+    K = int(counts.max())
+    # padding: a breakpoint at the group's last time with no jump (a segment of length 0)
+    T = np.repeat(t[first + counts - 1][:, None], K, axis=1)
+    T[group, col] = t
+    DS = np.zeros((G, K))
+    DS[group, col] = ds
+    before = S0[:, None] + np.cumsum(DS, axis=1) - DS  # the slope on the segment ending at T[:, k]
+    seg = np.diff(T, axis=1, prepend=0.0)
+    values = D0[:, None] + np.cumsum(before * seg, axis=1)  # phi' at each breakpoint
+    crossed = values >= 0.0
+    k = np.where(crossed.any(axis=1), crossed.argmax(axis=1), K)
+    rows = np.arange(G)
+    inside = k < K
+    kk = np.minimum(k, K - 1)
+    t_prev = np.where(kk > 0, T[rows, kk - 1], 0.0)
+    v_prev = np.where(kk > 0, values[rows, kk - 1], D0)
+    slope = before[rows, kk]
+    # past the last breakpoint: from there on the slope is the final one
+    t_prev = np.where(inside, t_prev, T[:, -1])
+    v_prev = np.where(inside, v_prev, values[:, -1])
+    slope = np.where(inside, slope, before[:, -1] + DS[:, -1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(slope > 0, t_prev - v_prev / slope, t_prev)
 
 
 class _System:
