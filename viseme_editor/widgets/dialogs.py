@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import QFileDialog, QInputDialog, QMessageBox, QWidget
+from PySide6.QtCore import QTimer
+from PySide6.QtWidgets import QComboBox, QFileDialog, QInputDialog, QMessageBox, QWidget
 
 
 class QtPrompter:
@@ -47,4 +48,10 @@ class QtPrompter:
         dialog.setComboBoxItems(items)
         dialog.setComboBoxEditable(True)
         dialog.setTextValue(current)
+        combo = dialog.findChild(QComboBox)
+        if combo is not None and combo.lineEdit() is not None:
+            # the preset text is the start of what is being typed (SH: S on the track, then H here),
+            # so the cursor goes after it: selected, the next key would replace it
+            edit = combo.lineEdit()
+            QTimer.singleShot(0, lambda: (edit.deselect(), edit.setCursorPosition(len(edit.text()))))
         return dialog.textValue() if dialog.exec() else None
