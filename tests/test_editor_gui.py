@@ -220,6 +220,39 @@ def test_click_select_nudge_delete_and_insert(qtbot, editor):
     assert len(doc.track) == 17 and doc.track[5].time == t
 
 
+def test_selection_follows_its_keys_through_delete_insert_and_undo(qtbot, editor):
+    """Found by a user-level review: the selection was a list of positions, so after Delete the
+    next key was selected (and the next Delete removed it), and undoing an insert moved the
+    selection onto a neighbour."""
+    ed = editor
+    doc, sel = ed.document, ed.selection
+    view, viewport = ed.window.timeline.view, ed.window.timeline.view.viewport()
+    labels = [k.label for k in doc.track]
+    b = labels.index("B")
+    qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[b].time))
+    assert sel.indices == (b,)
+    view.setFocus()
+    qtbot.keyClick(view, Qt.Key.Key_Delete)
+    assert "B" not in [k.label for k in doc.track] and sel.indices == ()
+    qtbot.keyClick(view, Qt.Key.Key_Delete)  # nothing selected: nothing more goes
+    assert len(doc.track) == len(labels) - 1
+    doc.undo_stack.undo()
+    # insert early in the track, select a later key, undo the insert: the same key stays selected
+    empty = 0.5 * (doc.track[0].time + doc.track[1].time)
+    double_click(qtbot, viewport, track_pos(ed, empty))
+    assert len(doc.track) == len(labels) + 1
+    ao = [k.label for k in doc.track].index("AO1")
+    qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[ao].time))
+    picked = doc.track[ao]
+    assert sel.indices == (ao,)
+    doc.undo_stack.undo()
+    assert [doc.track[i] for i in sel.indices] == [picked]
+    assert "AO1" in ed.window.inspector.summary.text()
+    view.setFocus()
+    qtbot.keyClick(view, Qt.Key.Key_Delete)
+    assert [k.label for k in doc.track] == [lb for lb in labels if lb != "AO1"]
+
+
 def test_relabel_from_the_inspector(qtbot, editor):
     ed = editor
     ed.selection.set([3])

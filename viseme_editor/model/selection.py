@@ -14,7 +14,8 @@ class Selection(QObject):
         super().__init__(parent)
         self._doc = document
         self._indices: tuple[int, ...] = ()
-        document.track_changed.connect(self._clip)
+        self._track = document.track  # the track the indices point into
+        document.track_changed.connect(self._follow)
         document.reset.connect(self.clear)
 
     @property
@@ -22,7 +23,8 @@ class Selection(QObject):
         return self._indices
 
     def set(self, indices: Iterable[int]) -> None:
-        n = len(self._doc.track)
+        self._track = self._doc.track
+        n = len(self._track)
         new = tuple(sorted({i for i in indices if 0 <= i < n}))
         if new != self._indices:
             self._indices = new
@@ -36,5 +38,22 @@ class Selection(QObject):
     def clear(self) -> None:
         self.set(())
 
-    def _clip(self) -> None:
-        self.set(self._indices)
+    def _follow(self) -> None:
+        """Keep the selected keys selected when the track changes (indices shift on insert, delete,
+        undo): a key the edit left alone is the same object in the new track, so it is found by
+        identity; a key replaced in place (moved, relabelled: same length) keeps its index; a
+        deleted key leaves the selection. (Indices alone pointed at a neighbour after a delete,
+        and the next Delete removed a key nobody picked.)"""
+        old, new = self._track, self._doc.track
+        if old is new or not self._indices:
+            self.set(self._indices)
+            return
+        where = {id(k): i for i, k in enumerate(new)}
+        kept = []
+        for i in self._indices:
+            j = where.get(id(old[i])) if i < len(old) else None
+            if j is None and len(old) == len(new):
+                j = i
+            if j is not None:
+                kept.append(j)
+        self.set(kept)
