@@ -364,6 +364,27 @@ def test_constraint_slider_previews_only_the_range_on_screen(qtbot, editor):
     assert doc.undo_stack.count() == 1
 
 
+def test_keyboard_steps_on_a_slider_are_one_undo_step_until_it_loses_focus(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    ed.window.inspector_dock.raise_()
+    ed.selection.set([6])
+    slider = ed.window.inspector.dominance
+    slider.setFocus()
+    before = doc.state
+    for _ in range(6):
+        qtbot.keyClick(slider, Qt.Key.Key_Right)
+    assert doc.track[6].dominance > before.track[6].dominance
+    assert doc.undo_stack.count() == 1
+    ed.window.timeline.view.setFocus()  # focus leaves: the next steps are a new undo step
+    slider.setFocus()
+    qtbot.keyClick(slider, Qt.Key.Key_Left)
+    assert doc.undo_stack.count() == 2
+    doc.undo_stack.undo()
+    doc.undo_stack.undo()
+    assert doc.state == before
+
+
 def test_relaxed_visemes_are_marked(qtbot, editor):
     ed = editor
     doc = ed.document

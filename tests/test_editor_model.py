@@ -275,3 +275,40 @@ def test_engine_solves_a_window_then_full_without_qt(tmp_path):
     assert np.abs(full["result"].trajectory - win["result"].trajectory).max() < 0.02
     cancelled = engine.run(SolveRequest(4, state, 1.786, "spacetime", FULL), lambda: True)
     assert cancelled["error"] == "cancelled"
+
+
+def test_a_gesture_is_one_step_pushed_when_it_ends_and_a_no_op_gesture_keeps_redo(doc):
+    doc.set_sigma_scale([2], 2.0)
+    doc.undo_stack.undo()
+    assert doc.undo_stack.canRedo()
+    start = doc.state
+    key = doc.begin_gesture()
+    base = doc.track
+    doc.move_keys([5], base, 0.02, merge_key=key)
+    assert doc.track[5].time == pytest.approx(base[5].time + 0.02)
+    doc.move_keys([5], base, 0.0, merge_key=key)  # back where it started
+    doc.end_gesture()
+    assert doc.state == start and doc.undo_stack.canRedo() and doc.undo_stack.index() == 0
+    key = doc.begin_gesture()
+    doc.move_keys([5], base, 0.01, merge_key=key)
+    doc.move_keys([5], base, 0.03, merge_key=key)
+    assert doc.undo_stack.count() == 1  # nothing pushed while it runs (the redo step is still there)
+    doc.end_gesture()
+    assert doc.undo_stack.count() == 1 and doc.undo_stack.undoText() == "Move viseme"
+    moved = doc.state
+    doc.undo_stack.undo()
+    assert doc.state == start
+    doc.undo_stack.redo()
+    assert doc.state == moved
+
+
+def test_undo_in_the_middle_of_a_gesture_drops_its_edits_cleanly(doc):
+    doc.set_sigma_scale([2], 2.0)
+    after_sigma = doc.state
+    key = doc.begin_gesture()
+    doc.move_keys([5], doc.track, 0.02, merge_key=key)
+    doc.undo_stack.undo()  # Ctrl+Z while the mouse is still down
+    before_sigma = doc.state
+    assert before_sigma != after_sigma and before_sigma.track[5] == after_sigma.track[5]
+    doc.end_gesture()
+    assert doc.state == before_sigma and doc.undo_stack.index() == 0 and doc.undo_stack.canRedo()

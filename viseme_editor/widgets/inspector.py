@@ -27,6 +27,7 @@ class GestureSlider(QSlider):
         self._doc = document
         self._apply = apply
         self._key = None
+        self._focus_epoch = 0
         self.setRange(lo, hi)
         self.setToolTip(tooltip)
         self.sliderPressed.connect(self._pressed)
@@ -41,7 +42,12 @@ class GestureSlider(QSlider):
         self._doc.end_gesture()
 
     def _changed(self, value: int) -> None:
-        self._apply(value, self._key if self.isSliderDown() else None)
+        # keyboard steps (arrows, Page Up/Down) while the slider keeps the focus are one undo step too
+        self._apply(value, self._key if self.isSliderDown() else ("keys", id(self), self._focus_epoch))
+
+    def focusOutEvent(self, event) -> None:  # noqa: N802 - Qt's name
+        self._focus_epoch += 1  # the next keyboard steps start a new undo step
+        super().focusOutEvent(event)
 
     def set_quietly(self, value: int) -> None:
         self.blockSignals(True)
