@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import replace
 
@@ -312,3 +313,19 @@ def test_undo_in_the_middle_of_a_gesture_drops_its_edits_cleanly(doc):
     assert before_sigma != after_sigma and before_sigma.track[5] == after_sigma.track[5]
     doc.end_gesture()
     assert doc.state == before_sigma and doc.undo_stack.index() == 0 and doc.undo_stack.canRedo()
+
+
+def test_snap_applies_to_inserts_and_nudges_too(doc):
+    fps = doc.settings.fps
+    index = doc.insert_key(1.75 + 0.37 / fps, "M", snap=True)
+    assert doc.track[index].time * fps == pytest.approx(round(doc.track[index].time * fps), abs=1e-9)
+    assert doc.track[0].time < 0.17 and doc.track[1].time > 0.25  # an empty stretch for the nudges
+    off = doc.insert_key(6.8 / fps, "B")  # no snap: between frames
+    t = doc.track[off].time
+    assert abs(t * fps - round(t * fps)) > 0.1
+    doc.nudge([off], 1, snap=True)  # from between frames: the next frame to the right
+    assert doc.track[off].time * fps == pytest.approx(math.floor(t * fps) + 1, abs=1e-9)
+    doc.nudge([off], -1, snap=True)
+    assert doc.track[off].time * fps == pytest.approx(math.floor(t * fps), abs=1e-9)
+    doc.nudge([off], -1)  # without snap: exactly one frame
+    assert doc.track[off].time * fps == pytest.approx(math.floor(t * fps) - 1, abs=1e-9)

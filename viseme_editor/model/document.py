@@ -210,14 +210,15 @@ class Document(QObject):
         new = tr.moved_to(self.track, base, indices, dt, self.duration, self.settings.fps if snap else None)
         self.set_track(new, "Move viseme" if len(indices) == 1 else f"Move {len(indices)} visemes", merge_key)
 
-    def nudge(self, indices: Iterable[int], frames: int) -> None:
+    def nudge(self, indices: Iterable[int], frames: int, snap: bool = False) -> None:
         indices = list(indices)
         if indices:
-            self.set_track(tr.shifted(self.track, indices, frames / self.settings.fps, self.duration), "Nudge")
+            self.set_track(tr.nudged(self.track, indices, frames, self.settings.fps, self.duration, snap), "Nudge")
 
-    def insert_key(self, time: float, label: str) -> int:
+    def insert_key(self, time: float, label: str, snap: bool = False) -> int:
         self._check_label(label)
-        new, index = tr.inserted(self.track, VisemeKey(time=float(time), label=label))
+        time = tr.snapped(float(time), self.settings.fps) if snap else float(time)
+        new, index = tr.inserted(self.track, VisemeKey(time=time, label=label))
         self.set_track(new, f"Insert {label}")
         return index
 

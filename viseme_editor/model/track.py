@@ -145,6 +145,27 @@ def moved_to(track: Track, base: Track, indices: Iterable[int], dt: float, end: 
     return shifted(base, sel, dt, end)
 
 
+def nudged(track: Track, indices: Iterable[int], frames: int, fps: float, end: float, snap: bool = False) -> Track:
+    """Keys `indices` moved by `frames` frames; with snap the first selected key lands on a frame
+    (from between frames, the next one in the direction of the nudge)."""
+    sel = sorted(set(indices))
+    dt = frames / fps
+    if snap and sel and frames:
+        t0 = track[sel[0]].time
+        k = t0 * fps
+        if abs(k - round(k)) < 1e-6:
+            target = round(k) + frames
+        else:
+            target = (math.floor(k) if frames > 0 else math.ceil(k)) + frames
+        dt = target / fps - t0
+    return shifted(track, sel, dt, end)
+
+
+def snapped(time: float, fps: float) -> float:
+    """The frame time nearest to `time`."""
+    return round(time * fps) / fps
+
+
 def inserted(track: Track, key: VisemeKey) -> tuple[Track, int]:
     """The track with `key` inserted (nudged to keep MIN_SPACING), and its index."""
     times = [k.time for k in track]

@@ -195,7 +195,7 @@ class VisemeTrackItem(_DeviceItem):
         if ev.double():
             if i is None:
                 label = _default_label(self._doc)
-                index = self._doc.insert_key(x, label)
+                index = self._doc.insert_key(x, label, snap=self.snap)
                 self._sel.set([index])
             return
         mods = ev.modifiers()
