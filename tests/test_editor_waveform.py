@@ -37,18 +37,6 @@ def test_envelope_is_clipped_to_the_view_and_bounded_by_columns():
     assert line and len(t) <= 50
 
 
-def test_spectrogram_finds_the_tone_and_bounds_its_size():
-    from viseme_editor.widgets.waveform import spectrogram
-
-    rate = 16000
-    t = np.arange(rate * 120) / rate  # two minutes
-    x = np.sin(2 * np.pi * 1000 * t).astype(np.float32)
-    db, duration, top = spectrogram(x, rate, max_columns=2000)
-    assert db.shape[0] <= 2000 and abs(duration - 120) < 0.1 and top == 8000
-    peak_bin = int(np.median(db.argmax(axis=1)))
-    assert abs(peak_bin * (rate / 2) / ((db.shape[1] - 1) * (rate / 2) / top) - 1000) < 50
-
-
 def test_spectrogram_row_toggles(qtbot, qapp, tmp_path):
     from viseme_editor.app import Editor
     from qt_conftest import RecordingPrompter

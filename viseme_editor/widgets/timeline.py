@@ -12,6 +12,8 @@ from PySide6.QtWidgets import QGraphicsItem, QVBoxLayout, QWidget
 
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
 from viseme_editor.widgets.waveform import WaveformItem
+from viseme_editor.widgets import spectrogram
+from viseme_editor.widgets.spectrogram import Spectrogram
 
 AXIS_WIDTH = 96
 DEFAULT_PARAMETERS = ("jaw_open", "lip_aperture", "lip_width", "lip_protrusion")
@@ -20,6 +22,10 @@ OVERLAY = QColor(200, 60, 140)
 OVERLAY_STALE_ALPHA = 70  # the overlay while a drag's previews stream (it is re-solved at the end)
 TARGET = QColor(90, 90, 90)
 ROW_HEIGHTS = {"wave": 90, "words": 30, "track": 60, "param": 120}
+SPEC_DEBOUNCE_MS = 60  # the spectrogram detail is recomputed when the view range rests this long
+SPEC_DETAIL_COLUMNS = 600  # columns per recompute (with the margins): ~3 px each on screen, ~5 ms at 48 kHz
+SPEC_MARGIN = 0.25  # of the visible span computed on each side, so small pans need no recompute
+SPEC_DETAIL_GAIN = 1.5  # the detail replaces the overview only when it is at least this much finer
 
 
 def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
@@ -257,15 +263,7 @@ class TimelineWidget(QWidget):
         self.track_plot.addItem(self.track)
         self.track_plot.vb.setMouseEnabled(x=True, y=False)
 
-        self.spec_plot = _plot("spectrogram")
-        self.spec_plot.setLabel("left", "spectrum")
-        self.spec_plot.getAxis("left").label.setFont(_small_font(bold=True))
-        self.spec_plot.getAxis("left").setTicks([[]])
-        self.spec_image = pg.ImageItem()
-        self.spec_image.setColorMap(pg.colormap.get("viridis"))
-        self.spec_plot.addItem(self.spec_image)
-        self.spectrogram_on = False
-        self._spec_for = None
+        self._init_spectrogram()
 
         self.param_plots: dict[str, ParameterPlot] = {}
         self._times_key, self._times = None, np.zeros(0)
@@ -355,31 +353,89 @@ class TimelineWidget(QWidget):
         legend.addItem(first.targets_legend, "target: mean +- 3 sigma")
         self.legend = legend
 
+    def _init_spectrogram(self) -> None:
+        self.spec_plot = _plot("spectrogram")
+        self.spec_plot.setLabel("left", "spectrum")
+        self.spec_plot.getAxis("left").label.setFont(_small_font(bold=True))
+        self.spec_plot.getAxis("left").setTicks([[]])
+        self.spec_image = pg.ImageItem()  # the whole-file overview
+        self.spec_detail = pg.ImageItem()  # the visible range at full resolution, drawn over the overview
+        for item in (self.spec_image, self.spec_detail):
+            item.setColorMap(pg.colormap.get("viridis"))
+            self.spec_plot.addItem(item)
+        self.spectrogram_on = False
+        self._spec_for = None  # the Audio the overview was computed for
+        self._spec: Spectrogram | None = None
+        self._spec_shown: Spectrogram | None = None  # the detail on screen
+        self._spec_samples: np.ndarray | None = None
+        # zooming or panning moves the range every frame: recompute once it rests
+        self._spec_timer = QTimer(self, singleShot=True, interval=SPEC_DEBOUNCE_MS)
+        self._spec_timer.timeout.connect(self._update_spec_detail)
+        self.wave_plot.vb.sigXRangeChanged.connect(self._spec_range_changed)
+
     def set_spectrogram(self, on: bool) -> None:
-        """Show or hide the spectrogram row (computed once per recording, on first show)."""
+        """Show or hide the spectrogram row (overview computed once per recording, on first show)."""
         self.spectrogram_on = bool(on)
         if on:
             self._update_spectrogram()
+            self._spec_timer.start()  # the view may already be zoomed in
+        else:
+            self._spec_timer.stop()
+            self._clear_spec_detail()
         x_range = self.wave_plot.vb.viewRange()[0]
         self._layout_rows(self.visible)
         self.wave_plot.setXRange(*x_range, padding=0)
 
     def _update_spectrogram(self) -> None:
-        from viseme_editor.widgets.waveform import spectrogram
-
         a = self._doc.audio
         if a is None:
             self.spec_image.clear()
-            self._spec_for = None
+            self._spec_for = self._spec = self._spec_samples = None
+            self._clear_spec_detail()
             return
         if self._spec_for is a:
             return
-        db, duration, top = spectrogram(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
-        hi = float(db.max())
-        self.spec_image.setImage(db, levels=(hi - 80.0, hi))
-        self.spec_image.setRect(QRectF(0.0, 0.0, duration, top))
-        self.spec_plot.setYRange(0, top, padding=0)
+        self._spec_samples = a.channel(0) if a.channels == 1 else a.mono().channel(0)
+        self._spec = spectrogram.overview(self._spec_samples, a.sample_rate)
+        self._show_spec(self.spec_image, self._spec)
+        self.spec_plot.setYRange(0, min(spectrogram.FMAX, a.sample_rate / 2), padding=0)
         self._spec_for = a
+        self._clear_spec_detail()
+        self._spec_timer.start()
+
+    def _show_spec(self, item: pg.ImageItem, spec: Spectrogram) -> None:
+        # one colour scale for overview and detail (the detail's own max would shift its colours)
+        hi = float(self._spec.db.max())
+        item.setImage(spec.db, levels=(hi - 80.0, hi))
+        item.setRect(QRectF(*spec.rect))
+        item.show()
+
+    def _clear_spec_detail(self) -> None:
+        self._spec_shown = None
+        self.spec_detail.clear()
+        self.spec_detail.hide()
+
+    def _spec_range_changed(self, *_) -> None:
+        if self.spectrogram_on and self._spec is not None:  # nothing at all while it is off
+            self._spec_timer.start()
+
+    def _update_spec_detail(self) -> None:
+        """Recompute the visible range (plus a margin for panning) when the overview is coarser than
+        the screen; zoomed out, the overview alone is drawn."""
+        ov = self._spec
+        if not self.spectrogram_on or ov is None:
+            return
+        t0, t1 = self.visible_range()
+        pad = SPEC_MARGIN * (t1 - t0)
+        hop = spectrogram.detail_hop(t1 - t0 + 2 * pad, ov.rate, SPEC_DETAIL_COLUMNS)
+        if hop * SPEC_DETAIL_GAIN > ov.hop:
+            self._clear_spec_detail()
+            return
+        shown, end = self._spec_shown, len(self._spec_samples) / ov.rate
+        if shown is not None and shown.hop == hop and shown.covers(max(t0, 0.0), min(t1, end)):
+            return
+        self._spec_shown = spectrogram.compute(self._spec_samples, ov.rate, hop, t0 - pad, t1 + pad)
+        self._show_spec(self.spec_detail, self._spec_shown)
 
     def set_visible_parameters(self, names) -> None:
         known = self._doc.viseme_set.parameter_names

@@ -129,24 +129,3 @@ class WaveformItem(pg.GraphicsObject):
             path = pg.arrayToQPath(xs, ys, connect="pairs")
         p.drawPath(path)
 
-
-def spectrogram(samples: np.ndarray, rate: int, max_columns: int = 6000, fmax: float = 8000.0
-                ) -> tuple[np.ndarray, float, float]:
-    """Log-magnitude spectrogram (columns x bins, dB), its duration and its top frequency.
-
-    The hop grows with the length so there are at most `max_columns` columns: a 10-minute file costs
-    about as much as a 1-minute one."""
-    x = np.ascontiguousarray(samples, dtype=np.float32).reshape(-1)
-    n = len(x)
-    nperseg = 1 << int(np.ceil(np.log2(max(64, rate * 0.025))))
-    if n < nperseg:
-        return np.zeros((1, 1)), n / rate, fmax
-    hop = max(nperseg // 4, int(np.ceil((n - nperseg) / max_columns)))
-    starts = np.arange(0, n - nperseg + 1, hop)
-    window = np.hanning(nperseg).astype(np.float32)
-    frames = x[starts[:, None] + np.arange(nperseg)[None, :]] * window
-    spec = np.abs(np.fft.rfft(frames, axis=1))
-    top = min(fmax, rate / 2)
-    bins = int(np.ceil(top / (rate / 2) * (spec.shape[1] - 1))) + 1
-    db = 20 * np.log10(spec[:, :bins] + 1e-6)
-    return db.astype(np.float32), (starts[-1] + nperseg) / rate, top
