@@ -61,13 +61,16 @@ def double_click(qtbot, widget, pos: QPoint) -> None:
     qtbot.mouseRelease(widget, Qt.MouseButton.LeftButton, pos=pos)
 
 
-def drag(qtbot, widget, start: QPoint, end: QPoint, steps: int = 8) -> None:
+def drag(qtbot, widget, start: QPoint, end: QPoint, steps: int = 8, hold=None) -> None:
+    """hold: a condition to wait for (up to 15 s) before the button is released."""
     # pyqtgraph drops mouse moves closer than 10 ms (mouseRateLimit): space them like a real hand
     qtbot.mousePress(widget, Qt.MouseButton.LeftButton, pos=start)
     for s in range(1, steps + 1):
         p = start + (end - start) * (s / steps)
         qtbot.wait(12)
         qtbot.mouseMove(widget, pos=QPoint(int(p.x()), int(p.y())))
+    if hold is not None:
+        qtbot.waitUntil(hold, timeout=15000)
     qtbot.mouseRelease(widget, Qt.MouseButton.LeftButton, pos=end)
 
 
@@ -97,7 +100,9 @@ def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, edit
     modes = []
     ed.runner.applied.connect(lambda o: modes.append(o.mode))
     with wait_latest(qtbot, ed, mode="full"):
-        drag(qtbot, viewport, start, end)
+        # the mouse stays down until a preview arrived (on a loaded machine the first window solve
+        # can take longer than the whole gesture)
+        drag(qtbot, viewport, start, end, hold=lambda: "window" in modes)
     assert "window" in modes, f"no window solve ran during the drag: {modes}"
     t1 = doc.track[i].time
     assert t1 == pytest.approx(t0 + 0.06, abs=0.01)
@@ -265,6 +270,7 @@ def test_relabel_from_the_inspector(qtbot, editor):
     qtbot.keyClicks(combo.lineEdit(), "XYZ")
     qtbot.keyClick(combo.lineEdit(), Qt.Key.Key_Return)
     assert ed.document.track[3].label == "UW" and ed.prompter.errors
+    assert "'XYZ' is not an arpabet label" in str(ed.prompter.errors[-1])
 
 
 def test_typing_a_phoneme_on_the_track_relabels(qtbot, editor):
@@ -409,6 +415,8 @@ def test_model_switch_and_overlay(qtbot, editor):
     with wait_latest(qtbot, ed, mode="full"):
         ed.document.set_settings(model="cohen_massaro", overlay="spacetime")
     assert ed.solution.result.message != "" and ed.solution.overlay is not None
+    # a baseline solves nothing: its status says it computed curves (and what it misses), not "optimal"
+    assert ed.solution.status.startswith("Cohen-Massaro curves in ") and "optimal" not in ed.solution.status
     _, y = ed.window.timeline.param_plots["jaw_open"].overlay.getOriginalDataset()
     assert y is not None and np.allclose(y, ed.solution.overlay.curve("jaw_open"))
 

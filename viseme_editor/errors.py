@@ -16,3 +16,8 @@ class InputError(Exception):
         if line is not None:
             where = f"{where}, line {line}"
         super().__init__(f"{where}: {problem}")
+
+
+def article(word: str) -> str:
+    """'an' before a vowel sound written with a vowel letter (an arpabet label), else 'a'."""
+    return "an" if word[:1].lower() in "aeiou" else "a"

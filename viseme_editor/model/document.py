@@ -15,7 +15,7 @@ from typing import Hashable, Iterable
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoStack
 
-from viseme_editor.errors import InputError
+from viseme_editor.errors import InputError, article
 from viseme_editor.io.audio import Audio
 from viseme_editor.model import track as tr
 from viseme_editor.model.commands import StateCommand
@@ -263,7 +263,7 @@ class Document(QObject):
     # ------------------------------------------------------------------ internals
     def _check_label(self, label: str) -> None:
         if not self._viseme_set.can_resolve(label, self.label_set):
-            raise InputError("label", f"{label!r} is not a {self.label_set} label of viseme set {self._viseme_set.name!r}")
+            raise InputError("label", f"{label!r} is not {article(self.label_set)} {self.label_set} label of viseme set {self._viseme_set.name!r}")
 
     def _parse_set(self, text_json: str | None) -> VisemeSet:
         if text_json is None:
@@ -294,8 +294,8 @@ class Document(QObject):
 def _check_labels(state: DocumentState, vs: VisemeSet) -> None:
     for i, k in enumerate(state.track):
         if not vs.can_resolve(k.label, state.label_set):
-            raise InputError("track", f"viseme {i} (label {k.label!r} at {k.time:.3f} s) is not a "
-                                      f"{state.label_set} label of viseme set {vs.name!r}")
+            raise InputError("track", f"viseme {i} (label {k.label!r} at {k.time:.3f} s) is not "
+                                      f"{article(state.label_set)} {state.label_set} label of viseme set {vs.name!r}")
 
 
 def _stem(path: str) -> str:

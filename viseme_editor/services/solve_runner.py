@@ -283,6 +283,10 @@ def _status_text(outcome: SolveOutcome, cached: bool = False) -> str:
     what = {"spacetime": "Spacetime", "cohen_massaro": "Cohen-Massaro", "spline": "Spline"}[outcome.request.model]
     if cached:
         return f"{what}: {r.status} (restored)"
+    if outcome.request.model != "spacetime":
+        # a baseline blends or interpolates: nothing is solved, it just misses some ranges
+        extra = f", misses {len(r.violations)} viseme range(s)" if r.violations else ""
+        return f"{what} curves in {outcome.elapsed * 1000:.1f} ms{extra}"
     kind = "window" if outcome.mode == WINDOW else "full"
     extra = f", {len(r.violations)} limit(s) relaxed" if r.violations else ""
     return f"{what} {kind} solve: {r.status} in {outcome.elapsed * 1000:.1f} ms{extra}"

@@ -125,7 +125,9 @@ class VisemeTrackItem(_DeviceItem):
         misses = self.relaxed.get(index)
         if misses:
             lines = [f"{name}: missed by {miss:.3f} (allowed +-{allowed:.3f})" for name, miss, allowed in misses]
-            text += "\nThe solver had to relax this viseme:\n" + "\n".join(lines)
+            spacetime = self._doc.settings.model == "spacetime"
+            text += ("\nThe solver had to relax this viseme:\n" if spacetime
+                     else "\nThis model misses this viseme's range:\n") + "\n".join(lines)
         return text
 
     def paint(self, p, *args) -> None:
