@@ -271,6 +271,8 @@ def test_relabel_from_the_inspector(qtbot, editor):
     qtbot.keyClick(combo.lineEdit(), Qt.Key.Key_Return)
     assert ed.document.track[3].label == "UW" and ed.prompter.errors
     assert "'XYZ' is not an arpabet label" in str(ed.prompter.errors[-1])
+    ed.selection.set([])
+    assert combo.currentText() == "" and not combo.isEnabled()  # nothing selected shows no label
 
 
 def test_typing_a_phoneme_on_the_track_relabels(qtbot, editor):

@@ -463,3 +463,13 @@ def test_stress_on_a_set_restricted_to_some_parameters(vs):
     assert part.stress == 1 and part.label == "AA1"
     for name in ("lip_width", "lip_protrusion"):
         assert part.mean[name] == full.mean[name]
+
+
+@pytest.mark.parametrize("name", ["rhubarb.json", "preston_blair.json"])
+def test_a_label_map_loaded_as_a_set_says_what_it_is(name):
+    from viseme_editor.visemes.viseme_set import load_viseme_set
+
+    path = Path(__file__).resolve().parent.parent / "resources" / "visemes" / name
+    with pytest.raises(InputError) as e:
+        load_viseme_set(path)
+    assert name in str(e.value) and "label map" in str(e.value) and "not a viseme set" in str(e.value)

@@ -478,6 +478,10 @@ def parse_viseme_set(doc: Mapping[str, Any], source: str = "<viseme set>", base_
 def _parse_set(doc: Any, label: str, base_dir: Any) -> VisemeSet:
     c = _Checker(label)
     doc = c.obj(doc, "")
+    if "labels" in doc and "label_set" in doc and "visemes" not in doc:
+        # a label map (Rhubarb, Preston Blair ...) sits beside the sets: say what it is
+        raise c.fail("", f"this is a label map (label set {doc.get('label_set')!r} to visemes), not a viseme "
+                         "set; a viseme set has 'name' and 'visemes' (see resources/visemes/README.md)")
     c.schema(doc)
     c.keys(doc, _SET_KEYS, "")
 

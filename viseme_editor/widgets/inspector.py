@@ -256,6 +256,10 @@ class Inspector(QWidget):
         if not enabled:
             self.dominance.set_quietly(100)
             self.sigma.set_quietly(0)
+            self.label_combo.blockSignals(True)
+            self.label_combo.setCurrentIndex(-1)  # no label shown for nothing
+            self.label_combo.setEditText("")
+            self.label_combo.blockSignals(False)
             self.summary.setText("Nothing selected: click a viseme on the track (Ctrl+click for several)")
             return
         keys = [doc.track[i] for i in sel]
