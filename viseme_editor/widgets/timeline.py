@@ -343,10 +343,12 @@ class TimelineWidget(QWidget):
         if not self.visible:
             return
         first = self.param_plots[self.visible[0]]
-        legend = pg.LegendItem(offset=(-8, 2), labelTextSize="8pt", brush=pg.mkBrush(255, 255, 255, 220),
-                               pen=pg.mkPen(200, 200, 200), labelTextColor=QColor(40, 40, 40))
-        legend.setParentItem(first.plot.vb)
         s = self._doc.settings
+        # one row along the top edge, see-through: it covers as little of the first curve as it can
+        legend = pg.LegendItem(offset=(-8, 1), labelTextSize="8pt", brush=pg.mkBrush(255, 255, 255, 150),
+                               pen=pg.mkPen(200, 200, 200), labelTextColor=QColor(40, 40, 40),
+                               colCount=3 if s.overlay else 2, verSpacing=-6)
+        legend.setParentItem(first.plot.vb)
         legend.addItem(first.curve, MODEL_TITLES[s.model])
         if s.overlay:
             legend.addItem(first.overlay, f"{MODEL_TITLES[s.overlay]} (compare)")
