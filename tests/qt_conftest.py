@@ -74,6 +74,8 @@ class RecordingPrompter:
         self.errors: list[tuple[str, str]] = []
         self.infos: list[tuple[str, str]] = []
         self.items: list[tuple[str, str]] = []  # (title, preset text) of every pick-or-type question
+        # (title, start folder or suggested path) of every file dialog, in order
+        self.dialogs: list[tuple[str, str]] = []
         self.answers: dict[str, list] = {}
 
     def answer(self, kind: str, *values) -> None:
@@ -95,16 +97,19 @@ class RecordingPrompter:
     def ask_save_discard_cancel(self, title: str, text: str) -> str:
         return self._next("save_discard_cancel", "cancel")
 
-    def open_path(self, title: str, filters: str) -> str | None:
+    def open_path(self, title: str, filters: str, *, start_dir: str = "") -> str | None:
+        self.dialogs.append((title, start_dir))
         return self._next("open_path", None)
 
     def save_path(self, title: str, filters: str, suggested: str = "") -> str | None:
+        self.dialogs.append((title, suggested))
         return self._next("save_path", None)
 
     def text(self, title: str, label: str, default: str = "") -> str | None:
         return self._next("text", None)
 
-    def directory(self, title: str) -> str | None:
+    def directory(self, title: str, *, start_dir: str = "") -> str | None:
+        self.dialogs.append((title, start_dir))
         return self._next("directory", None)
 
     def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:

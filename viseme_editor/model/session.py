@@ -8,19 +8,22 @@ read and validated completely before `Document.load` replaces anything.
 
 from __future__ import annotations
 
+import math
 import os
 import threading
+from dataclasses import dataclass, replace
 from importlib import resources
 
 from PySide6.QtCore import QObject, QSettings, Signal
+from PySide6.QtGui import QUndoCommand
 
 from viseme_editor.errors import InputError
 from viseme_editor.io import project as project_io
 from viseme_editor.io.alignment import read_alignment
-from viseme_editor.io.audio import load_audio
+from viseme_editor.io.audio import Audio, load_audio
 from viseme_editor.model import track as tr
 from viseme_editor.model.alignment import Alignment
-from viseme_editor.model.track import DocumentState
+from viseme_editor.model.track import DocumentState, VisemeKey
 
 AUDIO_SUFFIXES = {".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".au", ".w64", ".caf"}
 PROJECT_FILTER = "Viseme editor projects (*.vproj *.json)"
@@ -29,6 +32,7 @@ OPEN_FILTER = ("Projects, audio and alignments (*.vproj *.json *.wav *.flac *.og
 AUDIO_FILTER = "Audio (*.wav *.flac *.ogg *.opus *.mp3 *.aif *.aiff);;All files (*)"
 MAX_RECENT = 10
 RECENT_KEY = "recent_files"
+LAST_DIR_KEY = "last_dir"
 
 
 def demo_dir() -> str:
@@ -79,7 +83,7 @@ class Session(QObject):
         self.autosaver = autosaver
         self.selection = selection
         self._align_thread: threading.Thread | None = None
-        self._align_replace = False
+        self._align_spans: tuple[Span, ...] = ()
         self._aligned.connect(self._on_aligned)
 
     # ------------------------------------------------------------------ errors
@@ -105,14 +109,9 @@ class Session(QObject):
     def open_project(self, path: str) -> bool:
         try:
             data = project_io.load_project(path)
-            audio, warn = None, None
-            if data.audio_path:
-                try:
-                    audio = load_audio(data.audio_path)
-                except InputError as e:
-                    warn = f"The project opened without its audio.\n{e}"
-            self.document.load(data.state, audio=audio, audio_path=data.audio_path if audio is not None else None,
-                               path=os.path.abspath(path))
+            audio, warn = _linked_audio(data.audio_path)
+            # the stored path is kept even when the file is missing: a save must not drop the link
+            self.document.load(data.state, audio=audio, audio_path=data.audio_path, path=os.path.abspath(path))
         except InputError as e:
             return self._fail("Cannot open project", e, path)
         if warn:
@@ -150,7 +149,8 @@ class Session(QObject):
                     audio_path = stem + suffix
                     break
         if audio_path is None and ask_audio:
-            audio_path = self.prompter.open_path(f"Audio for {os.path.basename(path)} (optional)", AUDIO_FILTER)
+            audio_path = self.prompter.open_path(f"Audio for {os.path.basename(path)} (optional)", AUDIO_FILTER,
+                                                 start_dir=self.start_dir(path))
         audio = None
         if audio_path:
             try:
@@ -193,12 +193,30 @@ class Session(QObject):
             return self._fail("Cannot open the demo", e)
         return True
 
+    # ------------------------------------------------------------------ relink audio
+    def set_audio(self, path: str | None = None) -> bool:
+        """Attach or relink the recording of the current document, keeping its track: one undo step."""
+        doc = self.document
+        if path is None:
+            path = self.prompter.open_path("Set audio", AUDIO_FILTER,
+                                           start_dir=self.start_dir(doc.audio_path, doc.path))
+            if not path:
+                return False
+        try:
+            audio = load_audio(path)
+        except InputError as e:
+            return self._fail("Cannot set audio", e, path)
+        doc.undo_stack.push(_AudioCommand(doc, audio, os.path.abspath(path)))
+        self._remember_dir(path)
+        return True
+
     # ------------------------------------------------------------------ automatic alignment
     def auto_align(self, text: str | None = None, *, replace_all: bool | None = None) -> bool:
         """Time the transcript on the audio in a background thread; applied as one undo step.
 
-        With a selection, only the selected keys' time range is replaced; a track that already has
-        keys is replaced only after asking (manual edits are never silently discarded)."""
+        With a selection, only the stretch between each run of selected keys' unselected neighbours
+        is replaced (see merge_realigned); a track that already has keys is replaced only after
+        asking (manual edits are never silently discarded)."""
         doc = self.document
         if doc.audio is None:
             self.prompter.error("Automatic alignment", "Open a recording first: automatic alignment needs audio.")
@@ -214,10 +232,9 @@ class Session(QObject):
                                             "Replace the whole track (your manual edits) with the automatic alignment? "
                                             "It can be undone."):
                 return False
-        self._align_range = None
+        self._align_spans = ()
         if self.selection is not None and self.selection.indices and doc.track:
-            ts = [doc.track[i].time for i in self.selection.indices]
-            self._align_range = (min(ts), max(ts))
+            self._align_spans = selection_spans(doc.track, self.selection.indices)
         audio = doc.audio
 
         def work() -> None:
@@ -238,32 +255,41 @@ class Session(QObject):
         if self._align_thread is not None:
             self._align_thread.join(1.0)
         if error is not None or alignment is None:
-            self._fail("Automatic alignment failed", error or RuntimeError("no result"))
-            self.alignment_finished.emit(False)
-            return
+            return self._align_failed(error or RuntimeError("no result"))
         doc = self.document
         new = self.state_from_alignment(alignment, doc.state)
-        track = new.track
-        if self._align_range is not None:
-            lo, hi = self._align_range
-            inside = [k for k in track if lo <= k.time <= hi]
-            keep = [k for k in doc.track if not lo <= k.time <= hi]
-            track = tr.sorted_track(keep + inside)
-        try:
+        track, words = new.track, new.words
+        if self._align_spans:
             if doc.label_set != alignment.label_set:
-                from dataclasses import replace
-
-                doc.push(replace(doc.state, track=track, words=new.words, label_set=alignment.label_set,
-                                 transcript=self._align_text), "Automatic alignment")
-            else:
-                doc.replace_track(track, new.words, "Automatic alignment")
+                return self._align_failed(InputError("selection", f"the track uses {doc.label_set} labels: clear the "
+                                                           "selection to align the whole track"))
+            merged = merge_realigned(doc.track, doc.words, track, words, self._align_spans)
+            if merged is None:
+                self.prompter.info("Automatic alignment", "The alignment put no viseme between the selection's "
+                                                          "neighbours: the track is unchanged.")
+                self.alignment_finished.emit(False)
+                return
+            track, words = merged
+        try:
+            self._check_labels(track, alignment.label_set)
         except InputError as e:
-            self._fail("Automatic alignment failed", e)
-            self.alignment_finished.emit(False)
-            return
+            return self._align_failed(e)
+        doc.push(replace(doc.state, track=track, words=words, label_set=alignment.label_set,
+                         transcript=self._align_text), "Automatic alignment")
         if alignment.notes:
             self.prompter.info("Automatic alignment", "\n".join(alignment.notes))
         self.alignment_finished.emit(True)
+
+    def _align_failed(self, error: Exception) -> None:
+        self._fail("Automatic alignment failed", error)
+        self.alignment_finished.emit(False)
+
+    def _check_labels(self, track: tr.Track, label_set: str) -> None:
+        vs = self.document.viseme_set
+        for k in track:
+            if not vs.can_resolve(k.label, label_set):
+                raise InputError("alignment", f"{k.label!r} at {k.time:.3f} s is not a {label_set} label "
+                                              f"of viseme set {vs.name!r}")
 
     def wait_alignment(self, timeout: float = 30.0) -> None:
         """For tests and shutdown only."""
@@ -278,12 +304,21 @@ class Session(QObject):
 
     def save_as(self, path: str | None = None) -> bool:
         if path is None:
-            path = self.prompter.save_path("Save project", PROJECT_FILTER, self.document.name + project_io.SUFFIX)
+            path = self.prompter.save_path("Save project", PROJECT_FILTER, self.suggested_project_path())
             if not path:
                 return False
         if not os.path.splitext(path)[1]:
             path += project_io.SUFFIX
         return self._save_to(path)
+
+    def suggested_project_path(self) -> str:
+        """Save As starts as the project itself, else beside the audio, else in the last used folder."""
+        doc = self.document
+        name = doc.name + project_io.SUFFIX
+        if doc.path:
+            return os.path.splitext(doc.path)[0] + project_io.SUFFIX
+        folder = self.start_dir(doc.audio_path)
+        return os.path.join(folder, name) if folder else name
 
     def _save_to(self, path: str) -> bool:
         try:
@@ -330,14 +365,9 @@ class Session(QObject):
             for f in files:
                 _remove(f)
             return False
-        audio = None
-        if data.audio_path:
-            try:
-                audio = load_audio(data.audio_path)
-            except InputError:
-                audio = None
+        audio, _ = _linked_audio(data.audio_path)
         try:
-            self.document.load(data.state, audio=audio, audio_path=data.audio_path if audio else None,
+            self.document.load(data.state, audio=audio, audio_path=data.audio_path,
                                path=data.recovery_of, dirty=True,
                                name=None if data.recovery_of else "Recovered")
         except InputError as e:
@@ -357,6 +387,7 @@ class Session(QObject):
 
     def add_recent(self, path: str) -> None:
         path = os.path.abspath(path)
+        self._remember_dir(path)
         files = [path] + [f for f in self.recent_files() if f != path]
         QSettings().setValue(RECENT_KEY, files[:MAX_RECENT])
         self.recent_changed.emit()
@@ -364,6 +395,135 @@ class Session(QObject):
     def clear_recent(self) -> None:
         QSettings().remove(RECENT_KEY)
         self.recent_changed.emit()
+
+    # ------------------------------------------------------------------ where file dialogs start
+    def start_dir(self, *hints: str | None) -> str:
+        """The folder a file dialog starts in: the first existing folder of `hints` (the file being
+        completed), of the document's project, the last used folder, then the document's audio
+        (after the last folder: the startup demo's audio lives inside the package). "" if none."""
+        doc = self.document
+        for candidate in (*hints, doc.path):
+            folder = None if _is_bundled(candidate) else _folder_of(candidate)
+            if folder:
+                return folder
+        last = QSettings().value(LAST_DIR_KEY, "")
+        if isinstance(last, str) and last and os.path.isdir(last):
+            return last
+        return (None if _is_bundled(doc.audio_path) else _folder_of(doc.audio_path)) or ""
+
+    def _remember_dir(self, path: str) -> None:
+        QSettings().setValue(LAST_DIR_KEY, os.path.dirname(os.path.abspath(path)))
+
+
+@dataclass(frozen=True)
+class Span:
+    """A stretch of the track a partial re-alignment replaces: the open interval between the
+    unselected neighbours of a run of selected keys (None: the track's end)."""
+
+    before: VisemeKey | None
+    after: VisemeKey | None
+
+    @property
+    def lo(self) -> float:
+        return -math.inf if self.before is None else self.before.time
+
+    @property
+    def hi(self) -> float:
+        return math.inf if self.after is None else self.after.time
+
+    def holds(self, t: float, margin: float = 0.0) -> bool:
+        return self.lo + margin < t < self.hi - margin
+
+
+def selection_spans(track: tr.Track, indices) -> tuple[Span, ...]:
+    """One span per run of consecutive selected keys. Between the neighbours, not [first, last]:
+    a single selected key gave the empty range [t, t] and re-aligning it deleted it."""
+    sel = sorted({i for i in indices if 0 <= i < len(track)})
+    runs: list[list[int]] = []
+    for i in sel:
+        if runs and i == runs[-1][-1] + 1:
+            runs[-1].append(i)
+        else:
+            runs.append([i])
+    return tuple(Span(track[r[0] - 1] if r[0] > 0 else None, track[r[-1] + 1] if r[-1] + 1 < len(track) else None)
+                 for r in runs)
+
+
+def merge_realigned(old_track: tr.Track, old_words, new_track: tr.Track, new_words,
+                    spans: tuple[Span, ...]) -> tuple[tr.Track, tuple] | None:
+    """The old track and words with each span's content taken from the new alignment; a span the
+    new alignment puts no key in keeps its keys. None when no span changed."""
+    keys, words, changed = list(old_track), list(old_words), False
+    for span in spans:
+        copies = {id(_counterpart(new_track, k)) for k in (span.before, span.after) if k is not None}
+        # the kept neighbours' own re-timed keys would double them; MIN_SPACING keeps the track valid
+        fresh = [k for k in new_track if span.holds(k.time, tr.MIN_SPACING) and id(k) not in copies]
+        if not fresh:
+            continue
+        keys = [k for k in keys if not span.holds(k.time)] + fresh
+        words = [w for w in words if not span.holds(_centre(w))] + [w for w in new_words if span.holds(_centre(w))]
+        changed = True
+    if not changed:
+        return None
+    return tr.sorted_track(keys), tuple(sorted(words, key=lambda w: w.start))
+
+
+def _counterpart(track: tr.Track, key: VisemeKey) -> VisemeKey | None:
+    """The key of `track` with `key`'s label nearest to it in time."""
+    same = [k for k in track if k.label == key.label]
+    return min(same, key=lambda k: abs(k.time - key.time), default=None)
+
+
+def _centre(word) -> float:
+    return 0.5 * (word.start + word.end)
+
+
+class _AudioCommand(QUndoCommand):
+    """Swaps the document's recording and its path (the track stays). Audio is not part of the frozen
+    DocumentState and Document has no audio setter, so this command sets its two fields itself."""
+
+    def __init__(self, document, audio: Audio, audio_path: str) -> None:
+        super().__init__(f"Set audio {os.path.basename(audio_path)}")
+        self.document = document
+        self.old = (document.audio, document.audio_path)
+        self.new = (audio, audio_path)
+
+    def redo(self) -> None:
+        self._apply(*self.new)
+
+    def undo(self) -> None:
+        self._apply(*self.old)
+
+    def _apply(self, audio: Audio | None, audio_path: str | None) -> None:
+        self.document._audio = audio
+        self.document.set_audio_path(audio_path)
+        self.document.audio_changed.emit()
+
+
+def _folder_of(path: str | None) -> str | None:
+    """The existing folder of a file path (the file itself may be missing: a relink)."""
+    if not path:
+        return None
+    folder = os.path.dirname(os.path.abspath(path))
+    return folder if os.path.isdir(folder) else None
+
+
+def _is_bundled(path: str | None) -> bool:
+    """True for the demo's own files: no place to save or browse from."""
+    if not path:
+        return False
+    demo = os.path.normcase(os.path.abspath(demo_dir()))
+    return os.path.normcase(os.path.dirname(os.path.abspath(path))) == demo
+
+
+def _linked_audio(audio_path: str | None) -> tuple[Audio | None, str | None]:
+    """The audio a project links to, or (None, warning) when it cannot be loaded."""
+    if not audio_path:
+        return None, None
+    try:
+        return load_audio(audio_path), None
+    except InputError as e:
+        return None, f"The project opened without its audio (File > Set Audio relinks it).\n{e}"
 
 
 def _remove(path: str) -> None:

@@ -24,16 +24,18 @@ class QtPrompter:
         answer = QMessageBox.question(self.parent, title, text, b.Save | b.Discard | b.Cancel, b.Save)
         return {b.Save: "save", b.Discard: "discard"}.get(answer, "cancel")
 
-    def open_path(self, title: str, filters: str) -> str | None:
-        path, _ = QFileDialog.getOpenFileName(self.parent, title, "", filters)
+    def open_path(self, title: str, filters: str, *, start_dir: str = "") -> str | None:
+        """start_dir: the folder the dialog opens in ("": Qt's default, the working directory)."""
+        path, _ = QFileDialog.getOpenFileName(self.parent, title, start_dir, filters)
         return path or None
 
     def save_path(self, title: str, filters: str, suggested: str = "") -> str | None:
+        """suggested: a file name, or a full path (the dialog then opens in its folder)."""
         path, _ = QFileDialog.getSaveFileName(self.parent, title, suggested, filters)
         return path or None
 
-    def directory(self, title: str) -> str | None:
-        return QFileDialog.getExistingDirectory(self.parent, title) or None
+    def directory(self, title: str, *, start_dir: str = "") -> str | None:
+        return QFileDialog.getExistingDirectory(self.parent, title, start_dir) or None
 
     def text(self, title: str, label: str, default: str = "") -> str | None:
         text, ok = QInputDialog.getText(self.parent, title, label, text=default)

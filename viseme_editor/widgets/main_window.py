@@ -94,6 +94,8 @@ class MainWindow(QMainWindow):
         self._action(m, "&Save", ses.save, S.Save, "Save the project (audio path stored relative to it)")
         self._action(m, "Save &As...", lambda: ses.save_as(), S.SaveAs, "Save the project under a new name")
         m.addSeparator()
+        self._action(m, "Set Au&dio...", lambda: ses.set_audio(), None,
+                     "Attach or relink the recording of this document (the track stays); one undo step")
         self._action(m, "&Automatic Alignment...", lambda: ses.auto_align(), None,
                      "Time a transcript on the audio (the selection only, if any); one undo step")
         m.addSeparator()
@@ -177,7 +179,7 @@ class MainWindow(QMainWindow):
     def open_dialog(self) -> None:
         from viseme_editor.model.session import OPEN_FILTER
 
-        path = self.prompter.open_path("Open", OPEN_FILTER)
+        path = self.prompter.open_path("Open", OPEN_FILTER, start_dir=self.session.start_dir())
         if path:
             self.session.open_with_prompt(path)
 
