@@ -292,3 +292,24 @@ def test_save_as_suggests_the_project_beside_its_audio_or_itself(qtbot, editor, 
     assert ed.session.save_as(str(tmp_path / "elsewhere.vproj"))
     file_action(ed, "Save As...").trigger()
     assert ed.prompter.dialogs[-1] == ("Save project", str(tmp_path / "elsewhere.vproj"))
+
+
+def test_export_and_viseme_set_dialogs_start_beside_the_project(qtbot, editor, tmp_path):
+    """The export and 'Load a viseme set' dialogs start in the project's folder too (they started in
+    the process's working directory)."""
+    from viseme_editor.app import export_curves
+
+    ed = editor
+    prompter = ed.prompter
+    project = tmp_path / "takes" / "take.vproj"
+    project.parent.mkdir()
+    assert ed.session.save_as(str(project))
+    qtbot.waitUntil(lambda: not ed.runner.busy, timeout=15000)
+    prompter.answer("save_path", None)
+    export_curves(ed, "csv")
+    title, suggested = prompter.dialogs[-1]
+    assert os.path.dirname(suggested) == str(project.parent) and suggested.endswith("take.csv")
+    prompter.answer("open_path", None)
+    combo = ed.window.inspector.viseme_set
+    combo.activated.emit(combo.findData("load"))
+    assert prompter.dialogs[-1] == ("Load a viseme set", str(project.parent))

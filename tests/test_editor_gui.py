@@ -501,6 +501,14 @@ def test_save_open_round_trip_recent_and_close_prompt(qtbot, editor, tmp_path):
     assert ed.session.save()
     assert not doc.dirty and "take" in ed.window.windowTitle()
     assert ed.session.recent_files()[0] == str(path)
+    # a second take.vproj elsewhere: Open Recent tells them apart by their folders
+    other = tmp_path / "elsewhere" / "take.vproj"
+    other.parent.mkdir()
+    ed.prompter.answer("save_path", str(other))
+    assert ed.session.save_as()
+    shown = [a.text() for a in ed.window.recent_menu.actions()[:2]]
+    assert shown == [f"take.vproj  ({other.parent})", f"take.vproj  ({tmp_path})"]
+    assert ed.window.recent_menu.toolTipsVisible()
     state = doc.state
     doc.set_dominance([4], 0.9)
     ed.prompter.answer("save_discard_cancel", "cancel")
@@ -653,3 +661,26 @@ def test_shift_drag_selects_a_range_and_dragging_moves_all_selected(qtbot, edito
     assert moved[4] < 0 and moved[4] == pytest.approx(moved[5]) == pytest.approx(moved[6])
     assert moved[3] == 0 and moved[7] == 0
     assert doc.undo_stack.count() == 1
+
+
+def test_snap_to_frames_covers_insert_at_playhead_and_arrow_nudges(qtbot, editor):
+    ed = editor
+    doc, sel = ed.document, ed.selection
+    fps = doc.settings.fps
+    ed.window.snap_action.trigger()
+    assert ed.window.timeline.track.snap
+    ed.playhead.set_time(1.75 + 0.4 / fps)  # between frames, in the empty tail
+    ed.window.insert_at_playhead()
+    (i,) = sel.indices
+    assert doc.track[i].time * fps == pytest.approx(round(doc.track[i].time * fps), abs=1e-9)
+    # an off-grid key (inserted with snap off), nudged with the arrow key while snap is on
+    ed.window.snap_action.trigger()
+    ed.playhead.set_time(1.75 + 4.3 / fps)
+    ed.window.insert_at_playhead()
+    (j,) = sel.indices
+    t = doc.track[j].time
+    ed.window.snap_action.trigger()
+    view = ed.window.timeline.view
+    view.setFocus()
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    assert doc.track[j].time * fps == pytest.approx(int(t * fps) + 1, abs=1e-9)

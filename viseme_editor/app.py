@@ -162,7 +162,8 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
     if result is None:
         editor.prompter.error("Export mouth PNG sequence", "There are no curves yet: wait for the solve to finish.")
         return 0
-    folder = folder or editor.prompter.directory("Export mouth PNG sequence to folder")
+    folder = folder or editor.prompter.directory("Export mouth PNG sequence to folder",
+                                                 start_dir=editor.session.start_dir())
     if not folder:
         return 0
     track = MouthTrack.from_result(result, keys=list(editor.document.track))
@@ -205,7 +206,7 @@ def export_curves(editor: Editor, fmt: str | None = None, path: str | None = Non
     if not _ask_export_options(editor, title, fmt, options):
         return None
     if path is None:
-        suggested = (editor.document.name or "export") + exporter.extension
+        suggested = os.path.join(editor.session.start_dir(), (editor.document.name or "export") + exporter.extension)
         path = editor.prompter.save_path(title, f"{exporter.description} (*{exporter.extension})", suggested)
         if not path:
             return None

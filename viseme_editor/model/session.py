@@ -17,7 +17,7 @@ from importlib import resources
 from PySide6.QtCore import QObject, QSettings, Signal
 from PySide6.QtGui import QUndoCommand
 
-from viseme_editor.errors import InputError
+from viseme_editor.errors import InputError, article
 from viseme_editor.io import project as project_io
 from viseme_editor.io.alignment import read_alignment
 from viseme_editor.io.audio import Audio, load_audio
@@ -288,7 +288,7 @@ class Session(QObject):
         vs = self.document.viseme_set
         for k in track:
             if not vs.can_resolve(k.label, label_set):
-                raise InputError("alignment", f"{k.label!r} at {k.time:.3f} s is not a {label_set} label "
+                raise InputError("alignment", f"{k.label!r} at {k.time:.3f} s is not {article(label_set)} {label_set} label "
                                               f"of viseme set {vs.name!r}")
 
     def wait_alignment(self, timeout: float = 30.0) -> None:

@@ -73,9 +73,11 @@ def slider_to_sigma(v: int) -> float:
 
 
 class Inspector(QWidget):
-    def __init__(self, document, selection, prompter, parent: QWidget | None = None) -> None:
+    def __init__(self, document, selection, prompter, parent: QWidget | None = None, *, start_dir=None) -> None:
+        """start_dir() -> the folder file dialogs start in (the session's rule), or None for none."""
         super().__init__(parent)
         self._doc, self._sel, self._prompter = document, selection, prompter
+        self._start_dir = start_dir or (lambda: "")
         outer = QVBoxLayout(self)
         outer.setContentsMargins(4, 4, 4, 4)
 
@@ -194,7 +196,8 @@ class Inspector(QWidget):
         data = self.viseme_set.itemData(i)
         try:
             if data == "load":
-                path = self._prompter.open_path("Load a viseme set", "Viseme sets (*.json);;All files (*)")
+                path = self._prompter.open_path("Load a viseme set", "Viseme sets (*.json);;All files (*)",
+                                                start_dir=self._start_dir())
                 if not path:
                     self.refresh()
                     return

@@ -32,7 +32,7 @@ class MainWindow(QMainWindow):
         scroll.setWidget(self.timeline)
         self.setCentralWidget(scroll)
 
-        self.inspector = Inspector(document, selection, prompter)
+        self.inspector = Inspector(document, selection, prompter, start_dir=session.start_dir)
         dock = QDockWidget("Inspector", self)
         dock.setObjectName("inspector")
         dock.setWidget(self.inspector)
@@ -87,6 +87,7 @@ class MainWindow(QMainWindow):
         m = self.file_menu = self.menuBar().addMenu("&File")
         self._action(m, "&Open...", self.open_dialog, S.Open, "Open a project, a recording or an alignment file")
         self.recent_menu = m.addMenu("Open &Recent")
+        self.recent_menu.setToolTipsVisible(True)  # each entry's tooltip is its full path
         self._fill_recent()
         self._action(m, "Open &Demo", lambda: ses.confirm_close() and ses.open_demo(), None,
                      "Open the bundled demo utterance")
@@ -118,12 +119,12 @@ class MainWindow(QMainWindow):
                      "Relabel the selected visemes (or just type the phoneme on the track)")
         self._action(m, "Select &All", lambda: sel.set(range(len(doc.track))), S.SelectAll, "Select every viseme",
                      local=True)
-        self._action(m, "Nudge &Left", lambda: doc.nudge(sel.indices, -1), "Left",
+        self._action(m, "Nudge &Left", lambda: doc.nudge(sel.indices, -1, snap=self.timeline.track.snap), "Left",
                      "Move the selected visemes one frame earlier", local=True)
-        self._action(m, "Nudge &Right", lambda: doc.nudge(sel.indices, 1), "Right",
+        self._action(m, "Nudge &Right", lambda: doc.nudge(sel.indices, 1, snap=self.timeline.track.snap), "Right",
                      "Move the selected visemes one frame later", local=True)
         self.snap_action = self._action(m, "&Snap to Frames", self._set_snap, None,
-                                        "Dragged visemes land on frames", checkable=True)
+                                        "Dragged, nudged and inserted visemes land on frames", checkable=True)
 
         m = self.menuBar().addMenu("&View")
         self._action(m, "Zoom &In", lambda: self.timeline.zoom(2.0), S.ZoomIn, "Zoom in on time (Ctrl+wheel)")
@@ -164,8 +165,11 @@ class MainWindow(QMainWindow):
     def _fill_recent(self) -> None:
         self.recent_menu.clear()
         files = self.session.recent_files()
-        for f in files:
-            a = self.recent_menu.addAction(os.path.basename(f))
+        names = [os.path.basename(f) for f in files]
+        for f, name in zip(files, names):
+            # the folder too when two recent files share a name (menu tooltips are off on most styles)
+            shown = f"{name}  ({os.path.dirname(f)})" if names.count(name) > 1 else name
+            a = self.recent_menu.addAction(shown)
             a.setToolTip(f)
             a.setStatusTip(f)
             a.triggered.connect(lambda _=False, p=f: self.session.open_with_prompt(p))
@@ -187,7 +191,8 @@ class MainWindow(QMainWindow):
         from viseme_editor.widgets.track_items import _default_label
 
         try:
-            index = self.document.insert_key(self.playhead.time, _default_label(self.document))
+            index = self.document.insert_key(self.playhead.time, _default_label(self.document),
+                                             snap=self.timeline.track.snap)
         except InputError as e:
             self.prompter.error("Cannot insert", str(e))
             return
