@@ -313,3 +313,18 @@ def test_export_and_viseme_set_dialogs_start_beside_the_project(qtbot, editor, t
     combo = ed.window.inspector.viseme_set
     combo.activated.emit(combo.findData("load"))
     assert prompter.dialogs[-1] == ("Load a viseme set", str(project.parent))
+
+
+def test_a_file_that_fails_at_startup_leaves_an_empty_document_with_its_rows(qtbot, isolated_settings, prompter,
+                                                                              tmp_path):
+    from viseme_editor.app import Editor
+
+    bad = tmp_path / "corrupt.wav"
+    bad.write_bytes(b"RIFF\x00\x00\x00\x00WAVEjunk")
+    ed = Editor(prompter=prompter, recovery_dir=str(tmp_path / "recovery"), show=False)
+    qtbot.addWidget(ed.window)
+    assert not ed.open(str(bad))
+    assert prompter.errors and "corrupt.wav" in str(prompter.errors[-1])
+    tl = ed.window.timeline
+    assert len(tl.visible) == 4 and all(n in tl.param_plots for n in tl.visible)
+    ed.close()

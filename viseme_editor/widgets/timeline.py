@@ -273,7 +273,10 @@ class TimelineWidget(QWidget):
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
         self._rows: list[pg.PlotItem] = []
-        self._layout_rows([])
+        # the default parameter rows from the start: an empty document (a file that failed to open
+        # at startup) still shows where curves will be
+        known = document.viseme_set.parameter_names
+        self._layout_rows([n for n in DEFAULT_PARAMETERS if n in known] or list(known[:4]))
 
         self.view.scene().sigMouseClicked.connect(self._scene_clicked)
         self.view.viewport().installEventFilter(self)
