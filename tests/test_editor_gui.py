@@ -684,3 +684,16 @@ def test_snap_to_frames_covers_insert_at_playhead_and_arrow_nudges(qtbot, editor
     view.setFocus()
     qtbot.keyClick(view, Qt.Key.Key_Right)
     assert doc.track[j].time * fps == pytest.approx(int(t * fps) + 1, abs=1e-9)
+
+
+def test_spare_height_goes_to_the_curves_not_to_the_words_row(qtbot, editor):
+    """With one parameter shown, the words row stretched to fill the window (found by review)."""
+    from viseme_editor.widgets.timeline import ROW_HEIGHTS
+
+    tl = editor.window.timeline
+    tl.set_visible_parameters(["jaw_open"])
+    qtbot.waitUntil(lambda: tl.param_plots["jaw_open"].plot.height() > 0, timeout=5000)
+    qtbot.wait(50)
+    assert tl.words_plot.height() <= 1.5 * ROW_HEIGHTS["words"] + 1
+    assert tl.track_plot.height() <= 1.5 * ROW_HEIGHTS["track"] + 1
+    assert tl.param_plots["jaw_open"].plot.height() > tl.wave_plot.height()

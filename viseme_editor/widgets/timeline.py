@@ -318,6 +318,10 @@ class TimelineWidget(QWidget):
             ci.addItem(plot, row=i, col=0)
             ci.layout.setRowPreferredHeight(i, h + (30 if last else 0))
             ci.layout.setRowMinimumHeight(i, (h + (30 if last else 0)) * 0.7)
+            # spare height goes to the curves first, then the waveform, never to the words and visemes
+            fixed = plot is self.words_plot or plot is self.track_plot
+            ci.layout.setRowStretchFactor(i, 0 if fixed else (1 if plot in (self.wave_plot, self.spec_plot) else 3))
+            ci.layout.setRowMaximumHeight(i, (h * 1.5 + (30 if last else 0)) if fixed else 1e6)
             total += h
             if plot is not self.wave_plot:
                 plot.setXLink(self.wave_plot)
