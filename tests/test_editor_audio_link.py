@@ -262,6 +262,12 @@ def test_merge_drops_the_kept_neighbours_own_retimed_keys():
     spans = selection_spans(old, [2])
     track, _ = merge_realigned(old, (), new, (), spans)
     assert [(k.time, k.label) for k in track] == [(0.2, "M"), (0.334, "N"), (0.45, "EY1"), (0.55, "M")]
+    # a same-label key inside the span is a real one when the neighbour's copy is just outside it
+    # (found by review: the aligner's AA at 0.14 was dropped as the copy of the kept AA at 0.10)
+    old2 = (VisemeKey(0.10, "AA"), VisemeKey(0.20, "B"), VisemeKey(0.30, "S"))
+    new2 = (VisemeKey(0.04, "AA"), VisemeKey(0.14, "AA"), VisemeKey(0.22, "B"), VisemeKey(0.34, "S"))
+    track2, _ = merge_realigned(old2, (), new2, (), selection_spans(old2, [1]))
+    assert [(k.time, k.label) for k in track2] == [(0.10, "AA"), (0.14, "AA"), (0.22, "B"), (0.30, "S")]
     # runs of selected keys are separate spans: the unselected key between them stays
     assert [(s.lo, s.hi) for s in selection_spans(old, [0, 2])] == [(float("-inf"), 0.334), (0.334, 0.55)]
 

@@ -697,3 +697,20 @@ def test_spare_height_goes_to_the_curves_not_to_the_words_row(qtbot, editor):
     assert tl.words_plot.height() <= 1.5 * ROW_HEIGHTS["words"] + 1
     assert tl.track_plot.height() <= 1.5 * ROW_HEIGHTS["track"] + 1
     assert tl.param_plots["jaw_open"].plot.height() > tl.wave_plot.height()
+
+
+def test_a_document_loaded_in_the_middle_of_a_drag_is_not_edited_by_it(qtbot, editor):
+    ed = editor
+    doc = ed.document
+    viewport = ed.window.timeline.view.viewport()
+    start = track_pos(ed, doc.track[10].time)
+    qtbot.mousePress(viewport, Qt.MouseButton.LeftButton, pos=start)
+    qtbot.wait(12)
+    qtbot.mouseMove(viewport, pos=start + QPoint(10, 0))
+    qtbot.wait(12)
+    state = doc.state
+    doc.load(state)  # e.g. a recovery or an open while the mouse is down
+    qtbot.wait(12)
+    qtbot.mouseMove(viewport, pos=start + QPoint(30, 0))
+    qtbot.mouseRelease(viewport, Qt.MouseButton.LeftButton, pos=start + QPoint(30, 0))
+    assert doc.state == state and doc.undo_stack.count() == 0

@@ -278,22 +278,13 @@ def test_engine_solves_a_window_then_full_without_qt(tmp_path):
     assert cancelled["error"] == "cancelled"
 
 
-def test_a_gesture_is_one_step_pushed_when_it_ends_and_a_no_op_gesture_keeps_redo(doc):
-    doc.set_sigma_scale([2], 2.0)
-    doc.undo_stack.undo()
-    assert doc.undo_stack.canRedo()
+def test_a_gesture_is_one_undo_step_and_one_that_returns_to_its_start_leaves_none(doc):
     start = doc.state
     key = doc.begin_gesture()
     base = doc.track
-    doc.move_keys([5], base, 0.02, merge_key=key)
-    assert doc.track[5].time == pytest.approx(base[5].time + 0.02)
-    doc.move_keys([5], base, 0.0, merge_key=key)  # back where it started
-    doc.end_gesture()
-    assert doc.state == start and doc.undo_stack.canRedo() and doc.undo_stack.index() == 0
-    key = doc.begin_gesture()
     doc.move_keys([5], base, 0.01, merge_key=key)
     doc.move_keys([5], base, 0.03, merge_key=key)
-    assert doc.undo_stack.count() == 1  # nothing pushed while it runs (the redo step is still there)
+    assert doc.undo_stack.count() == 1 and doc.dirty  # on the stack at once: dirty, autosaved
     doc.end_gesture()
     assert doc.undo_stack.count() == 1 and doc.undo_stack.undoText() == "Move viseme"
     moved = doc.state
@@ -301,18 +292,24 @@ def test_a_gesture_is_one_step_pushed_when_it_ends_and_a_no_op_gesture_keeps_red
     assert doc.state == start
     doc.undo_stack.redo()
     assert doc.state == moved
+    # a drag back to where it began leaves no step behind
+    key = doc.begin_gesture()
+    base = doc.track
+    doc.move_keys([5], base, 0.02, merge_key=key)
+    doc.move_keys([5], base, 0.0, merge_key=key)
+    doc.end_gesture()
+    assert doc.state == moved and doc.undo_stack.count() == 1
 
 
-def test_undo_in_the_middle_of_a_gesture_drops_its_edits_cleanly(doc):
+def test_undo_in_the_middle_of_a_gesture_undoes_the_gesture_so_far(doc):
     doc.set_sigma_scale([2], 2.0)
     after_sigma = doc.state
     key = doc.begin_gesture()
     doc.move_keys([5], doc.track, 0.02, merge_key=key)
     doc.undo_stack.undo()  # Ctrl+Z while the mouse is still down
-    before_sigma = doc.state
-    assert before_sigma != after_sigma and before_sigma.track[5] == after_sigma.track[5]
+    assert doc.state == after_sigma
     doc.end_gesture()
-    assert doc.state == before_sigma and doc.undo_stack.index() == 0 and doc.undo_stack.canRedo()
+    assert doc.state == after_sigma and doc.undo_stack.undoText() == "Sigma scale"
 
 
 def test_snap_applies_to_inserts_and_nudges_too(doc):
@@ -329,3 +326,27 @@ def test_snap_applies_to_inserts_and_nudges_too(doc):
     assert doc.track[off].time * fps == pytest.approx(math.floor(t * fps), abs=1e-9)
     doc.nudge([off], -1)  # without snap: exactly one frame
     assert doc.track[off].time * fps == pytest.approx(math.floor(t * fps) - 1, abs=1e-9)
+
+
+def test_selection_never_lands_on_a_kept_key_after_an_edit_that_keeps_the_length(qapp):
+    """A re-align that drops one key and adds another keeps the track's length: the selection must
+    not fall back to the old positions, where a kept neighbour now sits (found by review)."""
+    from viseme_editor.model.document import Document
+    from viseme_editor.model.selection import Selection
+
+    def key(t, label):
+        return VisemeKey(time=t, label=label)
+
+    d = Document()
+    d.load(DocumentState(track=(key(0.1, "AA"), key(0.2, "B"), key(0.3, "IY"), key(0.4, "M"), key(0.5, "OW"),
+                                key(0.6, "S"))))
+    sel = Selection(d)
+    sel.set([1, 3, 4])  # B, M, OW
+    kept = d.track
+    new = (kept[0], key(0.17, "P"), key(0.24, "EH"), kept[2], key(0.45, "N"), kept[5])
+    d.set_track(new, "Automatic alignment")
+    assert "IY" not in [d.track[i].label for i in sel.indices]
+    # a key replaced in place (same length, a new object there) keeps its selection
+    sel.set([3])
+    d.relabel([3], "AA")
+    assert sel.indices == (3,)

@@ -59,10 +59,7 @@ class Document(QObject):
         self._name = "Untitled"
         self._viseme_set = default_viseme_set()
         self._gesture: Hashable | None = None
-        self._gesture_start: DocumentState | None = None  # the state before the gesture's first edit
-        self._gesture_text = ""
         self.undo_stack = QUndoStack(self)
-        self.undo_stack.indexChanged.connect(self._on_stack_moved)
         self.undo_stack.cleanChanged.connect(self._clean_changed)
 
     def _clean_changed(self, clean: bool) -> None:
@@ -141,7 +138,6 @@ class Document(QObject):
         self._path = path
         self._name = name or (path and _stem(path)) or (audio_path and _stem(audio_path)) or "Untitled"
         self._gesture = None
-        self._gesture_start = None
         self.undo_stack.clear()
         if dirty:  # recovered documents are unsaved: an empty step makes the stack not clean
             self.undo_stack.push(StateCommand(self, state, state, "Recovered"))
@@ -166,39 +162,20 @@ class Document(QObject):
 
     # ------------------------------------------------------------------ edits (undoable)
     def push(self, new: DocumentState, text: str, merge_key: Hashable | None = None) -> None:
+        # a gesture's edits merge into one step as they come (so undo, the dirty flag and autosave
+        # see them at once); a drag that ends where it began is removed by the merge (obsolete)
         if new == self._state:
             return
-        if merge_key is not None and merge_key == self._gesture:
-            # a gesture's edits apply at once and reach the undo stack as one step when it ends: a
-            # drag that comes back to where it started then leaves no step and keeps the redo history
-            if self._gesture_start is None:
-                self._gesture_start = self._state
-            self._gesture_text = text
-            self._apply(new)
-            return
-        self._commit_gesture()
         self.undo_stack.push(StateCommand(self, self._state, new, text, merge_key))
 
     def begin_gesture(self) -> int:
-        self._commit_gesture()
         self._gesture = new_gesture()
         return self._gesture
 
     def end_gesture(self) -> None:
         if self._gesture is not None:
-            self._commit_gesture()
             self._gesture = None
             self.gesture_finished.emit()
-
-    def _on_stack_moved(self, _index: int) -> None:
-        # an undo or redo in the middle of a gesture replaced its uncommitted edits: drop them
-        self._gesture_start = None
-
-    def _commit_gesture(self) -> None:
-        """The gesture so far as one undo step (if it changed anything)."""
-        start, self._gesture_start = self._gesture_start, None
-        if start is not None and start != self._state:
-            self.undo_stack.push(StateCommand(self, start, self._state, self._gesture_text))
 
     def set_track(self, track: tr.Track, text: str, merge_key: Hashable | None = None) -> None:
         self.push(replace(self._state, track=tuple(track)), text, merge_key)

@@ -49,11 +49,14 @@ class Selection(QObject):
             self.set(self._indices)
             return
         where = {id(k): i for i, k in enumerate(new)}
-        kept = []
+        before = {id(k) for k in old}
+        kept: set[int] = set()
         for i in self._indices:
             j = where.get(id(old[i])) if i < len(old) else None
-            if j is None and len(old) == len(new):
+            # replaced in place: same length, and the key now at i is a new one (not a kept key that
+            # shifted there: a re-align that drops one key and adds another keeps the length)
+            if j is None and len(old) == len(new) and id(new[i]) not in before:
                 j = i
             if j is not None:
-                kept.append(j)
+                kept.add(j)
         self.set(kept)

@@ -455,7 +455,7 @@ def merge_realigned(old_track: tr.Track, old_words, new_track: tr.Track, new_wor
     new alignment puts no key in keeps its keys. None when no span changed."""
     keys, words, changed = list(old_track), list(old_words), False
     for span in spans:
-        copies = {id(_counterpart(new_track, k)) for k in (span.before, span.after) if k is not None}
+        copies = {id(_counterpart(new_track, k, span)) for k in (span.before, span.after) if k is not None}
         # the kept neighbours' own re-timed keys would double them; MIN_SPACING keeps the track valid
         fresh = [k for k in new_track if span.holds(k.time, tr.MIN_SPACING) and id(k) not in copies]
         if not fresh:
@@ -468,10 +468,17 @@ def merge_realigned(old_track: tr.Track, old_words, new_track: tr.Track, new_wor
     return tr.sorted_track(keys), tuple(sorted(words, key=lambda w: w.start))
 
 
-def _counterpart(track: tr.Track, key: VisemeKey) -> VisemeKey | None:
-    """The key of `track` with `key`'s label nearest to it in time."""
+# A kept neighbour's re-timed copy outside the span is preferred when it is at most this far (s) from
+# it: then a same-label key inside the span is a real one (the aligner found the sound twice).
+COUNTERPART_REACH = 0.1
+
+
+def _counterpart(track: tr.Track, key: VisemeKey, span) -> VisemeKey | None:
+    """The key of `track` that is `key` re-timed: with its label, outside the span near it, else
+    the nearest one anywhere."""
     same = [k for k in track if k.label == key.label]
-    return min(same, key=lambda k: abs(k.time - key.time), default=None)
+    outside = [k for k in same if not span.holds(k.time, tr.MIN_SPACING) and abs(k.time - key.time) <= COUNTERPART_REACH]
+    return min(outside or same, key=lambda k: abs(k.time - key.time), default=None)
 
 
 def _centre(word) -> float:

@@ -97,6 +97,7 @@ class VisemeTrackItem(_DeviceItem):
         self._band: tuple[float, float] | None = None
         self.setAcceptHoverEvents(True)
         document.track_changed.connect(self.update)
+        document.reset.connect(self._drop_drag)
         selection.changed.connect(self.update)
         solution.result_changed.connect(self._result_changed)
 
@@ -244,6 +245,12 @@ class VisemeTrackItem(_DeviceItem):
         if ev.isFinish():
             self._drag = None
             self._doc.end_gesture()
+
+
+    def _drop_drag(self) -> None:
+        # a new document mid-drag (an open, a recovery): the drag's base track belongs to the old one
+        self._drag = None
+        self._band = None
 
 
 def _default_label(doc) -> str:
