@@ -160,6 +160,12 @@ class Document(QObject):
     def set_audio_path(self, audio_path: str | None) -> None:
         self._audio_path = audio_path
 
+    def replace_audio(self, audio: Audio | None, audio_path: str | None) -> None:
+        """Swap the recording and its path, keeping the track (the Set Audio command's redo/undo)."""
+        self._audio = audio
+        self._audio_path = audio_path
+        self.audio_changed.emit()
+
     # ------------------------------------------------------------------ edits (undoable)
     def push(self, new: DocumentState, text: str, merge_key: Hashable | None = None) -> None:
         # a gesture's edits merge into one step as they come (so undo, the dirty flag and autosave

@@ -486,8 +486,8 @@ def _centre(word) -> float:
 
 
 class _AudioCommand(QUndoCommand):
-    """Swaps the document's recording and its path (the track stays). Audio is not part of the frozen
-    DocumentState and Document has no audio setter, so this command sets its two fields itself."""
+    """Swaps the document's recording and its path (the track stays; audio is not part of the frozen
+    DocumentState, so this is a command of its own)."""
 
     def __init__(self, document, audio: Audio, audio_path: str) -> None:
         super().__init__(f"Set audio {os.path.basename(audio_path)}")
@@ -502,9 +502,7 @@ class _AudioCommand(QUndoCommand):
         self._apply(*self.old)
 
     def _apply(self, audio: Audio | None, audio_path: str | None) -> None:
-        self.document._audio = audio
-        self.document.set_audio_path(audio_path)
-        self.document.audio_changed.emit()
+        self.document.replace_audio(audio, audio_path)
 
 
 def _folder_of(path: str | None) -> str | None:
