@@ -28,8 +28,25 @@ SPEC_MARGIN = 0.25  # of the visible span computed on each side, so small pans n
 SPEC_DETAIL_GAIN = 1.5  # the detail replaces the overview only when it is at least this much finer
 
 
+class _Axis(pg.AxisItem):
+    """pyqtgraph's axis, its bounding rectangle computed once per layout. Qt asks for it ~6 times per
+    axis and repaint (cache, culling); pyqtgraph maps two rectangles in Python each time, ~1.3 ms of
+    a drag's repaint of 24 axes. The answer depends only on the two geometries and the tick style."""
+
+    _bounds_key = None
+    _bounds = None
+
+    def boundingRect(self):  # noqa: N802 - Qt's name
+        view = self.linkedView()
+        key = (self.geometry().getRect(), None if view is None else view.geometry().getRect(), self.grid,
+               self.style["tickLength"], self.style["hideOverlappingLabels"])
+        if key != self._bounds_key:
+            self._bounds, self._bounds_key = super().boundingRect(), key
+        return QRectF(self._bounds)
+
+
 def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
-    p = pg.PlotItem()
+    p = pg.PlotItem(axisItems={"left": _Axis("left"), "bottom": _Axis("bottom")})
     p.setMenuEnabled(False)
     p.hideButtons()
     p.getAxis("left").setWidth(AXIS_WIDTH)

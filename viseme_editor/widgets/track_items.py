@@ -8,8 +8,8 @@ step, window solves while it moves, a full solve on release).
 from __future__ import annotations
 
 import pyqtgraph as pg
-from PySide6.QtCore import QPointF, QRectF, Qt
-from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen
+from PySide6.QtCore import QLineF, QPointF, QRectF, Qt
+from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen, QStaticText, QTransform
 
 NORMAL = QColor(60, 60, 60)
 SELECTED = QColor(30, 110, 230)
@@ -91,6 +91,14 @@ class VisemeTrackItem(_DeviceItem):
         self._solution = solution
         self._playhead = playhead
         self.font = _font(9, bold=True)
+        self._metrics = QFontMetrics(self.font)
+        self._labels: dict[str, tuple] = {}  # label -> (QStaticText, width)
+        self._pens = {}  # (colour rgb, selected) -> pen
+        for color in (NORMAL, SELECTED, WARNING):
+            for thick in (False, True):
+                pen = QPen(color)
+                pen.setWidthF(3.0 if thick else 1.5)
+                self._pens[(color.rgb(), thick)] = pen
         self.snap = False
         self.relaxed: dict[int, list[tuple[str, float, float]]] = {}
         self._drag = None
@@ -141,21 +149,17 @@ class VisemeTrackItem(_DeviceItem):
             a, b = (tr.map(QPointF(x, 0)).x() for x in self._band)
             p.fillRect(QRectF(min(a, b), y0, abs(b - a), y1 - y0), QColor(30, 110, 230, 40))
         p.setFont(self.font)
-        fm = QFontMetrics(self.font)
-        h = fm.height()
-        rows_end = [-1e9, -1e9]
+        h = self._metrics.height()
+        track = self._doc.track
+        shown = [i for i, k in enumerate(track) if x0 <= k.time <= x1]
+        # one affine map for every key (the item's transform has no shear): x = m11 t + dx
+        xs = [tr.m11() * track[i].time + tr.dx() for i in shown]
         selected = set(self._sel.indices)
-        for i, k in enumerate(self._doc.track):
-            if k.time < x0 or k.time > x1:
-                continue
-            x = tr.map(QPointF(k.time, 0)).x()
-            color = self.color_of(i)
-            pen = QPen(color)
-            pen.setWidthF(3.0 if i in selected else 1.5)
-            p.setPen(pen)
-            p.drawLine(QPointF(x, y1), QPointF(x, min(y1, y0 + 2 * h + 3)))
-            label = k.label + (" !" if i in self.relaxed else "")
-            w = fm.horizontalAdvance(label)
+        self._draw_lines(p, shown, xs, selected, y1, min(y1, y0 + 2 * h + 3))
+        rows_end = [-1e9, -1e9]
+        for i, x in zip(shown, xs):
+            label = track[i].label + (" !" if i in self.relaxed else "")
+            text, w = self._label(label)
             row = 0 if x - w / 2 > rows_end[0] + 2 else (1 if x - w / 2 > rows_end[1] + 2 else None)
             if row is None:
                 continue
@@ -163,8 +167,27 @@ class VisemeTrackItem(_DeviceItem):
             ty = y0 + 2 + row * h
             if i in selected:
                 p.fillRect(QRectF(x - w / 2 - 2, ty, w + 4, h), QColor(220, 232, 255))
-            p.setPen(QPen(color))
-            p.drawText(QRectF(x - w / 2 - 2, ty, w + 4, h), Qt.AlignmentFlag.AlignCenter, label)
+            p.setPen(self._pens[(self.color_of(i).rgb(), False)])
+            p.drawStaticText(QPointF(x - w / 2, ty), text)
+
+    def _draw_lines(self, p, shown, xs, selected, y_from: float, y_to: float) -> None:
+        """The keys' lines, one drawLines call per pen (a call per key cost ~1 ms a paint)."""
+        groups: dict[tuple, list] = {}
+        for i, x in zip(shown, xs):
+            groups.setdefault((self.color_of(i).rgb(), i in selected), []).append(QLineF(x, y_from, x, y_to))
+        for pen_key, lines in groups.items():
+            p.setPen(self._pens[pen_key])
+            p.drawLines(lines)
+
+    def _label(self, label: str):
+        """The label as a cached static text (laid out once) and its width."""
+        hit = self._labels.get(label)
+        if hit is None:
+            text = QStaticText(label)
+            text.setTextFormat(Qt.TextFormat.PlainText)
+            text.prepare(QTransform(), self.font)
+            hit = self._labels[label] = (text, self._metrics.horizontalAdvance(label))
+        return hit
 
     # ------------------------------------------------------------------ hit testing
     def index_at(self, x: float) -> int | None:
