@@ -714,3 +714,11 @@ def test_a_document_loaded_in_the_middle_of_a_drag_is_not_edited_by_it(qtbot, ed
     qtbot.mouseMove(viewport, pos=start + QPoint(30, 0))
     qtbot.mouseRelease(viewport, Qt.MouseButton.LeftButton, pos=start + QPoint(30, 0))
     assert doc.state == state and doc.undo_stack.count() == 0
+
+
+def test_the_time_axis_stays_in_seconds_on_a_long_clip(qtbot, editor):
+    tl = editor.window.timeline
+    bottom = tl.param_plots[tl.visible[-1]].plot.getAxis("bottom")
+    tl.wave_plot.setXRange(0.0, 1500.0, padding=0)
+    bottom.setRange(0.0, 1500.0)
+    assert "(s)" in bottom.labelString() and "ks" not in bottom.labelString()

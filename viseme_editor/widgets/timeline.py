@@ -36,6 +36,11 @@ class _Axis(pg.AxisItem):
     _bounds_key = None
     _bounds = None
 
+    def __init__(self, orientation: str) -> None:
+        super().__init__(orientation)
+        # seconds stay seconds: with SI prefixes a clip past 1000 s read "time (ks)"
+        self.enableAutoSIPrefix(False)
+
     def boundingRect(self):  # noqa: N802 - Qt's name
         view = self.linkedView()
         key = (self.geometry().getRect(), None if view is None else view.geometry().getRect(), self.grid,
