@@ -6,7 +6,7 @@ velocity, value bounds, sigma ranges); they only report how far the result misse
 
 - `cohen_massaro`: the dominance blend of Cohen & Massaro (1993).
 - `cubic_spline`: a natural cubic spline through the targets (what the spacetime solution tends to
-  with no active limits, see DESIGN.md).
+  with no active limits: see solver/__init__.py).
 
 Pure numpy/scipy: never imports Qt or matplotlib.
 """

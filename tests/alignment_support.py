@@ -7,7 +7,7 @@ from typing import Callable
 
 import pytest
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 
 
 def expect_input_error(reader: Callable[[Path], object], path: Path, *words: str,

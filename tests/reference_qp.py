@@ -28,7 +28,7 @@ checked by tests/test_solver_reference.py::test_reference_conventions_match_solv
   * a two-sided soft row (range, velocity or value bound with min and max) has ONE violation variable.
   * sample(t) uses k = min(floor(t fps), n-2), f = t fps - k exactly as documented.
 
-Solvers and what to trust (DESIGN.md, "Solver notes"): a tight Clarabel solve sometimes stops with
+Solvers and what to trust: a tight Clarabel solve sometimes stops with
 insufficient progress and is then far off; OSQP at default tolerances is far off between targets.
 Compare only unique quantities (objective, feasibility, values at targets of positive weight), and
 against two independent solvers (`consensus`).
@@ -480,7 +480,7 @@ class RefResult:
 
 CLARABEL_TIGHT = dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11, tol_ktratio=1e-9, max_iter=500)
 OSQP_TIGHT = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, max_iter=1_000_000, polish_refine_iter=10)
-# a tight Clarabel solve sometimes stops with InsufficientProgress / AlmostSolved (DESIGN.md): retry here
+# a tight Clarabel solve sometimes stops with InsufficientProgress / AlmostSolved: retry here
 CLARABEL_RETRY = dict(tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10, tol_ktratio=1e-8, max_iter=500)
 # active-set guesses for the polish, tried in turn: an interior point's answer can sit ~1e-6 off its bounds
 POLISH_ACTIVE_TOLERANCES = (1e-7, 1e-5)

@@ -10,8 +10,9 @@ import soundfile as sf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from viseme_editor.errors import InputError
-from viseme_editor.io.audio import Audio, load_audio
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.audio import Audio
+from viseme_editor.io.audio import load_audio
 
 SR = 22050
 

@@ -10,8 +10,8 @@ import pytest
 
 import solver
 from solver import Problem
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, Alignment, Phone
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, Alignment, Phone
 from viseme_editor.visemes import load_viseme_set
 from viseme_editor.visemes.builder import (
     GAP_LABEL,

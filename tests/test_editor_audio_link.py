@@ -198,7 +198,7 @@ def test_realigning_one_nudged_key_retimes_it_and_keeps_every_key(qtbot, editor)
 def _changed_word_alignment(tail_phones):
     """The demo's alignment with the last word replaced (a transcript edit)."""
     from viseme_editor.io.alignment import read_alignment
-    from viseme_editor.model.alignment import Alignment, Phone, Word
+    from viseme_editor.core.alignment import Alignment, Phone, Word
 
     base = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     head = [p for p in base.phones if p.end <= 0.98 + 1e-9]
@@ -237,7 +237,7 @@ def test_realigning_a_word_with_a_changed_transcript_touches_only_that_span(qtbo
 
 def test_a_span_the_alignment_leaves_empty_keeps_its_keys(qtbot, editor, monkeypatch):
     import viseme_editor.phonetics as phonetics
-    from viseme_editor.model.alignment import Alignment, Phone
+    from viseme_editor.core.alignment import Alignment, Phone
 
     ed = editor
     doc = ed.document
@@ -252,8 +252,8 @@ def test_a_span_the_alignment_leaves_empty_keeps_its_keys(qtbot, editor, monkeyp
 
 
 def test_merge_drops_the_kept_neighbours_own_retimed_keys():
-    from viseme_editor.model.session import merge_realigned, selection_spans
-    from viseme_editor.model.track import VisemeKey
+    from viseme_editor.services.session import merge_realigned, selection_spans
+    from viseme_editor.core.track import VisemeKey
 
     # the user moved the unselected neighbour N earlier; the aligner puts it back at 0.40, inside the
     # span of the selected key: taking it would give two N in a row

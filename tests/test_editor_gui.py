@@ -333,8 +333,8 @@ def test_slider_gesture_is_one_undo_step(qtbot, editor):
 def test_constraint_slider_previews_only_the_range_on_screen(qtbot, editor):
     """A global slider changes the whole clip: while it moves, previews solve what is on screen; the
     full solve at release does the rest."""
-    from viseme_editor.io.audio import Audio
-    from viseme_editor.model.track import DocumentState, SolveSettings, VisemeKey
+    from viseme_editor.core.audio import Audio
+    from viseme_editor.core.track import DocumentState, SolveSettings, VisemeKey
 
     ed = editor
     doc = ed.document

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from qt_conftest import *  # noqa: F401,F403 - fixtures
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io import project as project_io
 from viseme_editor.io.alignment import read_alignment
-from viseme_editor.model import track as tr
-from viseme_editor.model.track import DocumentState, VisemeKey
+from viseme_editor.core import track as tr
+from viseme_editor.core.track import DocumentState, VisemeKey
 
 DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
 
@@ -61,7 +61,7 @@ def test_insert_keeps_order_and_spacing():
 
 
 def test_problem_targets_are_the_key_times(doc):
-    from viseme_editor.model.problem import build_document_problem
+    from viseme_editor.pipeline.problem import build_document_problem
 
     p = build_document_problem(doc.state, doc.viseme_set, 1.786)
     for par in p.parameters:
@@ -80,7 +80,7 @@ def test_moved_keys_problem_equals_the_full_build(doc):
     releases, overrides, sigma scales and stressed vowels included; anything else is refused."""
     import random
 
-    from viseme_editor.model.problem import build_document_problem, moved_keys_problem
+    from viseme_editor.pipeline.problem import build_document_problem, moved_keys_problem
 
     vs, dur = doc.viseme_set, 1.786
     doc.set_sigma_scale([3], 2.0)
@@ -113,8 +113,8 @@ def test_moved_keys_problem_equals_the_full_build(doc):
 
 
 def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
-    from viseme_editor.model.problem import build_document_problem
-    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+    from viseme_editor.pipeline.problem import build_document_problem
+    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
@@ -139,8 +139,8 @@ def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
 def test_full_request_checks_a_derived_problem_and_a_mismatch_stops_deriving(monkeypatch):
     """The end of a gesture solves the builder's problem even when a derived one is cached for its
     state; if they ever differ, the engine stops deriving."""
-    from viseme_editor.model import problem as model_problem
-    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+    from viseme_editor.pipeline import problem as model_problem
+    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
@@ -250,16 +250,16 @@ def test_engine_and_track_logic_import_no_qt():
     import subprocess
     import sys
 
-    code = ("import sys; import viseme_editor.model.track, viseme_editor.model.problem, "
-            "viseme_editor.model.solve_engine; "
+    code = ("import sys; import viseme_editor.core.track, viseme_editor.pipeline.problem, "
+            "viseme_editor.services.solve.engine; "
             "print([m for m in sys.modules if m.startswith('PySide6')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]"
 
 
 def test_engine_solves_a_window_then_full_without_qt(tmp_path):
-    from viseme_editor.model.problem import build_document_problem
-    from viseme_editor.model.solve_engine import FULL, WINDOW, SolveEngine, SolveRequest
+    from viseme_editor.pipeline.problem import build_document_problem
+    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)

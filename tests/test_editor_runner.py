@@ -10,8 +10,8 @@ import pytest
 
 from qt_conftest import *  # noqa: F401,F403 - fixtures
 from viseme_editor.io.alignment import read_alignment
-from viseme_editor.model import track as tr
-from viseme_editor.model.track import DocumentState
+from viseme_editor.core import track as tr
+from viseme_editor.core.track import DocumentState
 
 DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
 
@@ -20,7 +20,7 @@ DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
 def setup(qapp):
     from viseme_editor.model.document import Document
     from viseme_editor.model.solution import Solution
-    from viseme_editor.services.solve_runner import SolveRunner
+    from viseme_editor.services.solve.runner import SolveRunner
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     doc = Document()
@@ -69,7 +69,7 @@ def test_window_solve_during_gesture_then_full(qtbot, setup):
 def test_in_process_engine_gives_the_same_curves(qtbot, qapp):
     from viseme_editor.model.document import Document
     from viseme_editor.model.solution import Solution
-    from viseme_editor.services.solve_runner import SolveRunner
+    from viseme_editor.services.solve.runner import SolveRunner
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
@@ -122,7 +122,7 @@ def test_process_engine_differences_decode_to_exactly_the_in_process_results():
     the trajectory: decoded, every array equals (bitwise) what the same engine gives in-process."""
     from dataclasses import replace
 
-    from viseme_editor.model.solve_engine import (FULL, WINDOW, ProcessEngine, SolveEngine, SolveRequest, _Delta,
+    from viseme_editor.services.solve.engine import (FULL, WINDOW, ProcessEngine, SolveEngine, SolveRequest, _Delta,
                                                   _Ref, _StateMemory)
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
@@ -162,7 +162,7 @@ def test_process_engine_differences_decode_to_exactly_the_in_process_results():
 def test_focus_cuts_wide_preview_regions_to_the_screen_and_leaves_narrow_ones():
     from types import SimpleNamespace
 
-    from viseme_editor.model.solve_engine import _focused
+    from viseme_editor.services.solve.engine import _focused
 
     problem = SimpleNamespace(duration=10.0, parameter_names=("a", "b"))
     assert _focused((["a"], 2.0, 2.1), None, problem) == (["a"], 2.0, 2.1)  # no focus: as it was

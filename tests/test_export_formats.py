@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from viseme_editor import pipeline
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import read_alignment
 from viseme_editor.io.alignment.textgrid import read_textgrid
 from viseme_editor.io.export import EXPORTERS, ExportData, export, nearest_shapes, render

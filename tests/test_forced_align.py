@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import soundfile as sf
 
-from viseme_editor.errors import InputError
-from viseme_editor.io.audio import Audio
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.audio import Audio
 from viseme_editor.phonetics import espeak
 from viseme_editor.phonetics.arpabet import VOWELS, base, is_valid, stress
 from viseme_editor.phonetics.forced_align import force_align, get_decoder

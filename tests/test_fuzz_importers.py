@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import (
     read_alignment,
     read_csv,
@@ -36,7 +36,7 @@ from viseme_editor.io.alignment import (
 )
 from viseme_editor.io.alignment import labels as L
 from viseme_editor.io.alignment._common import MAX_TIME
-from viseme_editor.model.alignment import LABEL_SETS, Alignment
+from viseme_editor.core.alignment import LABEL_SETS, Alignment
 
 DATA = Path(__file__).parent / "data" / "alignments"
 

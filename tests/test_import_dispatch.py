@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import (
     FORMATS,
     detect_format,

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from alignment_support import expect_input_error
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_htk
 
 DATA = Path(__file__).parent / "data" / "alignments"

@@ -5,7 +5,7 @@ import signal
 
 import pytest
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 
 
 @pytest.fixture

@@ -41,7 +41,7 @@ def test_wheel_contains_resources(tmp_path):
 
 
 def test_bundled_resources_resolve_in_the_checkout():
-    from viseme_editor.bundled import resource, resource_path
+    from viseme_editor.core.bundled import resource, resource_path
 
     assert resource("visemes", "default.json").is_file()
     assert resource_path("demo", "demo.wav").stat().st_size > 1000

@@ -8,7 +8,7 @@ import pytest
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtMultimedia import QAudioDevice, QAudioFormat, QtAudio
 
-from viseme_editor.io.audio import Audio
+from viseme_editor.core.audio import Audio
 from viseme_editor.services.playback import (
     AUDIO_CLOCK, NO_DEVICE_MESSAGE, PAUSED, PLAYING, STOPPED, WALL_CLOCK, ClockSmoother, DeviceFormat, Player,
     Program, choose_format, convert_samples,

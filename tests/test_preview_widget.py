@@ -6,7 +6,7 @@ from PySide6.QtGui import QImage
 
 import solver
 from viseme_editor.io.alignment import read_csv
-from viseme_editor.io.png_sequence import export_png_sequence, frame_times
+from viseme_editor.mouth.png_sequence import export_png_sequence, frame_times
 from viseme_editor.mouth import MouthTrack, mouth_pose
 from viseme_editor.visemes import BuildSettings, build_problem, load_viseme_set
 from viseme_editor.widgets.mouth_preview import MouthPreview

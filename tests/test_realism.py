@@ -1,4 +1,4 @@
-"""Realism of the default settings on real utterances (issue 3, "Realism and speed").
+"""Realism of the default settings on real utterances (clean closures, lower-lip tucks and anticipated rounding).
 
 Four sentences full of /p b m/, /f v/, rounded and open vowels are spoken by espeak-ng, written to WAV
 files, aligned by the real pocketsphinx forced aligner and solved with default settings through the
@@ -174,7 +174,7 @@ def test_rounding_gestures_are_found_on_every_utterance(utterances):
 
 
 def test_rounding_has_begun_when_the_rounded_sound_starts(utterances):
-    """Not the issue's bar (that is the next test): only that rounding is anticipated at all - its
+    """Not the lead-time bar (that is the next test): only that rounding is anticipated at all - its
     onset lies before the start of the rounded phone, during the consonants."""
     for text, run in utterances:
         for word, ph, prev, start, onset, low, goal in rounding_onsets(run)[0]:

@@ -98,7 +98,7 @@ def test_relaxing_the_bound_interpolates_every_target(figure, accel_limit):
 
 @pytest.mark.parametrize("figure", ["fig3", "fig4-equal-weights"])
 def test_without_a_bound_the_solution_is_the_natural_spline_between_the_targets(figure):
-    # DESIGN.md: with no active limit the tie-break makes the result the natural cubic spline.
+    # With no active limit the tie-break makes the result the natural cubic spline.
     targets = FIG3 if figure == "fig3" else tuple((f, m, 1.0) for f, m, _ in FIG4)
     p = make(targets)
     first, last = targets[0][0], targets[-1][0]
@@ -174,7 +174,7 @@ def exact_at_targets(problem: Problem) -> np.ndarray:
         blocks.append(sp.csc_matrix((np.ones(len(pins)), (range(len(pins)), [k for k, _ in pins])), shape=(len(pins), n)))
         rhs.append(np.array([v for _, v in pins]))
         cones.append(clarabel.ZeroConeT(len(pins)))
-    # Acceleration rows scaled by 1/fps^2 (DESIGN.md: fps^2 inside the matrix costs accuracy).
+    # Acceleration rows scaled by 1/fps^2 (fps^2 inside the matrix costs general solvers accuracy).
     D2 = sp.diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2], shape=(n - 2, n), dtype=float)
     blocks += [D2, -D2]
     rhs += [np.full(n - 2, par.accel_limit / fps ** 2)] * 2
@@ -224,7 +224,7 @@ def test_tiny_smoothing_agrees_with_the_independent_reference(case):
     assert err.max() <= 1e-5, err
 
 
-# ----------------------------------------------------------------------------- rest poses (DESIGN.md)
+# ----------------------------------------------------------------------------- rest poses
 
 # Fig. 3 with the rest pose the design recommends (value 0, zero velocity at both ends), on the paper's
 # -100..100 scale and mapped to 0..1 (the same problem in other units: the bound scales by 1/200).

@@ -1,6 +1,6 @@
 """solver.solve against independent sparse QP solvers (tests/reference_qp.py) on random problems.
 
-What is compared (DESIGN.md, "Solver notes"): only what is unique -- the paper objective, feasibility
+What is compared: only what is unique -- the paper objective, feasibility
 of the hard limits, and the values at targets of positive weight -- against references that two
 independent solvers agree on (Clarabel and PIQP at tight tolerances, each refined by an active-set
 polish that is accepted only when the KKT conditions check; OSQP at tight tolerances breaks a

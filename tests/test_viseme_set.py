@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB
 from viseme_editor.visemes import (
     ARPABET_PHONEMES,
     ARPABET_VOWELS,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from viseme_editor.errors import InputError
-from viseme_editor.io.audio import Audio
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.audio import Audio
 from viseme_editor.phonetics import espeak
 from viseme_editor.phonetics.arpabet import phone_class
 from viseme_editor.phonetics.g2p import text_to_phonemes

@@ -6,11 +6,11 @@ Who owns what
 - `Document` (model/document.py): the truth (track, words, settings, viseme set) and the QUndoStack.
 - `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time.
 - `Solution` (model/solution.py): the targets and the result of the latest applied solve.
-- `SolveRunner` (services/solve_runner.py): the one worker thread and the latest-wins logic;
-  document changes in, Solution out. The solving itself (`model/solve_engine.py`, no Qt) runs in
+- `SolveRunner` (services/solve/runner.py): the one worker thread and the latest-wins logic;
+  document changes in, Solution out. The solving itself (`services/solve/engine.py`, no Qt) runs in
   a child process behind that thread, so it never competes with painting for the GIL.
-- `Session` (model/session.py): open / save / import / recover / close, with an injected prompter.
-- `Autosaver` (model/autosave.py): the recovery file while there are unsaved changes.
+- `Session` (services/session.py): open / save / import / recover / close, with an injected prompter.
+- `Autosaver` (services/autosave.py): the recovery file while there are unsaved changes.
 - `MainWindow` (widgets/): menus and views; thin.
 
 Plugging in playback and the mouth preview (issue 5)
@@ -38,13 +38,13 @@ from PySide6.QtCore import QCoreApplication, QStandardPaths
 from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QApplication
 
-from viseme_editor.model.autosave import Autosaver
+from viseme_editor.services.autosave import Autosaver
 from viseme_editor.model.document import Document
 from viseme_editor.model.playhead import Playhead
 from viseme_editor.model.selection import Selection
-from viseme_editor.model.session import Session
+from viseme_editor.services.session import Session
 from viseme_editor.model.solution import Solution
-from viseme_editor.services.solve_runner import SolveRunner
+from viseme_editor.services.solve.runner import SolveRunner
 
 ORGANISATION = "viseme-editor"
 APPLICATION = "viseme-editor"
@@ -154,8 +154,8 @@ def _install_playback(editor: Editor) -> None:
 
 def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
     """Export the mouth of the current solution into `folder` (asked for when None); the frame count."""
-    from viseme_editor.errors import InputError
-    from viseme_editor.io.png_sequence import export_png_sequence
+    from viseme_editor.core.errors import InputError
+    from viseme_editor.mouth.png_sequence import export_png_sequence
     from viseme_editor.mouth import MouthTrack
 
     result = editor.solution.result
@@ -179,7 +179,7 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
 def export_curves(editor: Editor, fmt: str | None = None, path: str | None = None, **options) -> str | None:
     """File > Export...: the current solution in a format of viseme_editor.io.export (asked for when
     None), written atomically to `path` (asked for when None). The path written, or None."""
-    from viseme_editor.errors import InputError
+    from viseme_editor.core.errors import InputError
     from viseme_editor.io.export import EXPORTERS, SHAPE_SETS, ExportData, export
 
     title = "Export"

@@ -43,7 +43,7 @@ import time
 import warnings
 from typing import Sequence, TextIO
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.atomic import write_atomic
 
 PROG = "viseme-solve"

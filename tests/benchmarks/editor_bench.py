@@ -59,7 +59,7 @@ def twelve_parameter_set() -> dict:
 
 
 def utterance(seconds: float, seed: int = 1):
-    from viseme_editor.model.track import VisemeKey
+    from viseme_editor.core.track import VisemeKey
 
     rng = random.Random(seed)
     keys, t = [VisemeKey(0.15, "sil")], 0.3
@@ -93,8 +93,8 @@ def make_editor(app, tmp):
 
 
 def load_utterance(app, ed, seconds: float) -> None:
-    from viseme_editor.io.audio import Audio
-    from viseme_editor.model.track import DocumentState, SolveSettings
+    from viseme_editor.core.audio import Audio
+    from viseme_editor.core.track import DocumentState, SolveSettings
 
     rate = 22050
     audio = Audio((np.random.default_rng(0).standard_normal((int(seconds * rate), 1)) * 0.1).astype(np.float32), rate)

@@ -2,7 +2,7 @@
 
     .venv/bin/python tests/benchmarks/pipeline_bench.py [--reps 5] [--durations 5 20 60]
 
-Issue 3 asks for at least 10x faster than real time on a 20 s line, decoder load included. Test speech
+The goal is at least 10x faster than real time on a 20 s line, decoder load included. Test speech
 is espeak-ng (en-us, 175 wpm) reading sentences with 0.3 s pauses between them until the line is at
 least as long as asked; it is written to a WAV file with its transcript.
 

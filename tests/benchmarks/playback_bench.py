@@ -42,7 +42,7 @@ def pct(values, q):
 
 def long_problem(repeats: int = 30, fps: float = 60.0):
     from viseme_editor.io.alignment import read_csv
-    from viseme_editor.model.alignment import Alignment, Phone
+    from viseme_editor.core.alignment import Alignment, Phone
     from viseme_editor.visemes import BuildSettings, build_problem, load_viseme_set
 
     demo = read_csv(ROOT / "resources/demo/demo_alignment.csv")
@@ -90,7 +90,7 @@ class SolverLoad:
 
 
 def drift_run(app, seconds: float, load: bool, buffer_seconds: float | None = None) -> dict:
-    from viseme_editor.io.audio import Audio
+    from viseme_editor.core.audio import Audio
     from viseme_editor.model.playhead import Playhead
     from viseme_editor.services.playback import AUDIO_CLOCK, Player
 

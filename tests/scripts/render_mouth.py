@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     app = QGuiApplication.instance() or QGuiApplication(sys.argv[:1])  # noqa: F841
     import solver
     from viseme_editor.io.alignment import read_csv
-    from viseme_editor.io.png_sequence import export_png_sequence
+    from viseme_editor.mouth.png_sequence import export_png_sequence
     from viseme_editor.mouth import MouthTrack, mouth_pose
     from viseme_editor.mouth.render import render_image
     from viseme_editor.visemes import BuildSettings, build_problem, load_viseme_set, target_times

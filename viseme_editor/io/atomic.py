@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import tempfile
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 
 
 def write_atomic(path: str | os.PathLike[str], data: str) -> None:

@@ -25,9 +25,9 @@ from typing import Any
 
 from PySide6.QtCore import QIODevice, QSaveFile
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import LABEL_SETS, Word
-from viseme_editor.model.track import MODELS, DocumentState, SolveSettings, VisemeKey
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import LABEL_SETS, Word
+from viseme_editor.core.track import MODELS, DocumentState, SolveSettings, VisemeKey
 
 FORMAT = "viseme-editor-project"
 VERSION = 1

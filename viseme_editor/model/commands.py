@@ -13,7 +13,7 @@ from PySide6.QtGui import QUndoCommand
 
 if TYPE_CHECKING:
     from viseme_editor.model.document import Document
-    from viseme_editor.model.track import DocumentState
+    from viseme_editor.core.track import DocumentState
 
 MERGE_ID = 4001
 

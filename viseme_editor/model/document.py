@@ -15,11 +15,11 @@ from typing import Hashable, Iterable
 from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoStack
 
-from viseme_editor.errors import InputError, article
-from viseme_editor.io.audio import Audio
-from viseme_editor.model import track as tr
+from viseme_editor.core.errors import InputError, article
+from viseme_editor.core.audio import Audio
+from viseme_editor.core import track as tr
 from viseme_editor.model.commands import StateCommand
-from viseme_editor.model.track import DocumentState, SolveSettings, VisemeKey
+from viseme_editor.core.track import DocumentState, SolveSettings, VisemeKey
 from viseme_editor.visemes import VisemeSet, load_viseme_set, parse_viseme_set
 
 _gesture_ids = itertools.count(1)

@@ -54,9 +54,10 @@ from typing import Sequence
 
 import numpy as np
 
-from viseme_editor.errors import InputError
-from viseme_editor.io.audio import Audio, load_audio
-from viseme_editor.model.alignment import ARPABET, Alignment, Phone, Word
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.audio import Audio
+from viseme_editor.io.audio import load_audio
+from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
 from viseme_editor.phonetics import cmu
 from viseme_editor.phonetics.arpabet import SILENCE, base, is_vowel
 from viseme_editor.phonetics.g2p import DICTIONARY, Transcription, TranscribedWord, text_to_phonemes

@@ -8,7 +8,7 @@
     player.begin_scrub(); player.scrub_to(t) ...; player.end_scrub()   # grains while dragging
     player.status_message.connect(statusbar.showMessage)
 
-The clock (DESIGN.md example 7). While playing, a GUI timer (``tick_ms``, 16 ms: display rate)
+The clock: the audio device is the master. While playing, a GUI timer (``tick_ms``, 16 ms: display rate)
 pulls the position and sets the playhead; it never counts ticks. With a device, the position comes
 from what the device reports as played, ``QAudioSink.processedUSecs()``, minus ``output_latency``,
 mapped through the play request (start, end, loop) in device frames. About the latency: on Qt
@@ -67,7 +67,7 @@ from typing import Any, Callable
 import numpy as np
 from PySide6.QtCore import QElapsedTimer, QIODevice, QObject, Qt, QTimer, Signal
 
-from viseme_editor.io.audio import Audio
+from viseme_editor.core.audio import Audio
 
 __all__ = [
     "Player", "ClockSmoother", "DeviceFormat", "Program", "choose_format", "convert_samples",

@@ -41,8 +41,8 @@ from types import MappingProxyType
 from typing import Mapping, Sequence
 
 from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone
 
 from .viseme_set import SILENCE, Viseme, VisemeSet
 

@@ -34,8 +34,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, LABEL_SETS, OCULUS, PRESTON_BLAIR, RHUBARB
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, LABEL_SETS, OCULUS, PRESTON_BLAIR, RHUBARB
 
 SCHEMA_VERSION = 1
 SILENCE = "sil"

@@ -15,8 +15,8 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QFormLayout, QGridLayout, QGroupBox, QHBoxLayout, QLabel,
                                QScrollArea, QSlider, QVBoxLayout, QWidget)
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.track import FPS_CHOICES, MODEL_TITLES, MODELS
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
 
 
 class GestureSlider(QSlider):

@@ -9,7 +9,7 @@ from PySide6.QtCore import QEvent, QObject, Qt, Signal
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QWidget
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 from viseme_editor.widgets.inspector import Inspector
 from viseme_editor.widgets.timeline import TimelineWidget
 
@@ -181,7 +181,7 @@ class MainWindow(QMainWindow):
 
     # ------------------------------------------------------------------ slots
     def open_dialog(self) -> None:
-        from viseme_editor.model.session import OPEN_FILTER
+        from viseme_editor.services.session import OPEN_FILTER
 
         path = self.prompter.open_path("Open", OPEN_FILTER, start_dir=self.session.start_dir())
         if path:

@@ -1,4 +1,4 @@
-"""The 2D mouth preview: a thin QWidget over the pure pose function (DESIGN.md example 8).
+"""The 2D mouth preview: a thin QWidget over the pure pose function (the pose is a pure function, testable without Qt).
 
     preview = MouthPreview()
     preview.set_track(MouthTrack.from_result(result, phones=alignment.phones))

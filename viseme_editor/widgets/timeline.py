@@ -364,7 +364,7 @@ class TimelineWidget(QWidget):
             self._update_extent()  # the new rows' limits
 
     def _place_legend(self) -> None:
-        from viseme_editor.model.track import MODEL_TITLES
+        from viseme_editor.core.track import MODEL_TITLES
 
         if getattr(self, "legend", None) is not None:
             self.legend.scene() and self.legend.scene().removeItem(self.legend)

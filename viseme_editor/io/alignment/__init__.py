@@ -18,7 +18,7 @@ CSV start,end,phoneme  :func:`read_csv`                            arpabet (or a
 =====================  ==========================================  =====================
 
 Every bad input (missing, empty, binary, truncated, wrong encoding, negative or overlapping times,
-unknown labels, absurd sizes) raises :class:`viseme_editor.errors.InputError`, whose message names
+unknown labels, absurd sizes) raises :class:`viseme_editor.core.errors.InputError`, whose message names
 the file, the line or interval where that helps, and the problem. Nothing else escapes a reader.
 
 What an Alignment from here guarantees (the note for whoever turns it into a track)
@@ -49,8 +49,8 @@ import os
 import re
 from pathlib import Path
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import Alignment
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import Alignment
 
 from ._common import _NUMBER_RE, PathLike, decode, load_json, read_bytes
 from .htk import read_htk, read_htk_text, read_lab

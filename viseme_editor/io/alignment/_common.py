@@ -1,6 +1,6 @@
 """What every importer shares: reading and decoding the file, numbers, and the final checks.
 
-Everything here raises :class:`~viseme_editor.errors.InputError` and nothing else for bad input.
+Everything here raises :class:`~viseme_editor.core.errors.InputError` and nothing else for bad input.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import Alignment, Phone, Word
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import Alignment, Phone, Word
 
 from . import labels as _labels
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 
-from viseme_editor.model.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB
+from viseme_editor.core.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB
 
 ARPABET_VOWELS = ("AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW", "OY", "UH", "UW")
 ARPABET_CONSONANTS = (

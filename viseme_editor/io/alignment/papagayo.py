@@ -32,8 +32,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Word
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Word
 
 from . import labels as L
 from ._common import (

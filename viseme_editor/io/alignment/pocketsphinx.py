@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import re
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import ARPABET, Alignment, Word
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import ARPABET, Alignment, Word
 
 from ._common import (
     PathLike,

@@ -19,8 +19,8 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import RHUBARB, Alignment
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import RHUBARB, Alignment
 
 from ._common import (
     PathLike,

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import csv
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import Alignment, Word
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import Alignment, Word
 
 from . import labels as L
 from ._common import (

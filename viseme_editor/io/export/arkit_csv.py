@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from viseme_editor.errors import InputError
+from viseme_editor.core.errors import InputError
 
 from ._common import ExportData
 
@@ -49,7 +49,7 @@ assert len(BLENDSHAPES) == 52 and len(HEAD_AND_EYES) == 9
 
 
 def default_mapping_path() -> Path:
-    from viseme_editor.bundled import resource_path
+    from viseme_editor.core.bundled import resource_path
 
     return resource_path("export", "arkit_mapping.json")
 

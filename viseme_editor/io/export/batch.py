@@ -138,7 +138,7 @@ def run_job(job: Job, fmt: str, settings: dict[str, Any], options: dict[str, Any
         import warnings
 
         from viseme_editor import pipeline
-        from viseme_editor.errors import InputError
+        from viseme_editor.core.errors import InputError
         from viseme_editor.visemes import BuildSettings, load_viseme_set
 
         from . import ExportData, render, write_atomic
@@ -313,7 +313,7 @@ def batch_main(argv: Sequence[str], cli: Any = None) -> int:
 
     ``cli`` is the calling command-line module (it may run as ``__main__``, whose _UsageError is not
     ``viseme_editor.cli._UsageError``)."""
-    from viseme_editor.errors import InputError
+    from viseme_editor.core.errors import InputError
 
     from . import EXPORTERS
 

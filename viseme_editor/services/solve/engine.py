@@ -1,7 +1,7 @@
 """The solve engine: document state in, solver result out. Pure Python (numpy, the solver), no Qt.
 
 `SolveEngine.run(request, cancel)` builds the `solver.Problem` of a frozen `SolveRequest` and solves
-it (window or full, see services/solve_runner.py). `ProcessEngine` runs an engine in a child Python
+it (window or full, see services/solve/runner.py). `ProcessEngine` runs an engine in a child Python
 process started with subprocess (not multiprocessing's spawn, which re-imports the caller's main
 script): requests, results and cancel ids travel as pickles over three pipes. The child imports
 only this module, the solver and the viseme data; it exits when its pipes close.
@@ -135,7 +135,7 @@ class SolveEngine:
     def problem(self, state, audio_duration, base_state=None, exact: bool = False):
         """The problem of `state` (cached); derived from the cached problem of `base_state` when given
         and only key times differ; with `exact`, the builder's own (see the class docstring)."""
-        from viseme_editor.model.problem import build_document_problem, moved_keys_problem
+        from viseme_editor.pipeline.problem import build_document_problem, moved_keys_problem
 
         key = (state, audio_duration)
         p = self._problems.get(key)
@@ -209,7 +209,7 @@ class SolveEngine:
 
     def run(self, req: SolveRequest, cancel) -> dict:
         import solver
-        from viseme_editor.errors import InputError
+        from viseme_editor.core.errors import InputError
 
         t0 = time.perf_counter()
         out: dict[str, Any] = {"pid": os.getpid(), "mode": FULL}
@@ -477,7 +477,7 @@ class ProcessEngine:
         r_req, w_req = os.pipe()
         r_res, w_res = os.pipe()
         r_can, w_can = os.pipe()
-        code = ("import sys; from viseme_editor.model.solve_engine import _serve; "
+        code = ("import sys; from viseme_editor.services.solve.engine import _serve; "
                 "_serve(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))")
         self._proc = subprocess.Popen([sys.executable, "-c", code, str(r_req), str(w_res), str(r_can)],
                                       pass_fds=(r_req, w_res, r_can), stdin=subprocess.DEVNULL)

@@ -17,13 +17,14 @@ from importlib import resources
 from PySide6.QtCore import QObject, QSettings, Signal
 from PySide6.QtGui import QUndoCommand
 
-from viseme_editor.errors import InputError, article
+from viseme_editor.core.errors import InputError, article
 from viseme_editor.io import project as project_io
 from viseme_editor.io.alignment import read_alignment
-from viseme_editor.io.audio import Audio, load_audio
-from viseme_editor.model import track as tr
-from viseme_editor.model.alignment import Alignment
-from viseme_editor.model.track import DocumentState, VisemeKey
+from viseme_editor.core.audio import Audio
+from viseme_editor.io.audio import load_audio
+from viseme_editor.core import track as tr
+from viseme_editor.core.alignment import Alignment
+from viseme_editor.core.track import DocumentState, VisemeKey
 
 AUDIO_SUFFIXES = {".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".au", ".w64", ".caf"}
 PROJECT_FILTER = "Viseme editor projects (*.vproj *.json)"
@@ -348,7 +349,7 @@ class Session(QObject):
     # ------------------------------------------------------------------ recovery
     def recover(self, directory: str) -> bool:
         """Offer the newest recovery file left by an editor that did not exit cleanly."""
-        from viseme_editor.model.autosave import find_recovery_files
+        from viseme_editor.services.autosave import find_recovery_files
 
         files = [f for f in find_recovery_files(directory) if self.autosaver is None or f != self.autosaver.path]
         if not files:

@@ -24,7 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from solver import Problem
-from viseme_editor.model.track import DocumentState, alignment_from_track
+from viseme_editor.core.track import DocumentState, alignment_from_track
 from viseme_editor.visemes import VisemeSet
 
 

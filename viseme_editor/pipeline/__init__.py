@@ -24,7 +24,7 @@ Steps and what they report
 4. ``track_entries``: per input phone its start, end, the instant the solver targets, the label, the
    viseme it resolved to and its word.
 
-Every bad input ends in :class:`viseme_editor.errors.InputError` (naming the file and the problem).
+Every bad input ends in :class:`viseme_editor.core.errors.InputError` (naming the file and the problem).
 """
 
 from __future__ import annotations
@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from viseme_editor.errors import InputError
-from viseme_editor.model.alignment import Alignment
+from viseme_editor.core.errors import InputError
+from viseme_editor.core.alignment import Alignment
 
 __all__ = [
     "AUDIO_EXTENSIONS", "TIMINGS", "Missed", "PipelineResult", "SolveFailed", "TrackEntry", "build", "is_audio_file",

@@ -1,6 +1,6 @@
 """Export the 2D mouth as a PNG image sequence at the project frame rate (for 2D animators).
 
-    from viseme_editor.io.png_sequence import export_png_sequence
+    from viseme_editor.mouth.png_sequence import export_png_sequence
     paths = export_png_sequence(track, "out/", fps=24, size=(480, 360))
     # out/mouth_00000.png ... one image per frame k at time k / fps, from 0 to the track's end
 

@@ -12,13 +12,13 @@ Flow (napari's _layer_slicer pattern):
    edits meanwhile are coalesced and the newest state is sent when it returns, so every result that
    arrives is the latest request and the curves follow the drag at the solver's pace. When nothing
    is running, a short request goes straight from the GUI thread into the idle solver process's
-   pipe (a few hundred bytes: see model/solve_engine.py on what travels) and the worker only
+   pipe (a few hundred bytes: see services/solve/engine.py on what travels) and the worker only
    waits for its answer.
 3. One worker thread ("viseme-solver") takes requests from the mailbox and hands each to the
    `SolveEngine`, which builds the problem and solves it: during a drag `solver.solve_window` over
    `solver.changed_region(base problem, new problem)` on top of the applied result; otherwise (and
    when the gesture ends) a full `solver.solve` warm-started from the applied result; the baseline
-   models through `solver.solve_model`. By default the engine runs in a child Python process (model/solve_engine.py, started once),
+   models through `solver.solve_model`. By default the engine runs in a child Python process (services/solve/engine.py, started once),
    so the solver's Python work never competes with painting for the GIL; `in_process=True` runs it
    in the worker thread itself (same code, no pickling).
 4. The outcome comes back to the GUI thread through a queued signal; it is applied to the `Solution`
@@ -38,7 +38,7 @@ from typing import Hashable
 
 from PySide6.QtCore import QObject, Signal
 
-from viseme_editor.model.solve_engine import (CACHE_SIZE, CANCELLED_ERROR, FULL, WINDOW, ProcessEngine, SolveEngine,
+from viseme_editor.services.solve.engine import (CACHE_SIZE, CANCELLED_ERROR, FULL, WINDOW, ProcessEngine, SolveEngine,
                                               SolveOutcome, SolveRequest, Targets)
 
 SEND_NOW_BYTES = 16384  # requests up to this long are sent by the GUI thread when the process is idle

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Iterable, Mapping, Sequence
 
-from viseme_editor.model.alignment import ARPABET, Alignment, Phone, Word
+from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
 
 # Two keys never get closer than this (seconds): a drag stops at a neighbour.
 MIN_SPACING = 0.005

@@ -13,7 +13,7 @@ def resource(*parts: str) -> Traversable:
     try:
         root: Traversable = importlib.resources.files("viseme_editor.resources")
     except ModuleNotFoundError:
-        root = Path(__file__).resolve().parent.parent / "resources"
+        root = Path(__file__).resolve().parents[2] / "resources"
     return root.joinpath(*parts)
 
 
