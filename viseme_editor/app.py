@@ -13,8 +13,8 @@ Who owns what
 - `Autosaver` (services/autosave.py): the recovery file while there are unsaved changes.
 - `MainWindow` (widgets/): menus and views; thin.
 
-Plugging in playback and the mouth preview (issue 5)
-----------------------------------------------------
+Plugging in playback and the mouth preview
+------------------------------------------
     editor = Editor(...)
     editor.install_player(player)        # player: is_playing, play(), pause(), set_audio(audio)
                                          # [status_message(str), stop()]; it drives
@@ -23,7 +23,7 @@ Plugging in playback and the mouth preview (issue 5)
                                          # editor.playhead.time_changed and editor.solution.result_changed
                                          # (editor.solution.result.trajectory, .parameter_names, .fps)
 Space (MainWindow.play_toggled) plays / pauses; the audio is `editor.document.audio`, re-sent on
-`document.audio_changed`. `build_editor` (what `main` uses) installs issue 5's player and preview
+`document.audio_changed`. `build_editor` (what `main` uses) installs the player and the preview
 this way, from the hooks their modules provide (`services.playback.create_player(playhead, document)`,
 `widgets.mouth_preview.create_preview(playhead, solution, document)`); `Editor` alone (most tests)
 has neither.
@@ -79,7 +79,6 @@ class Editor:
             self.prompter.parent = self.window
         self.player = None
         self.preview = None
-        self.window.destroyed.connect(lambda *_: None)
         QApplication.instance().aboutToQuit.connect(self.close)
         if show:
             self.window.show()
@@ -131,7 +130,7 @@ class Editor:
 
 
 def _install_playback(editor: Editor) -> None:
-    """Issue 5: the player (audio clock -> playhead), the mouth preview and the PNG-sequence export."""
+    """The player (audio clock -> playhead), the mouth preview and the exports of the File menu."""
     from viseme_editor.services.playback import create_player
     from viseme_editor.widgets.mouth_preview import create_preview
 
