@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from viseme_editor.io.alignment import read_alignment
-from viseme_editor.io.export.batch import ProgressBar
+from viseme_editor.cli.batch import ProgressBar
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "alignments"
@@ -152,7 +152,7 @@ def test_an_output_that_would_overwrite_its_input_is_refused(tmp_path):
 
 
 def test_a_folder_lists_only_alignment_and_audio_files(tmp_path):
-    from viseme_editor.io.export.batch import expand_inputs
+    from viseme_editor.cli.batch import expand_inputs
 
     for name in ("take1.TextGrid", "take2.csv", "take3.wav", "take3.txt", "README.md", "notes.pdf", ".hidden.csv"):
         (tmp_path / name).write_text("x")

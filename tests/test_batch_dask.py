@@ -37,7 +37,7 @@ def test_batch_runs_on_a_dask_cluster(cluster, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["htk_my_name_is_not_baldy.TextGrid",
                                                       "mfa_my_name_is_not_baldy.TextGrid"]
     with distributed.Client(cluster) as client:  # the work really ran on the cluster's worker
-        logs = client.run(lambda: __import__("sys").modules.get("viseme_editor.io.export.batch") is not None)
+        logs = client.run(lambda: __import__("sys").modules.get("viseme_editor.cli.batch") is not None)
     assert any(logs.values())
 
 

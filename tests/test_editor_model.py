@@ -238,12 +238,15 @@ def test_atomic_save_keeps_old_file_when_writing_fails(tmp_path, doc, monkeypatc
     path = tmp_path / "a.vproj"
     project_io.save_project(str(path), doc.state, None)
     old = path.read_bytes()
-    from PySide6.QtCore import QSaveFile
+    def fail(*args):
+        raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(QSaveFile, "commit", lambda self: (self.cancelWriting(), False)[1])
-    with pytest.raises(OSError):
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(InputError) as e:
         project_io.save_project(str(path), replace(doc.state, transcript="changed"), None)
+    assert "a.vproj" in str(e.value) and "No space left" in str(e.value)
     assert path.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["a.vproj"]  # no temporary file left behind
 
 
 def test_engine_and_track_logic_import_no_qt():

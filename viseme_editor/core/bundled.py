@@ -14,7 +14,9 @@ def resource(*parts: str) -> Traversable:
         root: Traversable = importlib.resources.files("viseme_editor.resources")
     except ModuleNotFoundError:
         root = Path(__file__).resolve().parents[2] / "resources"
-    return root.joinpath(*parts)
+    for part in parts:  # one part at a time: a namespace package's MultiplexedPath (Python 3.11) takes one
+        root = root.joinpath(part)
+    return root
 
 
 def resource_path(*parts: str) -> Path:

@@ -10,8 +10,8 @@
      "viseme_set": null | {...a custom viseme set object...}}
 
 Recovery files are the same document plus "recovery_of" (the project path, or null) and "saved_at".
-Saves go through QSaveFile (written to a temporary file and renamed: a crash never leaves half a
-project). Every problem reading a file raises InputError naming the file and the field.
+Saves go through io.atomic.write_atomic (a temporary file beside the project, renamed into place:
+a crash never leaves half a project). Every problem reading a file raises InputError naming the file and the field.
 """
 
 from __future__ import annotations
@@ -23,11 +23,10 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from PySide6.QtCore import QIODevice, QSaveFile
-
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import LABEL_SETS, Word
 from viseme_editor.core.track import MODELS, DocumentState, SolveSettings, VisemeKey
+from viseme_editor.io.atomic import write_atomic
 
 FORMAT = "viseme-editor-project"
 VERSION = 1
@@ -68,19 +67,6 @@ def to_json(state: DocumentState, project_path: str, audio_path: str | None, *, 
         doc["recovery_of"] = recovery_of
         doc["saved_at"] = time.time()
     return doc
-
-
-def write_atomic(path: str, text: str) -> None:
-    """Write through QSaveFile: the old file stays until the new one is complete. OSError on failure."""
-    f = QSaveFile(path)
-    if not f.open(QIODevice.OpenModeFlag.WriteOnly):
-        raise OSError(f"{path}: cannot be written ({f.errorString()})")
-    data = text.encode("utf-8")
-    if f.write(data) != len(data):
-        f.cancelWriting()
-        raise OSError(f"{path}: write failed ({f.errorString()})")
-    if not f.commit():
-        raise OSError(f"{path}: could not be saved ({f.errorString()})")
 
 
 def save_project(path: str, state: DocumentState, audio_path: str | None) -> None:

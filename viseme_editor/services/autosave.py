@@ -13,6 +13,7 @@ import os
 
 from PySide6.QtCore import QObject, QTimer, Signal
 
+from viseme_editor.core.errors import InputError
 from viseme_editor.io import project as project_io
 
 _counter = itertools.count(1)
@@ -51,7 +52,7 @@ class Autosaver(QObject):
         try:
             os.makedirs(self.directory, exist_ok=True)
             project_io.save_recovery(self.path, self._doc.state, self._doc.audio_path, self._doc.path)
-        except OSError:
+        except (OSError, InputError):
             return False
         self.saved.emit(self.path)
         return True

@@ -324,6 +324,9 @@ class Session(QObject):
     def _save_to(self, path: str) -> bool:
         try:
             project_io.save_project(path, self.document.state, self.document.audio_path)
+        except InputError as e:  # names the file already
+            self.prompter.error("Cannot save", str(e))
+            return False
         except (OSError, ValueError) as e:
             self.prompter.error("Cannot save", f"{path}: {e}")
             return False

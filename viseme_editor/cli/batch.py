@@ -141,7 +141,8 @@ def run_job(job: Job, fmt: str, settings: dict[str, Any], options: dict[str, Any
         from viseme_editor.core.errors import InputError
         from viseme_editor.visemes import BuildSettings, load_viseme_set
 
-        from . import ExportData, render, write_atomic
+        from viseme_editor.io.atomic import write_atomic
+        from viseme_editor.io.export import ExportData, render
 
         try:
             text = pipeline.read_transcript(job.transcript) if job.transcript else None
@@ -315,7 +316,7 @@ def batch_main(argv: Sequence[str], cli: Any = None) -> int:
     ``viseme_editor.cli._UsageError``)."""
     from viseme_editor.core.errors import InputError
 
-    from . import EXPORTERS
+    from viseme_editor.io.export import EXPORTERS
 
     if cli is None:
         from viseme_editor import cli

@@ -6,7 +6,7 @@
     viseme-solve batch INPUTS... -o OUTDIR --format F [--jobs N] [...the same options]
 
 ``--format`` is json, csv or an export of :mod:`viseme_editor.io.export` (arkit-csv, moho-dat,
-rhubarb-json, textgrid, keys-json). ``batch`` is :mod:`viseme_editor.io.export.batch`.
+rhubarb-json, textgrid, keys-json). ``batch`` is :mod:`viseme_editor.cli.batch`.
 
 INPUT is an alignment file of any format ``read_alignment`` reads, or an audio file (told apart by
 content, then extension). Audio needs its transcript (``--text`` or ``--text-file``) and is aligned
@@ -249,7 +249,7 @@ def _main(argv: Sequence[str] | None, progress: _Progress) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["batch"]:
-        from viseme_editor.io.export.batch import batch_main
+        from viseme_editor.cli.batch import batch_main
 
         return batch_main(argv[1:], sys.modules[__name__])  # this module (also as __main__): its _UsageError
     parser = _parser()
@@ -327,7 +327,3 @@ def _warn(run, args) -> None:
     for line in lines:
         sys.stderr.write(f"{PROG}: {_one_line(line)}\n")
     sys.stderr.flush()
-
-
-if __name__ == "__main__":  # python -m viseme_editor.cli
-    sys.exit(main())
