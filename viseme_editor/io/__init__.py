@@ -1,2 +1,3 @@
-"""Reading and writing files: alignment importers (``viseme_editor.io.alignment``), and in time
-audio loading, exporters and project files. No Qt here."""
+"""Files in and out, no Qt: audio loading and sniffing (``audio``), alignment importers of every
+supported format (``alignment``), exporters for animation tools (``export``), project and recovery
+files (``project``) and the one atomic-write helper (``atomic``)."""

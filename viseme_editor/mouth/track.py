@@ -87,9 +87,6 @@ class MouthTrack:
         """Time of the last frame."""
         return (self.n_frames - 1) / self.fps
 
-    def frame_time(self, k: int) -> float:
-        return k / self.fps
-
     def params_at(self, t: float) -> np.ndarray:
         return sample_trajectory(self.trajectory, self.fps, t)
 
