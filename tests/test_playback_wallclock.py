@@ -17,7 +17,7 @@ from PySide6.QtMultimedia import QAudioDevice, QAudioFormat, QtAudio
 from viseme_editor.core.audio import Audio
 from viseme_editor.services.playback import (
     AUDIO_CLOCK, MAX_LEAD, NO_DEVICE_MESSAGE, PAUSED, PLAYING, STOPPED, WALL_CLOCK, ClockSmoother, DeviceClock,
-    DeviceFormat, FakeTime, MonotonicTime, Player, Program, choose_format, convert_samples,
+    DeviceFormat, FakeTime, MonotonicTime, Player, Program, WallClock, choose_format, convert_samples,
 )
 from viseme_editor.services.playback.clock import NEVER_STARTED, STOPPED_ADVANCING, DeviceReading
 
@@ -356,6 +356,29 @@ def test_playback_fake_time_only_goes_forward():
     assert clock.now() == 5.25
     with pytest.raises(ValueError, match="back"):
         clock.advance(-0.1)
+
+
+def test_playback_wall_clock_runs_holds_and_moves():
+    clock = FakeTime()
+    wall = WallClock(clock)
+    assert wall.seconds() == 0.0
+    clock.advance(1.0)
+    assert wall.seconds() == 0.0                        # not started
+    wall.start(0.5)
+    clock.advance(0.25)
+    assert wall.seconds() == 0.75
+    wall.hold()
+    clock.advance(1.0)
+    assert wall.seconds() == 0.75                       # held
+    wall.move_to(0.125)                                 # a seek while held stays held
+    clock.advance(1.0)
+    assert wall.seconds() == 0.125
+    wall.resume()
+    clock.advance(0.25)
+    assert wall.seconds() == 0.375
+    wall.move_to(1.0)                                   # a seek while running runs on
+    clock.advance(0.5)
+    assert wall.seconds() == 1.5
 
 
 # ----------------------------------------------------------------------------- losing the device

@@ -10,14 +10,19 @@
 
     Player(playhead, time_source=FakeTime())  # tests: time moves only with advance(s); then tick()
 
-The modules: player.py (the :class:`Player`, which coordinates: transport, loop, state, the tick
-that publishes the playhead, the fallback to the wall clock), clock.py (time sources, the smoother
-and the device clock follower), device.py (the format, the conversion, the output stream and its
-failures), grains.py (scrub grains), program.py (a play request in frames).
+The modules:
+
+- player.py: the :class:`Player`, which coordinates: transport, loop, state, the tick that
+  publishes the playhead, the fallback to the wall clock;
+- clock.py: time sources, the wall clock, the smoother and the device clock follower;
+- device.py: the output device, the format, the conversion, the output stream and its failures;
+- grains.py: scrub grains;
+- program.py: a play request in frames.
 """
 
 from viseme_editor.services.playback.clock import (
     END_GRACE, GAIN, MAX_LEAD, SNAP, ClockSmoother, DeviceClock, FakeTime, MonotonicTime, Stopwatch, TimeSource,
+    WallClock,
 )
 from viseme_editor.services.playback.device import (
     SAMPLE_FORMATS, DeviceFormat, choose_format, convert_samples, default_device,
@@ -32,6 +37,6 @@ from viseme_editor.services.playback.program import Program
 __all__ = [
     "Player", "create_player", "ClockSmoother", "DeviceFormat", "Program", "choose_format", "convert_samples",
     "default_device", "STOPPED", "PLAYING", "PAUSED", "AUDIO_CLOCK", "WALL_CLOCK", "NO_DEVICE_MESSAGE",
-    "STALLED_MESSAGE", "LOST_MESSAGE", "TimeSource", "MonotonicTime", "FakeTime", "Stopwatch", "DeviceClock",
-    "SNAP", "MAX_LEAD", "GAIN", "END_GRACE", "GRAIN_SECONDS", "GRAIN_FADE", "SAMPLE_FORMATS",
+    "STALLED_MESSAGE", "LOST_MESSAGE", "TimeSource", "MonotonicTime", "FakeTime", "Stopwatch", "WallClock",
+    "DeviceClock", "SNAP", "MAX_LEAD", "GAIN", "END_GRACE", "GRAIN_SECONDS", "GRAIN_FADE", "SAMPLE_FORMATS",
 ]

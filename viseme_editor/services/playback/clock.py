@@ -14,7 +14,7 @@ one 30 fps frame of the device.
 :class:`DeviceClock` adds what a stream does around that: it waits for the reported time to move
 before it shows anything (a new stream on the null sink stalls 0.7-2 s before it starts), calls a
 stall when the time does not start within ``stall_timeout`` or stands still that long mid-play
-(the player then falls back to the wall clock, a :class:`Stopwatch`), and takes the end of the
+(the player then falls back to the wall clock, a :class:`WallClock`), and takes the end of the
 data as played when the report has stopped for ``END_GRACE`` after the last data was handed over.
 """
 
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 __all__ = [
-    "TimeSource", "MonotonicTime", "FakeTime", "Stopwatch", "ClockSmoother", "DeviceClock", "DeviceReading",
-    "NEVER_STARTED", "STOPPED_ADVANCING", "SNAP", "MAX_LEAD", "GAIN", "END_GRACE",
+    "TimeSource", "MonotonicTime", "FakeTime", "Stopwatch", "WallClock", "ClockSmoother", "DeviceClock",
+    "DeviceReading", "NEVER_STARTED", "STOPPED_ADVANCING", "SNAP", "MAX_LEAD", "GAIN", "END_GRACE",
 ]
 
 SNAP = 0.03        # s: the device is this far ahead of the smoothed clock: jump to it (under one 30 fps frame)
@@ -78,6 +78,36 @@ class Stopwatch:
 
     def elapsed(self) -> float:
         return self._source.now() - self._start
+
+
+class WallClock:
+    """Seconds into a request by the time source alone (playing without a device); it can be held."""
+
+    def __init__(self, source: TimeSource) -> None:
+        self._watch = Stopwatch(source)
+        self._base = 0.0
+        self._running = False
+
+    def start(self, seconds: float = 0.0) -> None:
+        """Run from ``seconds`` into the request, now."""
+        self.move_to(seconds)
+        self._running = True
+
+    def move_to(self, seconds: float) -> None:
+        """Go to ``seconds`` into the request, running on or held as it was."""
+        self._base = float(seconds)
+        self._watch.restart()
+
+    def hold(self) -> None:
+        """Stop where it is (a pause)."""
+        self._base = self.seconds()
+        self._running = False
+
+    def resume(self) -> None:
+        self.start(self._base)
+
+    def seconds(self) -> float:
+        return self._base + (self._watch.elapsed() if self._running else 0.0)
 
 
 class ClockSmoother:

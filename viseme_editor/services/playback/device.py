@@ -40,7 +40,7 @@ from viseme_editor.services.playback.program import Program
 
 __all__ = [
     "DeviceFormat", "SAMPLE_FORMATS", "choose_format", "convert_samples", "default_device", "device_format_for",
-    "make_sink", "close_sink", "AudioStream",
+    "AudioOutput", "make_sink", "close_sink", "AudioStream",
 ]
 
 SAMPLE_FORMATS = ("float32", "int16", "int32", "uint8")
@@ -146,7 +146,63 @@ def device_format_for(audio: Audio, device) -> DeviceFormat | None:
                          lambda f: bool(device.isFormatSupported(qt_format(f))), preferred)
 
 
-# ----------------------------------------------------------------------------- sinks
+# ----------------------------------------------------------------------------- the output and its sinks
+
+
+class AudioOutput:
+    """The device to play on and the clip converted for it (once, on first use).
+
+    ``device``: a QAudioDevice; None = the default output, looked up each time; a null
+    ``QAudioDevice()`` = no device. ``sink_factory(device, qt_format)`` builds the sinks (default
+    ``QAudioSink``, a child of ``parent``).
+    """
+
+    def __init__(self, device: Any = None, sink_factory: Callable[[Any, Any], Any] | None = None,
+                 parent: QObject | None = None) -> None:
+        self._device = device
+        self._sink_factory = sink_factory
+        self._parent = parent
+        self._audio: Audio | None = None
+        self.format: DeviceFormat | None = None
+        self.pcm: np.ndarray | None = None
+
+    def set_audio(self, audio: Audio | None) -> None:
+        self._audio, self.format, self.pcm = audio, None, None
+
+    def device(self):
+        """The device to use now, or None when there is none."""
+        if self._device is not None:
+            return None if self._device.isNull() else self._device
+        return default_device()
+
+    def ready(self) -> bool:
+        """Whether there is a clip, a device and a format for it (the clip is converted on the first call)."""
+        if self.format is not None:
+            return True
+        if self._audio is None:
+            return False
+        dev = self.device()
+        fmt = None if dev is None else device_format_for(self._audio, dev)
+        if fmt is None:
+            return False
+        self.format, self.pcm = fmt, convert_samples(self._audio, fmt)
+        return True
+
+    def sink_maker(self) -> Callable[[], Any] | None:
+        """Builds sinks in the format on the current device; None when not ready or there is no device."""
+        dev = self.device() if self.ready() else None
+        if dev is None:
+            return None
+        fmt = self.format
+        return lambda: make_sink(dev, fmt, self._sink_factory, self._parent)
+
+    def open_stream(self, program: Program, buffer_seconds: float) -> AudioStream | None:
+        """A stream playing ``program`` (in device frames); None when there is no usable device."""
+        new_sink = self.sink_maker()
+        if new_sink is None:
+            return None
+        return AudioStream.open(self.pcm, self.format, program, new_sink, buffer_seconds, self._parent)
+
 
 
 def make_sink(device, fmt: DeviceFormat, factory: Callable[[Any, Any], Any] | None = None,

@@ -33,14 +33,11 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
-import numpy as np
 from PySide6.QtCore import QObject, Qt, QTimer, Signal
 
 from viseme_editor.core.audio import Audio
-from viseme_editor.services.playback.clock import NEVER_STARTED, DeviceClock, MonotonicTime, Stopwatch, TimeSource
-from viseme_editor.services.playback.device import (
-    AudioStream, DeviceFormat, convert_samples, default_device, device_format_for, make_sink,
-)
+from viseme_editor.services.playback.clock import NEVER_STARTED, DeviceClock, MonotonicTime, TimeSource, WallClock
+from viseme_editor.services.playback.device import AudioOutput, AudioStream, DeviceFormat
 from viseme_editor.services.playback.grains import GrainStream
 from viseme_editor.services.playback.program import Program
 
@@ -83,14 +80,10 @@ class Player(QObject):
                  time_source: TimeSource | None = None) -> None:
         super().__init__(parent)
         self._playhead = None
-        self._device = device
-        self._sink_factory = sink_factory
+        self._output = AudioOutput(device, sink_factory, self)
         self._buffer_seconds = float(buffer_seconds)
         self._time: TimeSource = time_source if time_source is not None else MonotonicTime()
-        self._audio: Audio | None = None
         self._duration = 0.0
-        self._fmt: DeviceFormat | None = None
-        self._pcm: np.ndarray | None = None
         self._rate = 1             # frames per second of the request: the clip's, the device's, or 1000 for silence
         self._state = STOPPED
         self._clock = WALL_CLOCK
@@ -105,8 +98,7 @@ class Player(QObject):
         self._program: Program | None = None
         self._stream: AudioStream | None = None
         self._device_clock = DeviceClock(stall_timeout)
-        self._wall_base = 0.0      # frames of the program already played when the wall clock (re)started
-        self._wall = Stopwatch(self._time)
+        self._wall = WallClock(self._time)
         self._grains: GrainStream | None = None
         self.grains = 0
         self._timer = QTimer(self)
@@ -132,9 +124,7 @@ class Player(QObject):
         """The clip to play (None: silence of ``duration`` seconds, played on the wall clock)."""
         self.stop(return_to_start=False)
         self._close_grain_stream()
-        self._audio = audio
-        self._fmt = None
-        self._pcm = None
+        self._output.set_audio(audio)
         if audio is None:
             self._duration = max(0.0, float(duration or 0.0))
             self._rate = 1000
@@ -160,7 +150,7 @@ class Player(QObject):
 
     @property
     def device_format(self) -> DeviceFormat | None:
-        return self._fmt
+        return self._output.format
 
     @property
     def position(self) -> float:
@@ -241,7 +231,7 @@ class Player(QObject):
         if self._clock == AUDIO_CLOCK and self._stream is not None:
             self._stream.suspend()
         else:
-            self._wall_base = self._wall_frames()
+            self._wall.hold()
         self._timer.stop()
         self._set_state(PAUSED)
 
@@ -252,7 +242,7 @@ class Player(QObject):
             self._stream.resume()
             self._device_clock.hold(self._time.now())
         else:
-            self._wall.restart()
+            self._wall.resume()
         self._timer.start()
         self._set_state(PLAYING)
 
@@ -309,7 +299,7 @@ class Player(QObject):
         """Play one grain at ``t`` (silently counted when there is no device)."""
         t = self._clamp(t)
         self.grains += 1
-        if self._audio is not None and self._ensure_format():
+        if self._output.ready():
             if self._grains is None:
                 self._open_grain_stream()
             if self._grains is not None:
@@ -403,44 +393,20 @@ class Player(QObject):
         if self._clock == AUDIO_CLOCK and self._stream is not None:
             self._stream.switch(self._program)
         else:
-            self._wall_base = 0.0
-            self._wall.restart()
+            self._wall.move_to(0.0)
 
     # ------------------------------------------------------------------ internals: device
 
-    def _device_or_none(self):
-        if self._device is not None:
-            return None if self._device.isNull() else self._device
-        return default_device()
-
-    def _ensure_format(self) -> bool:
-        if self._fmt is not None:
-            return True
-        if self._audio is None:
-            return False
-        dev = self._device_or_none()
-        if dev is None:
-            return False
-        fmt = device_format_for(self._audio, dev)
-        if fmt is None:
-            return False
-        self._fmt = fmt
-        self._pcm = convert_samples(self._audio, fmt)
-        return True
-
-    def _new_sink(self, dev) -> Callable[[], Any]:
-        return lambda: make_sink(dev, self._fmt, self._sink_factory, self)
-
     def _open_stream(self) -> bool:
         """Start the audio stream of the current program; False when there is no usable device."""
-        if self._audio is None or not self._ensure_format():
+        if not self._output.ready():
             return False
         # frames are device frames from here on: rescale the request if the device rate differs
-        if self._rate != self._fmt.sample_rate:
-            self._program = self._program.scaled(self._fmt.sample_rate / self._rate)
-            self._rate = self._fmt.sample_rate
-        stream = AudioStream.open(self._pcm, self._fmt, self._program, self._new_sink(self._device_or_none()),
-                                  self._buffer_seconds, self)
+        rate = self._output.format.sample_rate
+        if self._rate != rate:
+            self._program = self._program.scaled(rate / self._rate)
+            self._rate = rate
+        stream = self._output.open_stream(self._program, self._buffer_seconds)
         if stream is None:
             return False
         self._stream = stream
@@ -455,19 +421,17 @@ class Player(QObject):
 
     def _start_wall_clock(self, played_frames: float, message: str) -> None:
         self._close_stream()
-        self._wall_base = played_frames
-        self._wall.restart()
+        self._wall.start(played_frames / self._rate)
         self._set_clock(WALL_CLOCK)
         self.status_message.emit(message)
 
     def _wall_frames(self) -> float:
-        return self._wall_base + self._wall.elapsed() * self._rate
+        return self._wall.seconds() * self._rate
 
     def _open_grain_stream(self) -> None:
-        dev = self._device_or_none()
-        if dev is None or self._fmt is None:
-            return
-        self._grains = GrainStream(self._pcm, self._fmt, self._new_sink(dev), self)
+        new_sink = self._output.sink_maker()
+        if new_sink is not None:
+            self._grains = GrainStream(self._output.pcm, self._output.format, new_sink, self)
 
     def _close_grain_stream(self) -> None:
         grains, self._grains = self._grains, None
