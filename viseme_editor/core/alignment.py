@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Sequence
 
 # Label sets a phone label can come from. "arpabet": CMU phonemes with optional stress digit
 # (AA1), "sil" for silence; the others are mouth-shape sets that map onto visemes directly.
@@ -15,12 +16,17 @@ LABEL_SETS = (ARPABET, RHUBARB, PRESTON_BLAIR, OCULUS)
 
 @dataclass(frozen=True)
 class Phone:
-    """One phone (or mouth shape) from start to end, in seconds."""
+    """One phone (or mouth shape) from start to end, in seconds.
+
+    target: the instant the solver targets when it is fixed (a document's key); None: the build
+    settings place it (the centre or the onset).
+    """
 
     start: float
     end: float
     label: str
     word: str = ""
+    target: float | None = None
 
     @property
     def centre(self) -> float:
@@ -48,3 +54,18 @@ class Alignment:
     def duration(self) -> float:
         ends = [p.end for p in self.phones] + [w.end for w in self.words]
         return max(ends) if ends else 0.0
+
+
+def uncovered(phones: Sequence[Phone], gap_rest: float, audio_duration: float | None = None) -> list[tuple[float, float]]:
+    """The stretches of >= gap_rest s that no phone covers: before, between and after the phones
+    (to the audio's end). The builder's gap_times are their centres."""
+    out: list[tuple[float, float]] = []
+    cursor = 0.0
+    for p in sorted(phones, key=lambda p: p.start):
+        if p.start - cursor >= gap_rest:
+            out.append((cursor, p.start))
+        cursor = max(cursor, p.end)
+    end = max(audio_duration or 0.0, cursor)
+    if phones and end - cursor >= gap_rest:
+        out.append((cursor, end))
+    return out

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Iterable, Mapping, Sequence
 
-from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
+from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word, uncovered
 
 # Two keys never get closer than this (seconds): a drag stops at a neighbour.
 MIN_SPACING = 0.005
@@ -32,6 +32,9 @@ class VisemeKey:
     dominance: scales the viseme's dominance on every parameter (1.0 = the set's values).
     overrides: (parameter, dominance) pairs that replace the scaled value on those parameters.
     sigma_scale: multiplies the viseme's sigma (> 1 looser, < 1 tighter).
+    span: (start, end) of the phone the key stands for, when it came from an alignment: where the
+        lips release a bilabial and where a pause lies. It moves with the key (see `moved`); None for
+        a key placed by hand (its phone then reaches half way to its neighbours).
     """
 
     time: float
@@ -40,9 +43,20 @@ class VisemeKey:
     overrides: tuple[tuple[str, float], ...] = ()
     sigma_scale: float = 1.0
     word: str = ""
+    span: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "overrides", tuple(sorted((str(p), float(v)) for p, v in dict(self.overrides).items())))
+        if self.span is not None:
+            start, end = (float(t) for t in self.span)
+            object.__setattr__(self, "span", (start, end))
+
+    def moved(self, time: float) -> "VisemeKey":
+        """The key at `time`, its phone's span shifted with it."""
+        if self.span is None or time == self.time:
+            return replace(self, time=time)
+        dt = time - self.time
+        return replace(self, time=time, span=(self.span[0] + dt, self.span[1] + dt))
 
     @property
     def override_map(self) -> dict[str, float]:
@@ -131,7 +145,7 @@ def shifted(track: Track, indices: Iterable[int], dt: float, end: float) -> Trac
     sel = set(indices)
     lo, hi = shift_bounds(track, sel, end)
     dt = min(max(dt, lo), hi)
-    return tuple(replace(k, time=k.time + dt) if i in sel else k for i, k in enumerate(track))
+    return tuple(k.moved(k.time + dt) if i in sel else k for i, k in enumerate(track))
 
 
 def moved_to(track: Track, base: Track, indices: Iterable[int], dt: float, end: float,
@@ -177,7 +191,7 @@ def inserted(track: Track, key: VisemeKey) -> tuple[Track, int]:
         t = min(t, times[index] - MIN_SPACING)
         if index > 0 and t <= times[index - 1]:
             t = 0.5 * (times[index - 1] + times[index])
-    new = replace(key, time=max(EDGE if index == 0 else 0.0, t))
+    new = key.moved(max(EDGE if index == 0 else 0.0, t))
     return track[:index] + (new,) + track[index:], index
 
 
@@ -195,19 +209,18 @@ def replaced(track: Track, indices: Iterable[int], **changes) -> Track:
 
 
 def track_from_alignment(alignment: Alignment, target_times: Sequence[float] | None = None,
-                         gap_rest: float | None = 0.1, silence: str = "sil") -> Track:
-    """One key per phone at its target time (the builder's target_times, default the phone centres);
-    stretches of >= gap_rest s without a phone (HTK, CSV) become explicit silence keys at their centre,
-    as the builder would put a rest target there."""
+                         gap_rest: float | None = 0.1, silence: str | None = "sil",
+                         audio_duration: float | None = None) -> Track:
+    """One key per phone at its target time (the builder's target_times, default the phone centres),
+    spanning its phone; stretches of >= gap_rest s without a phone (HTK, CSV leave them where there
+    is silence), up to the audio's end, become explicit `silence` keys at their centre spanning the
+    stretch, where the builder would put a rest target (silence None: no such keys)."""
     phones = list(alignment.phones)
     times = list(target_times) if target_times is not None else [p.centre for p in phones]
-    keys = [VisemeKey(time=float(t), label=p.label, word=p.word) for p, t in zip(phones, times)]
-    if gap_rest is not None:
-        cursor = 0.0
-        for p in sorted(phones, key=lambda p: p.start):
-            if p.start - cursor >= gap_rest:
-                keys.append(VisemeKey(time=0.5 * (cursor + p.start), label=silence))
-            cursor = max(cursor, p.end)
+    keys = [VisemeKey(time=float(t), label=p.label, word=p.word, span=(p.start, p.end)) for p, t in zip(phones, times)]
+    if gap_rest is not None and silence is not None:
+        keys += [VisemeKey(time=0.5 * (a + b), label=silence, span=(a, b))
+                 for a, b in uncovered(phones, gap_rest, audio_duration)]
     out: list[VisemeKey] = []
     for k in sorted_track(keys):
         if out and k.time < out[-1].time + MIN_SPACING:
@@ -216,12 +229,43 @@ def track_from_alignment(alignment: Alignment, target_times: Sequence[float] | N
     return tuple(out)
 
 
+# A hand-placed last key's phone lasts this long (or to the audio's end).
+LAST_PHONE = 0.1
+
+
 def alignment_from_track(track: Sequence[VisemeKey], label_set: str, words: Sequence[Word] = (),
                          audio_duration: float | None = None) -> Alignment:
-    """Phones for the builder: phone i runs from key i to key i+1 (the last one 0.1 s, or to the
-    audio's end), so with onset targeting (offset 0) the builder targets exactly the key times."""
-    phones = []
+    """Phones for the builder, one per key, each targeted exactly at its key (Phone.target).
+
+    A key with a span keeps it, clipped to its neighbours' key times (a drag may push it over
+    them). A key without one (placed by hand) reaches from where the previous phone ends to where
+    the next one starts, or half way to a neighbour without a span; the last one lasts LAST_PHONE
+    s, or to the audio's end. A phone starts no later than the one before ends: a pause is a
+    silence key of its own (what the animator sees), never a gap between two keys' spans."""
+    n = len(track)
+    phones: list[Phone] = []
     for i, k in enumerate(track):
-        end = track[i + 1].time if i + 1 < len(track) else max(k.time + 0.1, audio_duration or 0.0)
-        phones.append(Phone(start=k.time, end=max(end, k.time), label=k.label, word=k.word))
+        if k.span is not None:
+            start, end = _clipped_span(track, i)
+        else:
+            start = phones[-1].end if phones else k.time
+            if i + 1 < n:
+                nxt = track[i + 1]
+                end = _clipped_span(track, i + 1)[0] if nxt.span is not None else 0.5 * (k.time + nxt.time)
+            else:
+                end = max(k.time + LAST_PHONE, audio_duration or 0.0)
+        if phones:  # no gap between keys' phones: pauses are silence keys, so a drag never opens one
+            start = min(start, phones[-1].end)
+        phones.append(Phone(start=min(start, k.time), end=max(end, k.time), label=k.label, word=k.word,
+                            target=k.time))
     return Alignment(phones=tuple(phones), words=tuple(words), label_set=label_set, source="track")
+
+
+def _clipped_span(track: Sequence[VisemeKey], i: int) -> tuple[float, float]:
+    k = track[i]
+    start, end = k.span  # type: ignore[misc]
+    if i > 0:
+        start = max(start, track[i - 1].time)
+    if i + 1 < len(track):
+        end = min(end, track[i + 1].time)
+    return min(start, k.time), max(end, k.time)

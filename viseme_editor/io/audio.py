@@ -1,5 +1,8 @@
 """Loading speech recordings: every failure is an InputError that names the file and the problem.
 
+``is_audio_file(path)`` says whether a file is to be read as audio (its first bytes, else its
+extension): the one test the editor's File > Open and the command line share.
+
 ``load_audio(path)`` reads any format soundfile (libsndfile 1.2) reads: WAV, FLAC, OGG/Vorbis, Opus,
 MP3, AIFF ... into an :class:`Audio` of float32 samples shaped ``(n_frames, channels)``.
 
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 import os
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -21,7 +25,54 @@ from viseme_editor.core.errors import InputError
 
 from viseme_editor.core.audio import Audio
 
-__all__ = ["load_audio"]
+__all__ = ["AUDIO_EXTENSIONS", "is_audio_file", "load_audio"]
+
+# Extensions taken as audio when the content does not say (libsndfile reads all of these).
+AUDIO_EXTENSIONS = frozenset({".wav", ".wave", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".aifc",
+                              ".au", ".snd", ".caf", ".w64", ".rf64", ".voc", ".sd2", ".wv"})
+# How the formats libsndfile reads begin (RIFF/RIFX/RF64 WAV, FLAC, Ogg, ID3-tagged MP3, AIFF, AU,
+# CAF, WavPack, Sony Wave64).
+_AUDIO_MAGIC = (b"RIFF", b"RIFX", b"RF64", b"fLaC", b"OggS", b"ID3", b"FORM", b".snd", b"caff", b"wvpk", b"riff")
+_TEXT_BOMS = (b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")
+
+
+def is_audio_file(path: str | os.PathLike[str]) -> bool:
+    """True when ``path`` should be read as audio: by its first bytes, else by its extension.
+
+    A file that starts like text (a BOM, or printable UTF-8) is no audio whatever its extension;
+    pipes and devices are never opened here (reading one could block): they are not audio."""
+    p = Path(os.fspath(path))
+    head = b""
+    try:
+        if not p.is_file():
+            return False
+        with open(p, "rb") as fh:
+            head = fh.read(16)
+    except OSError:
+        pass
+    if head.startswith(_TEXT_BOMS):  # FF FE is no MP3 frame here
+        return False
+    if head and _sniff_audio(head):
+        return True
+    if head and head.strip(b"\x00") and _looks_like_text(head):
+        return False
+    return p.suffix.lower() in AUDIO_EXTENSIONS
+
+
+def _sniff_audio(head: bytes) -> bool:
+    if head.startswith(_AUDIO_MAGIC):
+        return True
+    # an MPEG audio frame (MP3 without an ID3 tag): 11 sync bits and a valid layer
+    return len(head) >= 2 and head[0] == 0xFF and (head[1] & 0xE0) == 0xE0 and (head[1] & 0x06) != 0
+
+
+def _looks_like_text(head: bytes) -> bool:
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        if e.start < len(head) - 3:  # not just a character cut at the end of the sample
+            return False
+    return all(b >= 0x20 or b in b"\t\r\n" for b in head)
 
 
 # "data : 44100 (should be 22028)": libsndfile's log when the data chunk is longer than the file.

@@ -4,7 +4,7 @@
      "audio": "take1.wav" | null,           # relative to the project file (absolute if on another drive)
      "label_set": "arpabet", "transcript": "...",
      "track": [{"time": 0.3, "label": "M", "dominance": 1.0, "overrides": {"jaw_open": 0.2},
-                "sigma_scale": 1.0, "word": "my"}, ...],
+                "sigma_scale": 1.0, "word": "my", "span": [0.27, 0.32]}, ...],  # span: optional
      "words": [{"start": 0.27, "end": 0.38, "text": "my"}, ...],
      "settings": {"fps": 30, "constraint": 1.0, "model": "spacetime", "overlay": null},
      "viseme_set": null | {...a custom viseme set object...}}
@@ -57,8 +57,7 @@ def to_json(state: DocumentState, project_path: str, audio_path: str | None, *, 
     doc: dict[str, Any] = {
         "format": FORMAT, "version": VERSION, "audio": audio, "label_set": state.label_set,
         "transcript": state.transcript,
-        "track": [{"time": k.time, "label": k.label, "dominance": k.dominance, "overrides": k.override_map,
-                   "sigma_scale": k.sigma_scale, "word": k.word} for k in state.track],
+        "track": [_key_json(k) for k in state.track],
         "words": [{"start": w.start, "end": w.end, "text": w.text} for w in state.words],
         "settings": {"fps": s.fps, "constraint": s.constraint, "model": s.model, "overlay": s.overlay},
         "viseme_set": None if state.viseme_set_json is None else json.loads(state.viseme_set_json),
@@ -67,6 +66,14 @@ def to_json(state: DocumentState, project_path: str, audio_path: str | None, *, 
         doc["recovery_of"] = recovery_of
         doc["saved_at"] = time.time()
     return doc
+
+
+def _key_json(k: VisemeKey) -> dict[str, Any]:
+    out = {"time": k.time, "label": k.label, "dominance": k.dominance, "overrides": k.override_map,
+           "sigma_scale": k.sigma_scale, "word": k.word}
+    if k.span is not None:  # the phone the key came from (where a bilabial releases, where pauses lie)
+        out["span"] = list(k.span)
+    return out
 
 
 def save_project(path: str, state: DocumentState, audio_path: str | None) -> None:
@@ -146,6 +153,16 @@ def parse_project(doc: Any, label: str) -> ProjectData:
             raise bad(where, "expected a list")
         return v
 
+    def span(v: Any, where: str) -> tuple[float, float] | None:
+        if v is None:
+            return None
+        if not isinstance(v, list) or len(v) != 2:
+            raise bad(f"{where}.span", "expected [start, end] (seconds)")
+        start, end = num(v[0], f"{where}.span[0]", 0.0, 86400.0), num(v[1], f"{where}.span[1]", 0.0, 86400.0)
+        if end < start:
+            raise bad(f"{where}.span", "ends before it starts")
+        return start, end
+
     label_set = string(doc.get("label_set", "arpabet"), "label_set")
     if label_set not in LABEL_SETS:
         raise bad("label_set", f"expected one of {', '.join(LABEL_SETS)}, got {label_set!r}")
@@ -154,7 +171,7 @@ def parse_project(doc: Any, label: str) -> ProjectData:
         where = f"track[{i}]"
         if not isinstance(k, dict):
             raise bad(where, "expected an object")
-        unknown = set(k) - {"time", "label", "dominance", "overrides", "sigma_scale", "word"}
+        unknown = set(k) - {"time", "label", "dominance", "overrides", "sigma_scale", "word", "span"}
         if unknown:
             raise bad(where, f"unknown field(s) {', '.join(sorted(unknown))}")
         if "time" not in k or "label" not in k:
@@ -170,7 +187,7 @@ def parse_project(doc: Any, label: str) -> ProjectData:
         keys.append(VisemeKey(time=num(k["time"], f"{where}.time", 0.0, 86400.0), label=label_,
                               dominance=num(k.get("dominance", 1.0), f"{where}.dominance", 0.0, 100.0),
                               overrides=ov, sigma_scale=num(k.get("sigma_scale", 1.0), f"{where}.sigma_scale", 1e-3, 1e3),
-                              word=string(k.get("word", ""), f"{where}.word")))
+                              word=string(k.get("word", ""), f"{where}.word"), span=span(k.get("span"), where)))
     for i in range(1, len(keys)):
         if keys[i].time <= keys[i - 1].time:
             raise bad(f"track[{i}].time", f"visemes must be in increasing time ({keys[i].time} after {keys[i - 1].time})")

@@ -5,24 +5,29 @@
     run = pipeline.run("line.wav", text="my name is not baldy")          # automatic (forced) alignment
     run.result.curve("lip_aperture"); run.track[0].viseme; run.to_json()
 
-Used by the command line (``viseme_editor.cli``) and meant for the editor and batch jobs: no Qt, no
-printing. Each step is also a function of its own (``load_input``, ``build``, ``solve_problem``,
-``track_entries``) so that a caller that holds a document can run only what changed.
+Used by the command line (``viseme_editor.cli``) and the editor (``services.session`` opens inputs
+with :mod:`.document`, the solve engine builds with :mod:`.problem`): one path, so the editor and
+``viseme-solve`` give the same curves for the same input. No Qt, no printing. Each step is also a
+function of its own (``load_document``, ``build``, ``solve_problem``, ``track_entries``) so that a
+caller that holds a document can run only what changed.
 
 Steps and what they report
 --------------------------
-1. ``load_input``: INPUT is an audio file when its content starts like one (RIFF/WAVE, FLAC, Ogg,
-   MP3, AIFF ...) or, failing that, when its extension is an audio one; otherwise it is an alignment
-   file, read by :func:`viseme_editor.io.alignment.read_alignment` (content decides, extension breaks
-   ties). Audio needs a transcript: ``timing="align"`` runs the pocketsphinx forced aligner
+1. ``load_document`` (:mod:`.document`): INPUT is an audio file when
+   :func:`viseme_editor.io.audio.is_audio_file` says so (its first bytes, else its extension);
+   otherwise it is an alignment file, read by :func:`viseme_editor.io.alignment.read_alignment`.
+   Audio needs a transcript: ``timing="align"`` runs the pocketsphinx forced aligner
    (:func:`viseme_editor.phonetics.force_align`, with its own fallbacks), ``timing="distribute"``
    spreads the transcript's phonemes over the voiced regions without an acoustic model. An alignment
-   file may come with its recording (``audio=``): the clip then lasts as long as the audio.
-2. ``build``: :func:`viseme_editor.visemes.build_problem` with the given :class:`BuildSettings`.
+   file may come with its recording (``audio=``): the clip then lasts as long as the audio. The
+   timed phones become the editor's document: one key per phone at its target instant, spanning
+   the phone, and a silence key per stretch no phone covers.
+2. ``build``: the document's problem (:func:`.problem.build_document_problem`) with the given
+   :class:`BuildSettings`.
 3. ``solve_problem``: :func:`solver.solve`. The statuses "optimal" and "relaxed" are results; any
    other status (the solver did not converge) is a :class:`SolveFailed`.
-4. ``track_entries``: per input phone its start, end, the instant the solver targets, the label, the
-   viseme it resolved to and its word.
+4. ``track_entries``: per key its phone's start and end, the instant the solver targets, the label,
+   the viseme it resolved to and its word (the input's phones, and the silence keys of its gaps).
 
 Every bad input ends in :class:`viseme_editor.core.errors.InputError` (naming the file and the problem).
 """
@@ -34,28 +39,26 @@ import io
 import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment
 
+from viseme_editor.pipeline.document import (
+    ALIGN, DISTRIBUTE, TIMINGS, LoadedInput, Progress, load_document, read_input, refuse_special_file,
+    state_from_alignment,
+)
+
 __all__ = [
-    "AUDIO_EXTENSIONS", "TIMINGS", "Missed", "PipelineResult", "SolveFailed", "TrackEntry", "build", "is_audio_file",
-    "load_input", "missed_visemes", "read_transcript", "refuse_special_file", "run", "solve_alignment", "solve_problem", "track_entries",
+    "ALIGN", "AUDIO_EXTENSIONS", "DISTRIBUTE", "TIMINGS", "LoadedInput", "Missed", "PipelineResult", "SolveFailed",
+    "TrackEntry", "build", "is_audio_file", "load_document", "load_input", "missed_visemes", "read_input",
+    "read_transcript", "refuse_special_file", "run", "solve_alignment", "solve_document", "solve_problem",
+    "state_from_alignment", "track_entries",
 ]
 
-# Extensions taken as audio when the content does not say (libsndfile reads all of these).
-AUDIO_EXTENSIONS = frozenset({".wav", ".wave", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".aifc",
-                              ".au", ".snd", ".caf", ".w64", ".rf64", ".voc", ".sd2", ".wv"})
-ALIGN = "align"
-DISTRIBUTE = "distribute"
-TIMINGS = (ALIGN, DISTRIBUTE)
 MAX_TRANSCRIPT_BYTES = 1 << 20
 # A miss smaller than this (parameter units) is round-off, not a missed viseme.
 MISS_TOLERANCE = 1e-4
-
-Progress = Callable[[str, str], None]  # (stage, message): called when a stage starts
 
 
 class SolveFailed(Exception):
@@ -112,6 +115,7 @@ class PipelineResult:
     audio_duration: float | None = None
     notes: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
+    state: Any = None  # the DocumentState solved (what the editor would open)
 
     @property
     def status(self) -> str:
@@ -164,56 +168,19 @@ def _fmt(v: float) -> str:
 # ----------------------------------------------------------------------------- input
 
 
-_AUDIO_MAGIC = (b"RIFF", b"RIFX", b"RF64", b"fLaC", b"OggS", b"ID3", b"FORM", b".snd", b"caff", b"wvpk", b"riff")
+def __getattr__(name: str) -> Any:
+    if name == "AUDIO_EXTENSIONS":
+        from viseme_editor.io.audio import AUDIO_EXTENSIONS
 
-
-def _sniff_audio(head: bytes) -> bool:
-    if head.startswith(_AUDIO_MAGIC):
-        return True
-    # an MPEG audio frame (MP3 without an ID3 tag): 11 sync bits and a valid layer
-    return len(head) >= 2 and head[0] == 0xFF and (head[1] & 0xE0) == 0xE0 and (head[1] & 0x06) != 0
+        return AUDIO_EXTENSIONS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def is_audio_file(path: str | os.PathLike[str]) -> bool:
-    """True when ``path`` should be read as audio: by its first bytes, else by its extension."""
-    p = Path(os.fspath(path))
-    head = b""
-    try:
-        if p.is_file():  # never open a pipe or device here (it could block); the readers refuse them
-            with open(p, "rb") as fh:
-                head = fh.read(16)
-        else:
-            return False
-    except OSError:
-        pass
-    if head.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):  # a text BOM (FF FE is no MP3 frame here)
-        return False
-    if head and _sniff_audio(head):
-        return True
-    if head and not head.strip(b"\x00"):
-        return p.suffix.lower() in AUDIO_EXTENSIONS
-    if head and _looks_like_text(head):
-        return False
-    return p.suffix.lower() in AUDIO_EXTENSIONS
+    """True when ``path`` should be read as audio (:func:`viseme_editor.io.audio.is_audio_file`)."""
+    from viseme_editor.io.audio import is_audio_file as sniff
 
-
-def _looks_like_text(head: bytes) -> bool:
-    if head.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")):
-        return True
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as e:
-        if e.start < len(head) - 3:  # not just a character cut at the end of the sample
-            return False
-    return all(b >= 0x20 or b in b"\t\r\n" for b in head)
-
-
-def refuse_special_file(path: str | os.PathLike[str]) -> None:
-    """InputError for a pipe, socket or device: reading one can block for ever (load_audio and
-    load_viseme_set would open it). Missing files and folders are left to the readers' own messages."""
-    p = os.fspath(path)
-    if os.path.exists(p) and not os.path.isdir(p) and not os.path.isfile(p):
-        raise InputError(p, "is not a regular file (a device or a pipe?)")
+    return sniff(path)
 
 
 def read_transcript(path: str | os.PathLike[str]) -> str:
@@ -246,72 +213,34 @@ def read_transcript(path: str | os.PathLike[str]) -> str:
 def load_input(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[str] | None = None,
                text: str | None = None, text_source: str | None = None, timing: str = ALIGN,
                progress: Progress | None = None) -> tuple[Alignment, float | None]:
-    """The timed track of INPUT and the audio duration (None without audio).
+    """The timed track of INPUT and the audio duration (None without audio): see read_input.
 
     ``text_source`` names where ``text`` came from (a file) in messages. InputError for every bad input.
     """
-    if timing not in TIMINGS:
-        raise InputError(None, f"timing: expected one of {', '.join(TIMINGS)}, got {timing!r}")
-    say = progress or (lambda stage, message: None)
-    path = os.fspath(input_path)
-    if not path:
-        raise InputError(None, "no input file was given (empty path)")
-    if not os.path.exists(path):
-        raise InputError(path, "file not found")
-    if is_audio_file(path):
-        from viseme_editor.io.audio import load_audio
-
-        if audio is not None and os.path.abspath(os.fspath(audio)) != os.path.abspath(path):
-            raise InputError(path, "is audio; --audio is for the recording of an alignment file")
-        if text is None:
-            raise InputError(path, "is audio and needs its transcript (--text or --text-file) "
-                                   "to be aligned")
-        say("load", f"reading {path}")
-        recording = load_audio(path)
-        return _time_transcript(recording, text, text_source, timing, say), recording.duration
-    if text is not None:
-        raise InputError(path, "is an alignment file; --text/--text-file only apply to audio input")
-    from viseme_editor.io.alignment import read_alignment
-
-    say("load", f"reading {path}")
-    alignment = read_alignment(path)
-    if not alignment.source:
-        alignment = dataclasses.replace(alignment, source=path)
-    duration = None
-    if audio is not None:
-        from viseme_editor.io.audio import load_audio
-
-        say("load", f"reading {os.fspath(audio)}")
-        refuse_special_file(audio)
-        duration = load_audio(audio).duration
-    return alignment, duration
-
-
-def _time_transcript(recording: Any, text: str, text_source: str | None, timing: str, say: Progress) -> Alignment:
-    from viseme_editor.phonetics import distribute_phonemes, force_align, text_to_phonemes
-
-    try:
-        transcription = text_to_phonemes(text)
-    except ValueError as e:
-        raise InputError(text_source or "--text", str(e)) from None
-    if not transcription.words:
-        raise InputError(text_source or "--text", "the transcript has no words to align")
-    if timing == DISTRIBUTE:
-        say("align", f"spreading {len(transcription.phonemes)} phonemes over the speech in "
-                     f"{recording.duration:.1f} s of audio")
-        return distribute_phonemes(recording, transcription)
-    say("align", f"aligning {len(transcription.words)} words to {recording.duration:.1f} s of audio (pocketsphinx)")
-    return force_align(recording, transcription)
+    alignment, recording = read_input(input_path, audio=audio, text=text, text_source=text_source, timing=timing,
+                                      progress=progress)
+    return alignment, None if recording is None else float(recording.duration)
 
 
 # ----------------------------------------------------------------------------- build and solve
 
 
 def build(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None = None) -> Any:
-    """The solver problem (a thin wrapper over build_problem)."""
-    from viseme_editor.visemes import build_problem
+    """The solver problem of the alignment's document (state_from_alignment, then build_document_problem)."""
+    from viseme_editor.pipeline.problem import build_document_problem
 
-    return build_problem(alignment, viseme_set, settings, audio_duration=audio_duration)
+    state = _checked_state(alignment, viseme_set, settings, audio_duration)
+    return build_document_problem(state, viseme_set, audio_duration, settings)
+
+
+def _checked_state(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None) -> Any:
+    """The document of the alignment; a label the set cannot resolve is an InputError naming the
+    input's file and phone (not the document's key)."""
+    from viseme_editor.visemes import BuildSettings, resolve_track
+
+    resolve_track(alignment, viseme_set)
+    return state_from_alignment(alignment, audio_duration=audio_duration,
+                                settings=BuildSettings() if settings is None else settings, viseme_set=viseme_set)
 
 
 def solve_problem(problem: Any, *, cancel: Callable[[], bool] | None = None) -> tuple[Any, tuple[str, ...]]:
@@ -326,7 +255,8 @@ def solve_problem(problem: Any, *, cancel: Callable[[], bool] | None = None) -> 
 
 
 def track_entries(alignment: Alignment, viseme_set: Any, problem: Any) -> tuple[TrackEntry, ...]:
-    """Per input phone: times, the instant targeted (from the problem itself), label, viseme, word."""
+    """Per phone of ``alignment`` (a document's: one per key, track.alignment_from_track): times, the
+    instant targeted (from the problem itself), label, viseme, word."""
     from viseme_editor.visemes import resolve_track
 
     visemes = resolve_track(alignment, viseme_set)
@@ -397,9 +327,10 @@ def run(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[str] | N
     t0 = time.perf_counter()
     if viseme_set is None:
         viseme_set = load_viseme_set(visemes_path)
-    alignment, duration = load_input(input_path, audio=audio, text=text, text_source=text_source, timing=timing,
-                                     progress=say)
+    alignment, recording = read_input(input_path, audio=audio, text=text, text_source=text_source, timing=timing,
+                                      progress=say)
     timings = {"input": time.perf_counter() - t0}
+    duration = None if recording is None else float(recording.duration)
     return solve_alignment(alignment, viseme_set, settings, audio_duration=duration, progress=say, cancel=cancel,
                            timings=timings)
 
@@ -408,16 +339,36 @@ def solve_alignment(alignment: Alignment, viseme_set: Any, settings: Any = None,
                     audio_duration: float | None = None, progress: Progress | None = None,
                     cancel: Callable[[], bool] | None = None, timings: dict[str, float] | None = None,
                     ) -> PipelineResult:
-    """A track already in hand (the editor's document, a batch job's import) to solved curves."""
+    """A timed track in hand (a batch job's import, an aligner's result) to solved curves, through
+    its document (state_from_alignment) like the editor."""
+    from viseme_editor.visemes import BuildSettings
+
+    settings = BuildSettings() if settings is None else settings
+    state = _checked_state(alignment, viseme_set, settings, audio_duration)
+    return solve_document(state, viseme_set, settings, audio_duration=audio_duration, alignment=alignment,
+                          progress=progress, cancel=cancel, timings=timings)
+
+
+def solve_document(state: Any, viseme_set: Any, settings: Any = None, *, audio_duration: float | None = None,
+                   alignment: Alignment | None = None, progress: Progress | None = None,
+                   cancel: Callable[[], bool] | None = None, timings: dict[str, float] | None = None,
+                   ) -> PipelineResult:
+    """A document (DocumentState) to solved curves. ``alignment``: the input it came from (its
+    source, label set and notes go into the result); default the document's own phones."""
+    from viseme_editor.core.track import alignment_from_track
+    from viseme_editor.pipeline.problem import build_document_problem
     from viseme_editor.visemes import BuildSettings
 
     say = progress or (lambda stage, message: None)
     settings = BuildSettings() if settings is None else settings
     timings = dict(timings or {})
     t1 = time.perf_counter()
-    say("build", f"building the problem for {len(alignment.phones)} phones")
-    problem = build(alignment, viseme_set, settings, audio_duration)
-    track = track_entries(alignment, viseme_set, problem)
+    keys = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
+    alignment = keys if alignment is None else alignment
+    say("build", f"building the problem for {len(state.track)} keys")
+    problem = build_document_problem(state, viseme_set, audio_duration, settings)
+    track = tuple(e if k.span is None else dataclasses.replace(e, start=k.span[0], end=k.span[1])
+                  for e, k in zip(track_entries(keys, viseme_set, problem), state.track))  # the phones as read
     t2 = time.perf_counter()
     timings["build"] = t2 - t1
     say("solve", f"solving {problem.n_frames} frames x {len(problem.parameters)} parameters")
@@ -425,5 +376,5 @@ def solve_alignment(alignment: Alignment, viseme_set: Any, settings: Any = None,
     timings["solve"] = time.perf_counter() - t2
     notes = tuple(alignment.notes) + solve_notes
     return PipelineResult(alignment=alignment, viseme_set=viseme_set, settings=settings, problem=problem,
-                          result=result, track=track, audio_duration=audio_duration, notes=notes, timings=timings)
-
+                          result=result, track=track, audio_duration=audio_duration, notes=notes, timings=timings,
+                          state=state)

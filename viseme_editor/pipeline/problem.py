@@ -1,19 +1,24 @@
-"""From the document's state to a `solver.Problem` (pure: no Qt).
+"""From the document's state to a `solver.Problem` (pure: no Qt): the one builder of the editor and
+`viseme-solve`.
 
-The builder (`viseme_editor.visemes.build_problem`) is used with onset targeting and no gap rests on
-phones made from consecutive keys (see track.alignment_from_track), so target i of every parameter
-is key i at exactly its time. Then the per-key sigma scale is applied to those targets.
+Each key is one phone for the builder (`viseme_editor.visemes.build_problem`), targeted exactly at
+the key's time (track.alignment_from_track: Phone.target), reaching over the key's span (where a
+bilabial releases, where a pause lies); silences are keys of their own, so the builder adds no gap
+rests. Target i of every parameter is key i. Then the per-key sigma scale is applied to those
+targets.
 
 `moved_keys_problem` derives the problem of a state whose keys only moved in time (a drag) from the
 problem of the state before, instead of building all n_keys x n_parameters targets again (60 s x 12:
 ~12 ms -> ~2 ms): target i of a parameter gets the builder's new target time of key i (the builder's
-`target_times`), everything else of it stays; the speech constraints (value bounds, velocity
-constraints: the bilabial closures at key times and releases at the next key's time) that sat at a
-moved key's old target time move with it (constraints="map"), or the parameters that have them are
-built again by the builder alone on a viseme set restricted to them (constraints="rebuild", exact
-by construction, ~2 ms more at 60 s). It returns None whenever it cannot be sure (anything but key
-times changed, the clip length changed, gap targets): build in full then. The editor uses it for
-drag previews only; the solve engine checks it against a full build at the end of every gesture.
+`target_times`), everything else of it stays; the speech constraints (value bounds at the bilabial
+closures, velocity constraints at their releases, which sit at the phones' ends) of the parameters
+that have them are computed again from the moved phones by the builder's own `speech_constraints`
+(constraints="map"), or those parameters are built again by the builder alone on a viseme set
+restricted to them (constraints="rebuild", ~2 ms more at 60 s). Both are exact by construction. It
+returns None whenever it cannot be sure (anything but key times and spans changed, the clip length
+changed, a pause between phones opened or closed: the anticipated lip rounding follows the pauses):
+build in full then. The editor uses it for drag previews only; the solve engine checks it against a
+full build at the end of every gesture.
 """
 
 from __future__ import annotations
@@ -41,21 +46,27 @@ def dominance_overrides(state: DocumentState, viseme_set: VisemeSet) -> dict[int
     return out
 
 
-def build_settings(state: DocumentState, overrides: Mapping | None = None):
+def build_settings(state: DocumentState, overrides: Mapping | None = None, base=None):
+    """The builder's settings for the state: `base` (default BuildSettings(); the command line's
+    rest pose, limits, rounding ...) with the state's fps and constraint, the keys' dominance and no
+    gap rests (silences are keys). The target time settings do not matter: keys fix their targets."""
     from viseme_editor.visemes import BuildSettings
 
     s = state.settings
-    return BuildSettings(fps=s.fps, constraint=s.constraint, target_time="onset", shape_target_time="onset",
-                         onset_offset=0.0, gap_rest=None, dominance_overrides=overrides or {})
+    return replace(BuildSettings() if base is None else base, fps=s.fps, constraint=s.constraint, gap_rest=None,
+                   dominance_overrides=overrides or {})
 
 
-def build_document_problem(state: DocumentState, viseme_set: VisemeSet, audio_duration: float | None) -> Problem:
-    """Raises InputError when a label cannot be resolved by the viseme set."""
+def build_document_problem(state: DocumentState, viseme_set: VisemeSet, audio_duration: float | None,
+                           settings=None) -> Problem:
+    """The solver problem of the state. `settings`: a BuildSettings whose other fields (rest pose,
+    limits, closures, rounding, sigma scale ...) apply; the editor leaves it at the defaults.
+    Raises InputError when a label cannot be resolved by the viseme set."""
     from viseme_editor.visemes import build_problem
 
-    settings = build_settings(state, dominance_overrides(state, viseme_set))
+    build = build_settings(state, dominance_overrides(state, viseme_set), settings)
     alignment = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
-    problem = build_problem(alignment, viseme_set, settings, audio_duration=audio_duration)
+    problem = build_problem(alignment, viseme_set, build, audio_duration=audio_duration)
     return _scale_sigmas(problem, state)
 
 
@@ -85,11 +96,12 @@ def _same_but_times(old: DocumentState, new: DocumentState) -> bool:
     return True
 
 
-def document_target_times(state: DocumentState, audio_duration: float | None, alignment=None) -> tuple[int, np.ndarray]:
+def document_target_times(state: DocumentState, audio_duration: float | None, alignment=None,
+                          settings=None) -> tuple[int, np.ndarray]:
     """The clip's frame count and the builder's target time of every key."""
     from viseme_editor.visemes import clip_frames, target_times
 
-    settings = build_settings(state)
+    settings = build_settings(state, base=settings)
     if alignment is None:
         alignment = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
     return (clip_frames(alignment, settings, audio_duration),
@@ -107,15 +119,16 @@ def restricted_set(viseme_set: VisemeSet, names: Sequence[str]) -> VisemeSet:
 def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state: DocumentState,
                        viseme_set: VisemeSet, audio_duration: float | None,
                        old_times: np.ndarray | None = None, restricted: dict | None = None,
-                       constraints: str = "map"):
+                       constraints: str = "map", settings=None):
     """The problem of `new_state` derived from `old_problem` (the problem of `old_state`) when only key
     times differ; None when it cannot be derived (build in full). Returns (problem, target times,
     {parameter index: indices of the targets whose time changed} for the parameters derived by
     moving targets; the others were built again).
 
     `old_times` (the old state's target times) and `restricted` (a cache of restricted viseme sets)
-    save work when given."""
+    save work when given; `settings` is build_document_problem's."""
     from viseme_editor.visemes import build_problem
+    from viseme_editor.visemes.builder import LIP_APERTURE, pauses, resolve_track, speech_constraints
 
     if not _same_but_times(old_state, new_state):
         return None
@@ -125,23 +138,27 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
     if tuple(old_problem.parameter_names) != tuple(viseme_set.parameter_names):
         return None
     alignment = alignment_from_track(new_state.track, new_state.label_set, new_state.words, audio_duration)
-    n_frames, times = document_target_times(new_state, audio_duration, alignment)
+    old_alignment = alignment_from_track(old_state.track, old_state.label_set, old_state.words, audio_duration)
+    if pauses(alignment.phones) != pauses(old_alignment.phones):
+        return None  # the anticipated rounding (target means) may differ
+    n_frames, times = document_target_times(new_state, audio_duration, alignment, settings)
     if n_frames != old_problem.n_frames or old_problem.fps != float(new_state.settings.fps):
         return None
     if old_times is None:
-        old_times = np.asarray(document_target_times(old_state, audio_duration)[1], float)
+        old_times = np.asarray(document_target_times(old_state, audio_duration, old_alignment, settings)[1], float)
     changed = np.flatnonzero(times != old_times)
     constrained = [p.name for p in old_problem.parameters if p.velocity_constraints or p.value_bounds]
     rebuilt: dict[str, object] = {}
     if constraints == "map":
-        moves = {float(old_times[i]): float(times[i]) for i in changed}
-
-        def shifted(items):
-            return tuple(replace(c, time=moves[c.time]) if c.time in moves else c for c in items)
-        for par in old_problem.parameters:
-            if par.name in constrained:
-                rebuilt[par.name] = replace(par, velocity_constraints=shifted(par.velocity_constraints),
-                                            value_bounds=shifted(par.value_bounds))
+        if constrained:
+            visemes = resolve_track(alignment, viseme_set)
+            duration = (n_frames - 1) / float(new_state.settings.fps)
+            bounds, velocities = speech_constraints(alignment.phones, visemes, [float(t) for t in times], duration,
+                                                    build_settings(new_state, base=settings))
+            if constrained != [LIP_APERTURE]:
+                return None  # the builder constrains lip_aperture only: a problem of something else
+            par = old_problem.parameter(LIP_APERTURE)
+            rebuilt[LIP_APERTURE] = replace(par, velocity_constraints=velocities, value_bounds=bounds)
         constrained = []  # their targets move below like everyone's
     elif constraints != "rebuild":
         raise ValueError(f"constraints: expected 'map' or 'rebuild', got {constraints!r}")
@@ -157,7 +174,7 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
         for i, value in dominance_overrides(new_state, sub_set).items():
             overrides[i] = value if not isinstance(value, Mapping) else \
                 {p: v for p, v in value.items() if p in constrained}
-        part = _scale_sigmas(build_problem(alignment, sub_set, build_settings(new_state, overrides),
+        part = _scale_sigmas(build_problem(alignment, sub_set, build_settings(new_state, overrides, settings),
                                            audio_duration=audio_duration), new_state)
         if part.n_frames != old_problem.n_frames or part.parameter_names != constrained:
             return None

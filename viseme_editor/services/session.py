@@ -19,14 +19,13 @@ from PySide6.QtGui import QUndoCommand
 
 from viseme_editor.core.errors import InputError, article
 from viseme_editor.io import project as project_io
-from viseme_editor.io.alignment import read_alignment
 from viseme_editor.core.audio import Audio
-from viseme_editor.io.audio import load_audio
+from viseme_editor.io.audio import is_audio_file, load_audio
+from viseme_editor.pipeline import document as loader
 from viseme_editor.core import track as tr
 from viseme_editor.core.alignment import Alignment
 from viseme_editor.core.track import DocumentState, VisemeKey
 
-AUDIO_SUFFIXES = {".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".au", ".w64", ".caf"}
 PROJECT_FILTER = "Viseme editor projects (*.vproj *.json)"
 OPEN_FILTER = ("Projects, audio and alignments (*.vproj *.json *.wav *.flac *.ogg *.opus *.mp3 *.aif *.aiff "
                "*.TextGrid *.lab *.mlf *.tsv *.xml *.pgo *.pg2 *.csv *.txt);;All files (*)")
@@ -61,14 +60,8 @@ def _is_project(path: str) -> bool:
 
 
 def _is_audio(path: str) -> bool:
-    try:
-        with open(path, "rb") as f:
-            head = f.read(12)
-    except OSError:
-        head = b""
-    if head[:4] in (b"RIFF", b"fLaC", b"OggS", b"FORM", b"ID3\x03", b"ID3\x04", b".snd") or head[:2] in (b"\xff\xfb", b"\xff\xf3"):
-        return True
-    return os.path.splitext(path)[1].lower() in AUDIO_SUFFIXES
+    """The command line's test too (io.audio.is_audio_file)."""
+    return is_audio_file(path)
 
 
 class Session(QObject):
@@ -123,7 +116,7 @@ class Session(QObject):
     def open_audio(self, path: str, transcript: str | None = None, ask: bool = True) -> bool:
         """A recording: a new document with it; offers a transcript for automatic alignment."""
         try:
-            audio = load_audio(path)
+            audio = loader.load_recording(path)
         except InputError as e:
             return self._fail("Cannot open audio", e, path)
         text = transcript
@@ -140,7 +133,7 @@ class Session(QObject):
     def open_alignment(self, path: str, audio_path: str | None = None, ask_audio: bool = True) -> bool:
         """An alignment file; its audio is looked for beside it (same name), else asked for (optional)."""
         try:
-            alignment = read_alignment(path)
+            alignment = loader.read_alignment_file(path)
         except InputError as e:
             return self._fail("Cannot open alignment", e, path)
         if audio_path is None:
@@ -155,11 +148,11 @@ class Session(QObject):
         audio = None
         if audio_path:
             try:
-                audio = load_audio(audio_path)
+                audio = loader.load_recording(audio_path)
             except InputError as e:
                 return self._fail("Cannot open audio", e, audio_path)
-        state = self.state_from_alignment(alignment)
         try:
+            state = self.state_from_alignment(alignment, audio_duration=None if audio is None else audio.duration)
             self.document.load(state, audio=audio, audio_path=os.path.abspath(audio_path) if audio else None,
                                name=os.path.splitext(os.path.basename(path))[0])
         except InputError as e:
@@ -169,27 +162,23 @@ class Session(QObject):
         self.add_recent(path)
         return True
 
-    def state_from_alignment(self, alignment: Alignment, base: DocumentState | None = None) -> DocumentState:
-        from viseme_editor.visemes import BuildSettings, target_times
-
-        times = target_times(alignment, BuildSettings())
-        track = tr.track_from_alignment(alignment, times)
-        text = " ".join(w.text for w in alignment.words)
-        base = base or DocumentState()
-        return DocumentState(track=track, words=alignment.words, label_set=alignment.label_set,
-                             settings=base.settings, viseme_set_json=base.viseme_set_json,
-                             transcript=text or base.transcript)
+    def state_from_alignment(self, alignment: Alignment, base: DocumentState | None = None,
+                             audio_duration: float | None = None) -> DocumentState:
+        """The document of `alignment`, as `viseme-solve` makes it (pipeline.document). With `base`
+        (a re-alignment of the open document) its settings, viseme set and recording are kept."""
+        if base is not None and audio_duration is None:
+            audio_duration = self.document.audio_duration
+        return loader.state_from_alignment(alignment, audio_duration=audio_duration, base=base,
+                                           viseme_set=self.document.viseme_set if base is not None else None)
 
     def open_demo(self) -> bool:
         d = demo_dir()
         try:
-            alignment = read_alignment(os.path.join(d, "demo_alignment.csv"))
-            audio = load_audio(os.path.join(d, "demo.wav"))
-            state = self.state_from_alignment(alignment)
+            loaded = loader.load_document(os.path.join(d, "demo_alignment.csv"), audio=os.path.join(d, "demo.wav"))
             with open(os.path.join(d, "demo.txt"), encoding="utf-8") as f:
-                state = DocumentState(track=state.track, words=state.words, label_set=state.label_set,
-                                      transcript=f.read().strip())
-            self.document.load(state, audio=audio, audio_path=os.path.abspath(os.path.join(d, "demo.wav")), name="demo")
+                state = replace(loaded.state, transcript=f.read().strip())
+            self.document.load(state, audio=loaded.audio, audio_path=os.path.abspath(os.path.join(d, "demo.wav")),
+                               name="demo")
         except (InputError, OSError) as e:
             return self._fail("Cannot open the demo", e)
         return True

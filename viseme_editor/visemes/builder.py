@@ -42,7 +42,7 @@ from typing import Mapping, Sequence
 
 from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
 from viseme_editor.core.errors import InputError
-from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone
+from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone, uncovered
 
 from .viseme_set import SILENCE, Viseme, VisemeSet
 
@@ -184,7 +184,10 @@ class BuildSettings:
 
 
 def target_time(phone: Phone, settings: BuildSettings, label_set: str = ARPABET) -> float:
-    """The instant the solver targets for a phone of `label_set` (before clipping into the clip)."""
+    """The instant the solver targets for a phone of `label_set` (before clipping into the clip):
+    the phone's own fixed target when it has one, else by the settings."""
+    if phone.target is not None:
+        return phone.target
     mode = settings.shape_target_time if label_set in SHAPE_LABEL_SETS else settings.target_time
     if mode == ONSET:
         return min(phone.start + settings.onset_offset, max(phone.start, phone.end))
@@ -203,16 +206,19 @@ def gap_times(alignment: Alignment, settings: BuildSettings, audio_duration: flo
     """Centres of the stretches of >= settings.gap_rest seconds that no phone covers (sorted)."""
     if settings.gap_rest is None:
         return []
-    out: list[float] = []
-    cursor = 0.0
-    for ph in sorted(alignment.phones, key=lambda p: p.start):
-        if ph.start - cursor >= settings.gap_rest:
-            out.append(0.5 * (cursor + ph.start))
-        cursor = max(cursor, ph.end)
-    end = max(audio_duration or 0.0, cursor)
-    if alignment.phones and end - cursor >= settings.gap_rest:
-        out.append(0.5 * (cursor + end))
-    return out
+    return [0.5 * (a + b) for a, b in uncovered(alignment.phones, settings.gap_rest, audio_duration)]
+
+
+def check_phone_times(alignment: Alignment) -> None:
+    """InputError naming the source and the phone when a phone's times are not finite, >= 0 and in order."""
+    source = alignment.source or "alignment"
+    for i, ph in enumerate(alignment.phones):
+        for key in ("start", "end"):
+            t = getattr(ph, key)
+            if not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+                raise InputError(source, f"phone {i} (label {ph.label!r}): {key} must be a finite time >= 0, got {t!r}")
+        if ph.end < ph.start:
+            raise InputError(source, f"phone {i} (label {ph.label!r}): ends ({ph.end:g} s) before it starts ({ph.start:g} s)")
 
 
 def resolve_track(alignment: Alignment, viseme_set: VisemeSet) -> list[Viseme]:
@@ -240,15 +246,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     if audio_duration is not None and (not isinstance(audio_duration, (int, float)) or not math.isfinite(audio_duration)
                                        or audio_duration < 0):
         raise InputError("settings", f"audio_duration: must be a finite number >= 0, got {audio_duration!r}")
-    source = alignment.source or "alignment"
     phones = alignment.phones
-    for i, ph in enumerate(phones):
-        for key in ("start", "end"):
-            t = getattr(ph, key)
-            if not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
-                raise InputError(source, f"phone {i} (label {ph.label!r}): {key} must be a finite time >= 0, got {t!r}")
-        if ph.end < ph.start:
-            raise InputError(source, f"phone {i} (label {ph.label!r}): ends ({ph.end:g} s) before it starts ({ph.start:g} s)")
+    check_phone_times(alignment)
     visemes = resolve_track(alignment, viseme_set)
     names = viseme_set.parameter_names
     for index, value in settings.dominance_overrides.items():
@@ -271,7 +270,7 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     accel_scale = None if c == 0 else 1.0 / c
     vel_scale = None if c == 0 else 1.0 / math.sqrt(c)
 
-    closures, releases = _bilabial_events(phones, visemes, times, duration) if settings.bilabial_closure else ([], [])
+    closure_bounds, release_velocities = speech_constraints(phones, visemes, times, duration, settings)
 
     # (rounded sounds are found from the visemes' own lip_protrusion, so a set restricted to some
     # parameters, e.g. lip_width alone, still anticipates on those)
@@ -293,8 +292,7 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         bounds: tuple[ValueBound, ...] = ()
         velocities: tuple[VelocityConstraint, ...] = ()
         if p == LIP_APERTURE:
-            bounds = tuple(ValueBound(time=t, max=settings.closure_max) for t in closures)
-            velocities = tuple(VelocityConstraint(time=t, min=settings.release_velocity) for t in releases)
+            bounds, velocities = closure_bounds, release_velocities
         parameters.append(Parameter(
             name=p,
             targets=targets,
@@ -380,6 +378,23 @@ def _anticipated_rounding(phones: Sequence[Phone], visemes: Sequence[Viseme], ti
     return out
 
 
+def speech_constraints(phones: Sequence[Phone], visemes: Sequence[Viseme], times: Sequence[float], duration: float,
+                       settings: BuildSettings) -> tuple[tuple[ValueBound, ...], tuple[VelocityConstraint, ...]]:
+    """lip_aperture's closure bounds and release velocity constraints exactly as build_problem sets
+    them (`times`: the phones' target times, clipped into the clip of `duration` seconds)."""
+    if not settings.bilabial_closure:
+        return (), ()
+    closures, releases = _bilabial_events(phones, visemes, times, duration)
+    return (tuple(ValueBound(time=t, max=settings.closure_max) for t in closures),
+            tuple(VelocityConstraint(time=t, min=settings.release_velocity) for t in releases))
+
+
+def pauses(phones: Sequence[Phone]) -> tuple[bool, ...]:
+    """Per pair of consecutive phones: is there a pause (more than RELEASE_GAP) between them? What
+    the release constraints and the anticipatory rounding look at besides labels and times."""
+    return tuple(b.start - a.end > RELEASE_GAP for a, b in zip(phones, phones[1:]))
+
+
 def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: Sequence[float],
                      duration: float) -> tuple[list[float], list[float]]:
     """Closure instants (the bilabials' target times) and release instants (their ends, when a
@@ -399,5 +414,6 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
-           "clip_frames", "gap_times", "is_rounded", "resolve_track", "target_time", "target_times"]
+__all__ = ["BuildSettings", "CENTRE", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+           "clip_frames", "gap_times", "is_rounded", "pauses", "resolve_track", "speech_constraints", "target_time",
+           "target_times"]
