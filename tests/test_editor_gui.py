@@ -401,12 +401,12 @@ def test_relaxed_visemes_are_marked(qtbot, editor):
         doc.set_sigma_scale(range(len(doc.track)), 0.05)
         doc.set_settings(constraint=16.0)
     assert ed.solution.result.status == "relaxed"
-    track = ed.window.timeline.track
-    assert track.relaxed, "no viseme marked relaxed"
-    i = next(iter(track.relaxed))
+    track, relaxed = ed.window.timeline.track, ed.solution.relaxed_keys
+    assert relaxed, "no viseme marked relaxed"
+    i = next(iter(relaxed))
     assert track.color_of(i).name() == "#e65a00"
     assert "missed by" in track.tooltip_of(i)
-    plot = ed.window.timeline.param_plots[track.relaxed[i][0][0]] if track.relaxed[i][0][0] in \
+    plot = ed.window.timeline.param_plots[relaxed[i][0][0]] if relaxed[i][0][0] in \
         ed.window.timeline.param_plots else None
     if plot is not None:
         assert plot.targets.relaxed[i]
@@ -668,7 +668,7 @@ def test_snap_to_frames_covers_insert_at_playhead_and_arrow_nudges(qtbot, editor
     doc, sel = ed.document, ed.selection
     fps = doc.settings.fps
     ed.window.snap_action.trigger()
-    assert ed.window.timeline.track.snap
+    assert ed.view_state.snap_to_frames
     ed.playhead.set_time(1.75 + 0.4 / fps)  # between frames, in the empty tail
     ed.window.insert_at_playhead()
     (i,) = sel.indices

@@ -37,7 +37,7 @@ def test_envelope_is_clipped_to_the_view_and_bounded_by_columns():
     assert line and len(t) <= 50
 
 
-def test_spectrogram_row_toggles(qtbot, qapp, tmp_path):
+def test_spectrogram_row_toggles(qtbot, qapp, isolated_settings, tmp_path):
     from viseme_editor.app import Editor
     from qt_conftest import RecordingPrompter
 

@@ -4,7 +4,12 @@ wires them together. `viseme-editor [FILE]` runs `main()`.
 Who owns what
 -------------
 - `Document` (model/document.py): the truth (track, words, settings, viseme set) and the QUndoStack.
-- `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time.
+- `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time,
+  its duration the document's.
+- `ViewState` (model/view_state.py): snap to frames, the visible range, the rows shown, the
+  spectrogram; the user's preferences among them kept in QSettings.
+- `TrackController` (widgets/track_controller.py): the track item's mouse intents and the menu's
+  nudge and insert, turned into document edits and selection changes.
 - `Solution` (model/solution.py): the targets and the result of the latest applied solve.
 - `SolveRunner` (services/solve/runner.py): the one worker thread and the latest-wins logic;
   document changes in, Solution out. The solving itself (`services/solve/engine.py`, no Qt) runs in
@@ -23,7 +28,7 @@ Plugging in playback and the mouth preview
                                          # editor.playhead.time_changed and editor.solution.result_changed
                                          # (editor.solution.result.trajectory, .parameter_names, .fps)
 Space (MainWindow.play_toggled) plays / pauses; the audio is `editor.document.audio`, re-sent on
-`document.audio_changed`. `build_editor` (what `main` uses) installs the player and the preview
+`document.audio_changed` and `document.reset`. `build_editor` (what `main` uses) installs the player and the preview
 this way, from the hooks their modules provide (`services.playback.create_player(playhead, document)`,
 `widgets.mouth_preview.create_preview(playhead, solution, document)`); `Editor` alone (most tests)
 has neither.
@@ -42,6 +47,7 @@ from viseme_editor.services.autosave import Autosaver
 from viseme_editor.model.document import Document
 from viseme_editor.model.playhead import Playhead
 from viseme_editor.model.selection import Selection
+from viseme_editor.model.view_state import ViewState
 from viseme_editor.services.session import Session
 from viseme_editor.model.solution import Solution
 from viseme_editor.services.solve.runner import SolveRunner
@@ -62,19 +68,24 @@ class Editor:
                  show: bool = True) -> None:
         from viseme_editor.widgets.dialogs import QtPrompter
         from viseme_editor.widgets.main_window import MainWindow
+        from viseme_editor.widgets.track_controller import TrackController
 
         self.document = Document()
         self.selection = Selection(self.document)
         self.playhead = Playhead()
+        self.playhead.set_duration(self.document.duration)
+        self.document.duration_changed.connect(self.playhead.set_duration)
+        self.view_state = ViewState().persist()
         self.solution = Solution()
         self.runner = SolveRunner(self.document, self.solution)
+        self.track_controller = TrackController(self.document, self.selection, self.playhead, self.view_state)
         self.recovery_dir = recovery_dir or default_recovery_dir()
         self.autosaver = Autosaver(self.document, self.recovery_dir, autosave_ms)
         self.prompter = prompter or QtPrompter()
         self.session = Session(self.document, self.prompter, self.autosaver, self.selection)
         self.window = MainWindow(self.document, self.selection, self.solution, self.playhead, self.session,
-                                 self.prompter)
-        self.runner.set_focus(self.window.timeline.visible_range)
+                                 self.prompter, view_state=self.view_state, controller=self.track_controller)
+        self.runner.set_focus(lambda: self.view_state.visible_range)
         if isinstance(self.prompter, QtPrompter):
             self.prompter.parent = self.window
         self.player = None
@@ -90,6 +101,7 @@ class Editor:
         self.window.play_toggled.connect(self._toggle_play)
         player.set_audio(self.document.audio)
         self.document.audio_changed.connect(lambda: player.set_audio(self.document.audio))
+        self.document.reset.connect(lambda: player.set_audio(self.document.audio))
         if hasattr(player, "status_message"):
             player.status_message.connect(lambda text: self.window.statusBar().showMessage(text, 5000))
 

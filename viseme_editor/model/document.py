@@ -3,6 +3,18 @@
 `Document` holds one frozen `DocumentState` (track, words, settings, viseme set) that only undo
 commands replace, the audio (not undoable: loading audio makes a new document), the file path and
 the QUndoStack. Views subscribe to its signals; edits go through its methods, which push commands.
+
+Signals do not overlap: one change is announced once.
+- `changed(parts)`: an edit, undo or redo replaced these parts of the state (a frozenset of
+  "track", "words", "settings", "viseme_set", "label_set").
+- `audio_changed`: the recording was swapped (Set Audio and its undo).
+- `reset`: `load` replaced the whole document (state, audio, path, history): views re-read all of it.
+  No `changed` or `audio_changed` comes with it.
+- `duration_changed(float)`: the derived `duration` moved (after any of the three above).
+- `gesture_finished`, `dirty_changed(bool)`, `path_changed(str)` (a save under a new path).
+
+A gesture (a drag, a slider held down) is begun and ended here; the document keeps its merge key,
+and every edit made while it lasts goes into its one undo step.
 """
 
 from __future__ import annotations
@@ -38,14 +50,14 @@ def new_gesture() -> int:
     return next(_gesture_ids)
 
 
+PARTS = frozenset({"track", "words", "settings", "viseme_set", "label_set"})
+
+
 class Document(QObject):
-    # which parts changed: a frozenset of "track", "words", "settings", "viseme_set", "label_set"
-    changed = Signal(object)
-    track_changed = Signal()
-    settings_changed = Signal()
-    words_changed = Signal()
+    changed = Signal(object)  # frozenset of PARTS: what an edit, undo or redo replaced
     audio_changed = Signal()
     reset = Signal()  # a new document was loaded: everything changed, undo history cleared
+    duration_changed = Signal(float)
     gesture_finished = Signal()  # a drag or slider gesture ended: time for a full solve
     dirty_changed = Signal(bool)
     path_changed = Signal(str)
@@ -59,6 +71,8 @@ class Document(QObject):
         self._name = "Untitled"
         self._viseme_set = default_viseme_set()
         self._gesture: Hashable | None = None
+        self._generation = 0
+        self._duration = self.duration
         self.undo_stack = QUndoStack(self)
         self.undo_stack.cleanChanged.connect(self._clean_changed)
 
@@ -115,6 +129,11 @@ class Document(QObject):
         return self._gesture is not None
 
     @property
+    def generation(self) -> int:
+        """How many times `load` replaced the document: state derived from an older one is stale."""
+        return self._generation
+
+    @property
     def duration(self) -> float:
         """End of the editable time range: the audio, else the last key, plus a little."""
         audio = self._audio.duration if self._audio is not None else 0.0
@@ -138,18 +157,14 @@ class Document(QObject):
         self._path = path
         self._name = name or (path and _stem(path)) or (audio_path and _stem(audio_path)) or "Untitled"
         self._gesture = None
+        self._generation += 1
+        # the stack reports its own clean state (dirty_changed) when clearing changes it
         self.undo_stack.clear()
         if dirty:  # recovered documents are unsaved: an empty step makes the stack not clean
             self.undo_stack.push(StateCommand(self, state, state, "Recovered"))
         self.undo_stack.setClean() if not dirty else None
         self.reset.emit()
-        self.audio_changed.emit()
-        self.changed.emit(frozenset({"track", "words", "settings", "viseme_set", "label_set"}))
-        self.track_changed.emit()
-        self.words_changed.emit()
-        self.settings_changed.emit()
-        self.path_changed.emit(self._path or "")
-        self.dirty_changed.emit(self.dirty)
+        self._check_duration()
 
     def mark_saved(self, path: str) -> None:
         self._path = path
@@ -157,24 +172,27 @@ class Document(QObject):
         self.undo_stack.setClean()
         self.path_changed.emit(path)
 
-    def set_audio_path(self, audio_path: str | None) -> None:
-        self._audio_path = audio_path
-
     def replace_audio(self, audio: Audio | None, audio_path: str | None) -> None:
         """Swap the recording and its path, keeping the track (the Set Audio command's redo/undo)."""
         self._audio = audio
         self._audio_path = audio_path
         self.audio_changed.emit()
+        self._check_duration()
 
     # ------------------------------------------------------------------ edits (undoable)
     def push(self, new: DocumentState, text: str, merge_key: Hashable | None = None) -> None:
+        """merge_key: edits with the same key merge into one undo step; during a gesture an edit
+        without one takes the gesture's."""
         # a gesture's edits merge into one step as they come (so undo, the dirty flag and autosave
         # see them at once); a drag that ends where it began is removed by the merge (obsolete)
         if new == self._state:
             return
+        if merge_key is None:
+            merge_key = self._gesture
         self.undo_stack.push(StateCommand(self, self._state, new, text, merge_key))
 
     def begin_gesture(self) -> int:
+        """Start a gesture: its edits are one undo step until `end_gesture`. Returns its merge key."""
         self._gesture = new_gesture()
         return self._gesture
 
@@ -238,11 +256,6 @@ class Document(QObject):
         _check_labels(new, self._parse_set(text_json))
         self.push(new, text)
 
-    def replace_track(self, track: tr.Track, words=None, text: str = "Replace track") -> None:
-        new = replace(self._state, track=tuple(track), words=self.words if words is None else tuple(words))
-        _check_labels(new, self._viseme_set)
-        self.push(new, text)
-
     # ------------------------------------------------------------------ internals
     def _check_label(self, label: str) -> None:
         if not self._viseme_set.can_resolve(label, self.label_set):
@@ -266,12 +279,14 @@ class Document(QObject):
         if not what:
             return
         self.changed.emit(frozenset("viseme_set" if w == "viseme_set_json" else w for w in what))
-        if what & {"track", "viseme_set_json", "label_set"}:
-            self.track_changed.emit()
-        if "words" in what:
-            self.words_changed.emit()
-        if what & {"settings", "viseme_set_json"}:
-            self.settings_changed.emit()
+        if "track" in what:
+            self._check_duration()
+
+    def _check_duration(self) -> None:
+        d = self.duration
+        if d != self._duration:
+            self._duration = d
+            self.duration_changed.emit(d)
 
 
 def _check_labels(state: DocumentState, vs: VisemeSet) -> None:

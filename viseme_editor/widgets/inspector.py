@@ -1,9 +1,10 @@
 """Inspector: the selection's label, dominance (one value and per-parameter overrides) and sigma scale;
 the global solve settings (constraint, frame rate, viseme set, model and overlay).
 
-Sliders are gestures: pressing one begins a document gesture, every value while it is held goes in
-with that gesture's merge key (one undo step), releasing ends the gesture (a full solve follows).
-Values coming back from the model are set with signals blocked, so nothing loops.
+Sliders are gestures: pressing one begins a document gesture, every value while it is held goes
+into that gesture's one undo step (the document keeps its merge key), releasing ends the gesture (a
+full solve follows). Values coming back from the model are set with signals blocked, so nothing
+loops; each change of the document or the selection refreshes the panel once.
 """
 
 from __future__ import annotations
@@ -20,13 +21,13 @@ from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
 
 
 class GestureSlider(QSlider):
-    """A horizontal slider whose drag is one document gesture. `apply(value, merge_key)` does the edit."""
+    """A horizontal slider whose drag is one document gesture. `apply(value, merge_key)` does the edit
+    (merge_key None while the slider is held: the edit joins the document's gesture)."""
 
     def __init__(self, document, lo: int, hi: int, apply, tooltip: str) -> None:
         super().__init__(Qt.Orientation.Horizontal)
         self._doc = document
         self._apply = apply
-        self._key = None
         self._focus_epoch = 0
         self.setRange(lo, hi)
         self.setToolTip(tooltip)
@@ -35,15 +36,14 @@ class GestureSlider(QSlider):
         self.valueChanged.connect(self._changed)
 
     def _pressed(self) -> None:
-        self._key = self._doc.begin_gesture()
+        self._doc.begin_gesture()
 
     def _released(self) -> None:
-        self._key = None
         self._doc.end_gesture()
 
     def _changed(self, value: int) -> None:
         # keyboard steps (arrows, Page Up/Down) while the slider keeps the focus are one undo step too
-        self._apply(value, self._key if self.isSliderDown() else ("keys", id(self), self._focus_epoch))
+        self._apply(value, None if self.isSliderDown() else ("keys", id(self), self._focus_epoch))
 
     def focusOutEvent(self, event) -> None:  # noqa: N802 - Qt's name
         self._focus_epoch += 1  # the next keyboard steps start a new undo step
@@ -157,12 +157,11 @@ class Inspector(QWidget):
         gf.addRow("Compare with", self.overlay)
         outer.addWidget(g)
 
-        document.reset.connect(self._rebuild_overrides)
-        document.settings_changed.connect(self._rebuild_overrides)
-        document.track_changed.connect(self.refresh)
-        document.settings_changed.connect(self.refresh)
+        self.refreshes = 0  # refresh() calls (tests: one per change)
+        document.reset.connect(self._rebuild)
+        document.changed.connect(self._document_changed)
         selection.changed.connect(self.refresh)
-        self._rebuild_overrides()
+        self._rebuild()
 
     # ------------------------------------------------------------------ view -> model
     def _relabel(self, label: str) -> None:
@@ -199,7 +198,7 @@ class Inspector(QWidget):
                 path = self._prompter.open_path("Load a viseme set", "Viseme sets (*.json);;All files (*)",
                                                 start_dir=self._start_dir())
                 if not path:
-                    self.refresh()
+                    self.refresh()  # back to the set in use
                     return
                 from viseme_editor.visemes import load_viseme_set
 
@@ -210,14 +209,28 @@ class Inspector(QWidget):
                 self._doc.set_viseme_set_json(None, "Default viseme set")
         except (InputError, OSError, ValueError) as e:
             self._prompter.error("Cannot use viseme set", str(e))
-        self.refresh()
+            self.refresh()  # back to the set in use
+        # a new set comes back through the document's change (one refresh)
 
     # ------------------------------------------------------------------ model -> view
+    def _document_changed(self, parts) -> None:
+        if parts & {"viseme_set", "label_set"}:
+            self._rebuild()
+        elif parts & {"track", "settings"}:
+            self.refresh()
+
+    def _rebuild(self) -> None:
+        """The label list and the override rows for the viseme set and label set, then one refresh."""
+        self.label_combo.blockSignals(True)
+        self.label_combo.clear()
+        self.label_combo.addItems(list(self._doc.viseme_set.labels(self._doc.label_set)))
+        self.label_combo.blockSignals(False)
+        if list(self.override_rows) != list(self._doc.viseme_set.parameter_names):
+            self._rebuild_overrides()
+        self.refresh()
+
     def _rebuild_overrides(self) -> None:
         names = self._doc.viseme_set.parameter_names
-        if list(self.override_rows) == list(names):
-            self.refresh()
-            return
         for cb, sl, lab in self.override_rows.values():
             for w in (cb, sl, lab):
                 w.deleteLater()
@@ -234,13 +247,9 @@ class Inspector(QWidget):
             self.override_grid.addWidget(sl, r, 1)
             self.override_grid.addWidget(lab, r, 2)
             self.override_rows[name] = (cb, sl, lab)
-        self.label_combo.blockSignals(True)
-        self.label_combo.clear()
-        self.label_combo.addItems(list(self._doc.viseme_set.labels(self._doc.label_set)))
-        self.label_combo.blockSignals(False)
-        self.refresh()
 
     def refresh(self) -> None:
+        self.refreshes += 1
         doc, sel = self._doc, self._sel.indices
         s = doc.settings
         self.constraint.set_quietly(constraint_to_slider(s.constraint))

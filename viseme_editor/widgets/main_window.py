@@ -1,5 +1,6 @@
 """The main window: menus, shortcuts, docks, status bar, drops. Thin: every action calls the
-document, the selection, the playhead or the session; the window owns no document state."""
+document, the selection, the playhead, the view state, the track controller or the session; the
+window owns no document or view state (its checkable actions mirror the view state)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,10 @@ from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QWidget
 
 from viseme_editor.core.errors import InputError
+from viseme_editor.model.view_state import ViewState
 from viseme_editor.widgets.inspector import Inspector
 from viseme_editor.widgets.timeline import TimelineWidget
+from viseme_editor.widgets.track_controller import TrackController
 
 APP_TITLE = "Viseme Editor"
 
@@ -19,14 +22,16 @@ APP_TITLE = "Viseme Editor"
 class MainWindow(QMainWindow):
     play_toggled = Signal()  # Space: the player (if one is installed) listens
 
-    def __init__(self, document, selection, solution, playhead, session, prompter, parent: QWidget | None = None):
+    def __init__(self, document, selection, solution, playhead, session, prompter, parent: QWidget | None = None,
+                 *, view_state: ViewState | None = None, controller: TrackController | None = None):
         super().__init__(parent)
         self.document, self.selection, self.solution = document, selection, solution
         self.playhead, self.session, self.prompter = playhead, session, prompter
         self.setAcceptDrops(True)
         self.resize(1400, 900)
 
-        self.timeline = TimelineWidget(document, selection, solution, playhead)
+        self.timeline = TimelineWidget(document, selection, solution, playhead, view_state, controller)
+        self.view_state, self.controller = self.timeline.view_state, self.timeline.controller
         scroll = QScrollArea()
         scroll.setWidgetResizable(True)
         scroll.setWidget(self.timeline)
@@ -83,7 +88,7 @@ class MainWindow(QMainWindow):
 
     def _build_actions(self) -> None:
         S = QKeySequence.StandardKey
-        doc, sel, ses = self.document, self.selection, self.session
+        doc, sel, ses, view = self.document, self.selection, self.session, self.view_state
         m = self.file_menu = self.menuBar().addMenu("&File")
         self._action(m, "&Open...", self.open_dialog, S.Open, "Open a project, a recording or an alignment file")
         self.recent_menu = m.addMenu("Open &Recent")
@@ -119,38 +124,43 @@ class MainWindow(QMainWindow):
                      "Relabel the selected visemes (or just type the phoneme on the track)")
         self._action(m, "Select &All", lambda: sel.set(range(len(doc.track))), S.SelectAll, "Select every viseme",
                      local=True)
-        self._action(m, "Nudge &Left", lambda: doc.nudge(sel.indices, -1, snap=self.timeline.track.snap), "Left",
+        self._action(m, "Nudge &Left", lambda: self.controller.nudge(-1), "Left",
                      "Move the selected visemes one frame earlier", local=True)
-        self._action(m, "Nudge &Right", lambda: doc.nudge(sel.indices, 1, snap=self.timeline.track.snap), "Right",
+        self._action(m, "Nudge &Right", lambda: self.controller.nudge(1), "Right",
                      "Move the selected visemes one frame later", local=True)
-        self.snap_action = self._action(m, "&Snap to Frames", self._set_snap, None,
+        self.snap_action = self._action(m, "&Snap to Frames", view.set_snap_to_frames, None,
                                         "Dragged, nudged and inserted visemes land on frames", checkable=True)
+        self._mirror(self.snap_action, view.snap_to_frames, view.snap_changed)
 
         m = self.menuBar().addMenu("&View")
         self._action(m, "Zoom &In", lambda: self.timeline.zoom(2.0), S.ZoomIn, "Zoom in on time (Ctrl+wheel)")
         self._action(m, "Zoom &Out", lambda: self.timeline.zoom(0.5), S.ZoomOut, "Zoom out")
         self._action(m, "&Fit", self.timeline.fit, "Ctrl+0", "Show the whole utterance")
-        self._action(m, "&Spectrogram", self.timeline.set_spectrogram, None,
-                     "Show a spectrogram of the recording under the waveform", checkable=True)
+        spectrogram = self._action(m, "&Spectrogram", view.set_spectrogram, None,
+                                   "Show a spectrogram of the recording under the waveform", checkable=True)
+        self._mirror(spectrogram, view.spectrogram, view.spectrogram_changed)
         pm = m.addMenu("&Parameters")
         self.parameter_actions = {}
         for name in doc.viseme_set.parameter_names:
             a = QAction(name.replace("_", " "), self)
             a.setCheckable(True)
-            a.setChecked(name in self.timeline.visible)
+            a.setChecked(name in view.parameters)
             a.setToolTip(f"Show the {name} curve")
             a.toggled.connect(self._parameters_from_menu)
             pm.addAction(a)
             self.parameter_actions[name] = a
-        self.timeline.parameters_changed.connect(self._parameters_to_menu)
+        view.parameters_changed.connect(self._parameters_to_menu)
 
         m = self.menuBar().addMenu("&Playback")
         self._action(m, "&Play / Pause", self.play_toggled.emit, "Space", "Play the audio with the mouth preview")
         self._action(m, "Go to &Start", lambda: self.playhead.set_time(0.0), "Home", "Playhead to the start")
         self._action(m, "Go to &End", lambda: self.playhead.set_time(doc.duration), "End", "Playhead to the end")
 
-    def _set_snap(self, on: bool) -> None:
-        self.timeline.track.snap = on
+    @staticmethod
+    def _mirror(action: QAction, value: bool, changed) -> None:
+        """A checkable action that shows a view-state flag, whoever sets it."""
+        action.setChecked(value)
+        changed.connect(lambda on: action.isChecked() != on and action.setChecked(on))
 
     def _parameters_from_menu(self) -> None:
         names = [n for n, a in self.parameter_actions.items() if a.isChecked()]
@@ -188,15 +198,10 @@ class MainWindow(QMainWindow):
             self.session.open_with_prompt(path)
 
     def insert_at_playhead(self) -> None:
-        from viseme_editor.widgets.track_items import _default_label
-
         try:
-            index = self.document.insert_key(self.playhead.time, _default_label(self.document),
-                                             snap=self.timeline.track.snap)
+            self.controller.insert_and_select(self.playhead.time)
         except InputError as e:
             self.prompter.error("Cannot insert", str(e))
-            return
-        self.selection.set([index])
 
     def eventFilter(self, watched: QObject, event: QEvent) -> bool:
         if watched is self.timeline.view and event.type() == QEvent.Type.KeyPress and self._typed_label(event):

@@ -191,6 +191,7 @@ def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthP
 
     solution.result_changed.connect(refresh)
     if document is not None:
-        document.track_changed.connect(refresh)
+        document.changed.connect(lambda parts: "track" in parts and refresh())
+        document.reset.connect(refresh)
     refresh()
     return preview

@@ -6,17 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QPointF, QRectF, Qt, QTimer, Signal
+from PySide6.QtCore import QPointF, QRectF, Qt, QTimer
 from PySide6.QtGui import QColor, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsItem, QVBoxLayout, QWidget
 
+from viseme_editor.model.view_state import DEFAULT_PARAMETERS, ViewState
+from viseme_editor.widgets.track_controller import TrackController
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
 from viseme_editor.widgets.waveform import WaveformItem
 from viseme_editor.widgets import spectrogram
 from viseme_editor.widgets.spectrogram import Spectrogram
 
 AXIS_WIDTH = 96
-DEFAULT_PARAMETERS = ("jaw_open", "lip_aperture", "lip_width", "lip_protrusion")
 CURVE = QColor(20, 90, 170)
 OVERLAY = QColor(200, 60, 140)
 OVERLAY_STALE_ALPHA = 70  # the overlay while a drag's previews stream (it is re-solved at the end)
@@ -233,10 +234,6 @@ class ParameterPlot:
     def set_overlay(self, t, y) -> bool:
         return self._set("overlay", self.overlay, t, y)
 
-    def shown_curve(self):
-        """The (t, y) the curve shows, or None."""
-        return self._shown["curve"]
-
 
 def _small_font(bold: bool = False):
     from PySide6.QtGui import QFont
@@ -248,11 +245,16 @@ def _small_font(bold: bool = False):
 
 
 class TimelineWidget(QWidget):
-    parameters_changed = Signal(object)
+    """The rows follow the view state (parameters, spectrogram) and write the visible range to it;
+    the viseme track's mouse intents go to the track controller (each made here when not given)."""
 
-    def __init__(self, document, selection, solution, playhead, parent: QWidget | None = None) -> None:
+    def __init__(self, document, selection, solution, playhead, view_state: ViewState | None = None,
+                 controller: TrackController | None = None, parent: QWidget | None = None) -> None:
         super().__init__(parent)
         self._doc, self._sel, self._solution, self._playhead = document, selection, solution, playhead
+        self._view = view_state if view_state is not None else ViewState(self)
+        self.controller = controller if controller is not None else TrackController(
+            document, selection, playhead, self._view, self)
         self.view = pg.GraphicsLayoutWidget()
         self.view.setBackground("w")
         self.legend = None
@@ -281,7 +283,8 @@ class TimelineWidget(QWidget):
         self.track_plot.getAxis("left").label.setFont(_small_font(bold=True))
         self.track_plot.getAxis("left").setTicks([[]])
         self.track_plot.setYRange(0, 1, padding=0)
-        self.track = VisemeTrackItem(document, selection, solution, playhead)
+        self.track = VisemeTrackItem(document, selection, solution)
+        self.controller.attach(self.track)
         self.track_plot.addItem(self.track)
         self.track_plot.vb.setMouseEnabled(x=True, y=False)
 
@@ -295,21 +298,37 @@ class TimelineWidget(QWidget):
         self.visible: list[str] = []
         self.playhead_lines: list[pg.InfiniteLine] = []
         self._rows: list[pg.PlotItem] = []
-        # the default parameter rows from the start: an empty document (a file that failed to open
-        # at startup) still shows where curves will be
-        known = document.viseme_set.parameter_names
-        self._layout_rows([n for n in DEFAULT_PARAMETERS if n in known] or list(known[:4]))
+        # the parameter rows from the start: an empty document (a file that failed to open at
+        # startup) still shows where curves will be
+        self._layout_rows(self._rows_for_document())
 
         self.view.scene().sigMouseClicked.connect(self._scene_clicked)
         self.view.viewport().installEventFilter(self)
+        self._view.set_visible_range(*self.wave_plot.vb.viewRange()[0])
+        self.wave_plot.vb.sigXRangeChanged.connect(lambda _vb, r: self._view.set_visible_range(*r))
+        self._view.visible_range_changed.connect(self._follow_visible_range)
+        self._view.parameters_changed.connect(self._show_parameters)
+        self._view.spectrogram_changed.connect(self._show_spectrogram)
         document.reset.connect(self._on_reset)
-        document.settings_changed.connect(self._place_legend)
+        document.changed.connect(self._on_changed)
         document.audio_changed.connect(self._on_audio)
-        document.track_changed.connect(self._on_track_changed)
+        document.duration_changed.connect(self._on_duration)
         document.gesture_finished.connect(self._end_draft)
-        solution.problem_changed.connect(self._update_targets)
         solution.result_changed.connect(self._update_curves)
         playhead.time_changed.connect(self._follow_playhead)
+
+    @property
+    def view_state(self) -> ViewState:
+        return self._view
+
+    @property
+    def spectrogram_on(self) -> bool:
+        return self._view.spectrogram
+
+    def _rows_for_document(self) -> list[str]:
+        """The rows asked for that the viseme set has; its first four when it has none of them."""
+        known = self._doc.viseme_set.parameter_names
+        return [n for n in (self._view.parameters or DEFAULT_PARAMETERS) if n in known] or list(known[:4])
 
     # ------------------------------------------------------------------ layout
     def _layout_rows(self, names: list[str]) -> None:
@@ -394,7 +413,6 @@ class TimelineWidget(QWidget):
         for item in (self.spec_image, self.spec_detail):
             item.setColorMap(pg.colormap.get("viridis"))
             self.spec_plot.addItem(item)
-        self.spectrogram_on = False
         self._spec_for = None  # the Audio the overview was computed for
         self._spec: Spectrogram | None = None
         self._spec_shown: Spectrogram | None = None  # the detail on screen
@@ -405,8 +423,11 @@ class TimelineWidget(QWidget):
         self.wave_plot.vb.sigXRangeChanged.connect(self._spec_range_changed)
 
     def set_spectrogram(self, on: bool) -> None:
-        """Show or hide the spectrogram row (overview computed once per recording, on first show)."""
-        self.spectrogram_on = bool(on)
+        """Show or hide the spectrogram row (the view state's setting)."""
+        self._view.set_spectrogram(on)
+
+    def _show_spectrogram(self, on: bool) -> None:
+        """The spectrogram row in or out (overview computed once per recording, on first show)."""
         if on:
             self._update_spectrogram()
             self._spec_timer.start()  # the view may already be zoomed in
@@ -469,6 +490,11 @@ class TimelineWidget(QWidget):
         self._show_spec(self.spec_detail, self._spec_shown)
 
     def set_visible_parameters(self, names) -> None:
+        """Show these parameter rows (those of the viseme set), in this order: the view state's setting."""
+        known = self._doc.viseme_set.parameter_names
+        self._view.set_parameters(n for n in names if n in known)
+
+    def _show_parameters(self, names) -> None:
         known = self._doc.viseme_set.parameter_names
         names = [n for n in names if n in known]
         x_range = self.wave_plot.vb.viewRange()[0]
@@ -476,16 +502,19 @@ class TimelineWidget(QWidget):
         self.wave_plot.setXRange(*x_range, padding=0)
         self._update_targets()
         self._update_curves()
-        self.parameters_changed.emit(list(names))
 
     # ------------------------------------------------------------------ model -> view
     def _on_reset(self) -> None:
-        known = self._doc.viseme_set.parameter_names
-        names = [n for n in (self.visible or DEFAULT_PARAMETERS) if n in known] or list(known[:4])
+        names = self._rows_for_document()
         if names != self.visible:
             self._layout_rows(names)
+        self._on_audio()
         self._update_extent()
         self.fit()
+
+    def _on_changed(self, parts) -> None:
+        if parts & {"settings", "viseme_set"}:
+            self._place_legend()  # the model's and the overlay's names
 
     def _on_audio(self) -> None:
         if self.spectrogram_on:
@@ -495,14 +524,13 @@ class TimelineWidget(QWidget):
             self.waveform.set_audio(None, None)
         else:
             self.waveform.set_audio(a.channel(0) if a.channels == 1 else a.mono().channel(0), a.sample_rate)
-        self._update_extent()
 
     def _end_draft(self) -> None:
         for plot in self.param_plots.values():
             plot.set_draft(False)
 
-    def _on_track_changed(self) -> None:
-        if self._doc.duration != self._extent:  # a drag rarely changes the document's length
+    def _on_duration(self, d: float) -> None:
+        if d != self._extent:
             self._update_extent()
 
     def _update_extent(self) -> None:
@@ -510,7 +538,6 @@ class TimelineWidget(QWidget):
         self._extent = d
         self.track.set_duration(d)
         self.words.set_duration(d)
-        self._playhead.set_duration(d)
         for p in self._rows:
             p.vb.setLimits(xMin=-0.05 * d, xMax=1.05 * d + 0.5)
 
@@ -525,10 +552,7 @@ class TimelineWidget(QWidget):
 
     def _update_targets(self, names=None) -> None:
         targets = self._solution.targets
-        by_name: dict[str, list[int]] = {}
-        for i, misses in self.track.relaxed.items():
-            for m in misses:
-                by_name.setdefault(m[0], []).append(i)
+        by_name = self._solution.relaxed_by_parameter
         n = len(self._doc.track)
         for name in self.visible if names is None else names:
             plot = self.param_plots[name]
@@ -549,9 +573,12 @@ class TimelineWidget(QWidget):
         return self._times
 
     def visible_range(self) -> tuple[float, float]:
-        """The time range on screen, in seconds (the shared x axis)."""
-        (x0, x1), _ = self.wave_plot.vb.viewRange()
-        return float(x0), float(x1)
+        """The time range on screen, in seconds (the shared x axis; the view state's)."""
+        return self._view.visible_range
+
+    def _follow_visible_range(self, start: float, end: float) -> None:
+        if tuple(self.wave_plot.vb.viewRange()[0]) != (start, end):
+            self.wave_plot.setXRange(start, end, padding=0)
 
     def on_screen(self, name: str) -> bool:
         """Whether the plot of `name` is at least partly inside the visible part of the view (always

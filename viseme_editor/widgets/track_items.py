@@ -1,14 +1,15 @@
 """The word row and the viseme track: one light graphics item each, drawing only what is visible.
 
 Labels are drawn in device pixels (so they do not stretch with zoom); marker geometry comes from the
-model. The track item turns mouse gestures into document edits: a drag is one gesture (one undo
-step, window solves while it moves, a full solve on release).
+model. The track item edits nothing: it paints the document, the selection and the solution's
+relaxed keys, hit-tests keys, and announces what the mouse asks for with signals (pyqtgraph's
+InfiniteLine pattern); the TrackController (track_controller.py) turns them into edits.
 """
 
 from __future__ import annotations
 
 import pyqtgraph as pg
-from PySide6.QtCore import QLineF, QPointF, QRectF, Qt
+from PySide6.QtCore import QLineF, QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen, QStaticText, QTransform
 
 NORMAL = QColor(60, 60, 60)
@@ -57,8 +58,12 @@ class WordsItem(_DeviceItem):
         super().__init__()
         self._doc = document
         self.font = _font(9)
-        document.words_changed.connect(self.update)
+        document.changed.connect(self._document_changed)
         document.reset.connect(self.update)
+
+    def _document_changed(self, parts) -> None:
+        if "words" in parts:
+            self.update()
 
     def paint(self, p, *args) -> None:
         x0, x1 = self._visible()
@@ -82,14 +87,27 @@ class WordsItem(_DeviceItem):
 
 
 class VisemeTrackItem(_DeviceItem):
-    """All viseme keys: a line and a label each; relaxed keys in the warning colour with a tooltip."""
+    """All viseme keys: a line and a label each; relaxed keys in the warning colour with a tooltip.
 
-    def __init__(self, document, selection, solution, playhead) -> None:
+    Signals (what the mouse asks for; the item changes nothing itself):
+    key_clicked(index, modifiers), empty_clicked(time, modifiers), insert_requested(time) (a double
+    click off the keys), drag_started(index) / dragged(dt from the press, s) / drag_finished() (a key
+    dragged), band_selected(start, end) (Shift+drag off the keys, on every move).
+    """
+
+    key_clicked = Signal(int, object)
+    empty_clicked = Signal(float, object)
+    insert_requested = Signal(float)
+    drag_started = Signal(int)
+    dragged = Signal(float)
+    drag_finished = Signal()
+    band_selected = Signal(float, float)
+
+    def __init__(self, document, selection, solution) -> None:
         super().__init__()
         self._doc = document
         self._sel = selection
         self._solution = solution
-        self._playhead = playhead
         self.font = _font(9, bold=True)
         self._metrics = QFontMetrics(self.font)
         self._labels: dict[str, tuple] = {}  # label -> (QStaticText, width)
@@ -99,26 +117,33 @@ class VisemeTrackItem(_DeviceItem):
                 pen = QPen(color)
                 pen.setWidthF(3.0 if thick else 1.5)
                 self._pens[(color.rgb(), thick)] = pen
-        self.snap = False
-        self.relaxed: dict[int, list[tuple[str, float, float]]] = {}
-        self._drag = None
-        self._band: tuple[float, float] | None = None
+        self._painted_relaxed: frozenset[int] = frozenset()  # the relaxed keys the last paint showed
+        self._gesture: str | None = None  # the mouse gesture under way: "move", "band" or None
+        self._band: tuple[float, float] | None = None  # the band drawn while Shift+dragging
         self.setAcceptHoverEvents(True)
-        document.track_changed.connect(self.update)
-        document.reset.connect(self._drop_drag)
+        document.changed.connect(self._document_changed)
+        document.reset.connect(self._document_reset)
         selection.changed.connect(self.update)
         solution.result_changed.connect(self._result_changed)
 
     # ------------------------------------------------------------------ model -> view
+    def _document_changed(self, parts) -> None:
+        if "track" in parts:
+            self.update()
+
+    def _document_reset(self) -> None:
+        # a new document mid-gesture (an open, a recovery): the rest of the gesture asks for nothing
+        self._gesture = None
+        self._band = None
+        self.update()
+
     def _result_changed(self) -> None:
-        relaxed = self._solution.relaxed(len(self._doc.track))
-        repaint = relaxed.keys() != self.relaxed.keys()  # the paint shows which keys, not by how much
-        self.relaxed = relaxed
-        if repaint:  # most results relax no other keys: no repaint of the track
+        # the paint shows which keys, not by how much: most results relax no other keys, no repaint
+        if frozenset(self._solution.relaxed_keys) != self._painted_relaxed:
             self.update()
 
     def color_of(self, index: int) -> QColor:
-        if index in self.relaxed:
+        if index in self._solution.relaxed_keys:
             return WARNING
         if index in self._sel.indices:
             return SELECTED
@@ -131,7 +156,7 @@ class VisemeTrackItem(_DeviceItem):
             text += f", dominance x{k.dominance:.2f}"
         if k.sigma_scale != 1.0:
             text += f", sigma x{k.sigma_scale:.2f}"
-        misses = self.relaxed.get(index)
+        misses = self._solution.relaxed_keys.get(index)
         if misses:
             lines = [f"{name}: missed by {miss:.3f} (allowed +-{allowed:.3f})" for name, miss, allowed in misses]
             spacetime = self._doc.settings.model == "spacetime"
@@ -155,10 +180,12 @@ class VisemeTrackItem(_DeviceItem):
         # one affine map for every key (the item's transform has no shear): x = m11 t + dx
         xs = [tr.m11() * track[i].time + tr.dx() for i in shown]
         selected = set(self._sel.indices)
+        relaxed = self._solution.relaxed_keys
+        self._painted_relaxed = frozenset(relaxed)
         self._draw_lines(p, shown, xs, selected, y1, min(y1, y0 + 2 * h + 3))
         rows_end = [-1e9, -1e9]
         for i, x in zip(shown, xs):
-            label = track[i].label + (" !" if i in self.relaxed else "")
+            label = track[i].label + (" !" if i in relaxed else "")
             text, w = self._label(label)
             row = 0 if x - w / 2 > rows_end[0] + 2 else (1 if x - w / 2 > rows_end[1] + 2 else None)
             if row is None:
@@ -200,12 +227,12 @@ class VisemeTrackItem(_DeviceItem):
                 best, dist = i, d
         return best
 
-    # ------------------------------------------------------------------ mouse -> model
+    # ------------------------------------------------------------------ mouse -> intent
     def hoverEvent(self, ev) -> None:  # noqa: N802 - pyqtgraph hook
         if ev.isExit():
             self.setToolTip("")
             return
-        if self._drag is not None or self._band is not None:
+        if self._gesture is not None:
             return  # no tooltip while dragging (pyqtgraph sends hovers with every move)
         i = self.index_at(ev.pos().x())
         self.setToolTip(self.tooltip_of(i) if i is not None else
@@ -220,65 +247,36 @@ class VisemeTrackItem(_DeviceItem):
         i = self.index_at(x)
         if ev.double():
             if i is None:
-                label = _default_label(self._doc)
-                index = self._doc.insert_key(x, label, snap=self.snap)
-                self._sel.set([index])
-            return
-        mods = ev.modifiers()
-        if i is None:
-            if not mods & (Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier):
-                self._sel.clear()
-            self._playhead.set_time(x)
-        elif mods & (Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier):
-            self._sel.toggle(i)
+                self.insert_requested.emit(x)
+        elif i is None:
+            self.empty_clicked.emit(x, ev.modifiers())
         else:
-            self._sel.set([i])
+            self.key_clicked.emit(i, ev.modifiers())
 
     def mouseDragEvent(self, ev) -> None:  # noqa: N802
         if ev.button() != Qt.MouseButton.LeftButton:
             ev.ignore()
             return
+        x_press = ev.buttonDownPos().x()
         if ev.isStart():
-            i = self.index_at(ev.buttonDownPos().x())
+            i = self.index_at(x_press)
             if i is None and ev.modifiers() & Qt.KeyboardModifier.ShiftModifier:
-                self._band = (ev.buttonDownPos().x(), ev.buttonDownPos().x())  # Shift+drag: select a range
-            elif i is None:
-                ev.ignore()  # the view pans instead
-                return
-            else:
-                if i not in self._sel.indices:
-                    self._sel.set([i])
-                self._drag = (tuple(self._sel.indices), self._doc.track, ev.buttonDownPos().x(), self._doc.begin_gesture())
-        if self._band is not None:
-            ev.accept()
-            x0 = self._band[0]
-            self._band = (x0, ev.pos().x())
-            lo, hi = sorted(self._band)
-            self._sel.set(i for i, k in enumerate(self._doc.track) if lo <= k.time <= hi)
-            if ev.isFinish():
-                self._band = None
-            self.update()
-            return
-        if self._drag is None:
-            ev.ignore()
+                self._gesture = "band"  # Shift+drag: select a range
+            elif i is not None:
+                self._gesture = "move"
+                self.drag_started.emit(i)
+        if self._gesture is None:
+            ev.ignore()  # off the keys: the view pans instead
             return
         ev.accept()
-        indices, base, x_press, key = self._drag
-        self._doc.move_keys(indices, base, ev.pos().x() - x_press, merge_key=key, snap=self.snap)
-        if ev.isFinish():
-            self._drag = None
-            self._doc.end_gesture()
-
-
-    def _drop_drag(self) -> None:
-        # a new document mid-drag (an open, a recovery): the drag's base track belongs to the old one
-        self._drag = None
-        self._band = None
-
-
-def _default_label(doc) -> str:
-    labels = doc.viseme_set.labels(doc.label_set)
-    for candidate in ("AA", "A", "AI", "aa"):
-        if candidate in labels:
-            return candidate
-    return labels[0]
+        x, finish = ev.pos().x(), ev.isFinish()
+        if self._gesture == "band":
+            self._band = None if finish else (x_press, x)
+            self.band_selected.emit(x_press, x)
+            self.update()
+        else:
+            self.dragged.emit(x - x_press)
+        if finish:
+            gesture, self._gesture = self._gesture, None
+            if gesture == "move":
+                self.drag_finished.emit()

@@ -177,7 +177,8 @@ class SolveRunner(QObject):
         self._worker = _Worker(self._delivered.emit, in_process)
         if auto:
             document.changed.connect(self._on_changed)
-            document.reset.connect(self._on_reset)
+            document.reset.connect(self._on_reset)  # the cache first, then the new document's solve
+            document.reset.connect(self.schedule)
             document.audio_changed.connect(self.schedule)
             document.gesture_finished.connect(self.schedule)
 
