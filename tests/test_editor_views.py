@@ -244,17 +244,23 @@ def test_ctrl_z_in_the_middle_of_a_drag_undoes_it_so_far(qtbot, editor):
     assert doc.state == before
 
 
-def test_a_slider_gesture_keeps_no_merge_key_of_its_own(qtbot, editor):
-    """Edits made while a gesture lasts join its one undo step: the document keeps the key."""
-    doc = editor.document
-    doc.begin_gesture()
-    for v in (0.9, 0.7, 0.5):
-        doc.set_dominance([3], v)
-    doc.set_sigma_scale([3], 2.0)
-    doc.end_gesture()
-    assert doc.undo_stack.count() == 1
-    doc.set_dominance([3], 0.2)  # after the gesture: a step of its own
-    assert doc.undo_stack.count() == 2
+def test_a_gesture_merge_key_is_kept_by_the_document_alone(qtbot, editor):
+    """A slider held down: its values merge under the document's gesture key; a Delete meanwhile
+    stays a step of its own."""
+    ed = editor
+    doc, slider = ed.document, ed.window.inspector.dominance
+    ed.selection.set([3])
+    assert doc.gesture_key is None
+    slider.setSliderDown(True)  # as a press on the handle (sliderPressed)
+    assert doc.gesture_key is not None and not hasattr(slider, "_key")
+    for v in (90, 70, 50):
+        slider.setValue(v)
+    doc.delete_keys([10])
+    slider.setValue(40)
+    slider.setSliderDown(False)  # the release (sliderReleased)
+    assert doc.gesture_key is None and doc.track[3].dominance == pytest.approx(0.4)
+    texts = [doc.undo_stack.text(i) for i in range(doc.undo_stack.count())]
+    assert texts == ["Dominance", "Delete", "Dominance"]
 
 
 # ---------------------------------------------------------------------------- the view state

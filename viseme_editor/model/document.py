@@ -13,8 +13,9 @@ Signals do not overlap: one change is announced once.
 - `duration_changed(float)`: the derived `duration` moved (after any of the three above).
 - `gesture_finished`, `dirty_changed(bool)`, `path_changed(str)` (a save under a new path).
 
-A gesture (a drag, a slider held down) is begun and ended here; the document keeps its merge key,
-and every edit made while it lasts goes into its one undo step.
+A gesture (a drag, a slider held down) is begun and ended here, and the document keeps its merge
+key (`gesture_key`): the gesture's edits pass it and merge into one undo step; other edits made
+meanwhile (a Delete, an undo) stay steps of their own.
 """
 
 from __future__ import annotations
@@ -129,6 +130,11 @@ class Document(QObject):
         return self._gesture is not None
 
     @property
+    def gesture_key(self) -> Hashable | None:
+        """The merge key of the gesture under way (None when there is none)."""
+        return self._gesture
+
+    @property
     def generation(self) -> int:
         """How many times `load` replaced the document: state derived from an older one is stale."""
         return self._generation
@@ -181,14 +187,11 @@ class Document(QObject):
 
     # ------------------------------------------------------------------ edits (undoable)
     def push(self, new: DocumentState, text: str, merge_key: Hashable | None = None) -> None:
-        """merge_key: edits with the same key merge into one undo step; during a gesture an edit
-        without one takes the gesture's."""
+        """merge_key: edits with the same key merge into one undo step."""
         # a gesture's edits merge into one step as they come (so undo, the dirty flag and autosave
         # see them at once); a drag that ends where it began is removed by the merge (obsolete)
         if new == self._state:
             return
-        if merge_key is None:
-            merge_key = self._gesture
         self.undo_stack.push(StateCommand(self, self._state, new, text, merge_key))
 
     def begin_gesture(self) -> int:

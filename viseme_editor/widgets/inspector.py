@@ -2,7 +2,7 @@
 the global solve settings (constraint, frame rate, viseme set, model and overlay).
 
 Sliders are gestures: pressing one begins a document gesture, every value while it is held goes
-into that gesture's one undo step (the document keeps its merge key), releasing ends the gesture (a
+into that gesture's one undo step (with the merge key the document keeps), releasing ends the gesture (a
 full solve follows). Values coming back from the model are set with signals blocked, so nothing
 loops; each change of the document or the selection refreshes the panel once.
 """
@@ -21,8 +21,7 @@ from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
 
 
 class GestureSlider(QSlider):
-    """A horizontal slider whose drag is one document gesture. `apply(value, merge_key)` does the edit
-    (merge_key None while the slider is held: the edit joins the document's gesture)."""
+    """A horizontal slider whose drag is one document gesture. `apply(value, merge_key)` does the edit."""
 
     def __init__(self, document, lo: int, hi: int, apply, tooltip: str) -> None:
         super().__init__(Qt.Orientation.Horizontal)
@@ -43,7 +42,7 @@ class GestureSlider(QSlider):
 
     def _changed(self, value: int) -> None:
         # keyboard steps (arrows, Page Up/Down) while the slider keeps the focus are one undo step too
-        self._apply(value, None if self.isSliderDown() else ("keys", id(self), self._focus_epoch))
+        self._apply(value, self._doc.gesture_key if self.isSliderDown() else ("keys", id(self), self._focus_epoch))
 
     def focusOutEvent(self, event) -> None:  # noqa: N802 - Qt's name
         self._focus_epoch += 1  # the next keyboard steps start a new undo step

@@ -80,7 +80,7 @@ class TrackController(QObject):
         if self._drag is None:
             return  # the document was replaced mid-drag: the rest of it edits nothing
         indices, base = self._drag
-        self._doc.move_keys(indices, base, dt, snap=self._view.snap_to_frames)
+        self._doc.move_keys(indices, base, dt, merge_key=self._doc.gesture_key, snap=self._view.snap_to_frames)
 
     def finish_drag(self) -> None:
         if self._drag is not None:
