@@ -28,8 +28,8 @@ Plugging in playback and the mouth preview
                                          # editor.playhead.time_changed and editor.solution.result_changed
                                          # (editor.solution.result.trajectory, .parameter_names, .fps)
 Space (MainWindow.play_toggled) plays / pauses; the audio is `editor.document.audio`, re-sent on
-`document.audio_changed` and `document.reset`. `build_editor` (what `main` uses) installs the player and the preview
-this way, from the hooks their modules provide (`services.playback.create_player(playhead, document)`,
+`document.audio_changed` and `document.reset`. `build_editor` (what `main` uses) installs the
+player and the preview this way, from the hooks their modules provide (`services.playback.create_player(playhead, document)`,
 `widgets.mouth_preview.create_preview(playhead, solution, document)`); `Editor` alone (most tests)
 has neither.
 """
