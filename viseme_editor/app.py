@@ -1,5 +1,5 @@
 """The composition root: the one place that builds the document, the services and the window and
-wires them together. `viseme-editor [FILE]` runs `main()`.
+wires them together. `viseme-editor [FILE]` runs `run_editor()` (its arguments are parsed first, without Qt).
 
 Who owns what
 -------------
@@ -38,6 +38,7 @@ from PySide6.QtCore import QCoreApplication, QStandardPaths
 from PySide6.QtGui import QAction
 from PySide6.QtWidgets import QApplication
 
+from viseme_editor.cli.editor import EditorArguments
 from viseme_editor.services.autosave import Autosaver
 from viseme_editor.model.document import Document
 from viseme_editor.model.playhead import Playhead
@@ -253,13 +254,25 @@ def build_editor(**kwargs) -> Editor:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv if argv is None else argv)
-    app = QApplication.instance() or QApplication(argv)
+    """`python -m viseme_editor.app [FILE]`, the same as `viseme-editor` (viseme_editor.editor_main, which
+    parses before importing this module); `argv` as sys.argv (the program name first)."""
+    from viseme_editor.cli.editor import parse_editor_arguments
+
+    try:
+        arguments = parse_editor_arguments(sys.argv if argv is None else argv)
+    except SystemExit as e:  # --help, --version, bad usage
+        return int(e.code or 0)
+    return run_editor(arguments)
+
+
+def run_editor(arguments: EditorArguments) -> int:
+    """The editor on parsed arguments until its window closes; the exit status."""
+    app = QApplication.instance() or QApplication(arguments.qt_argv)
     QCoreApplication.setOrganizationName(ORGANISATION)
     QCoreApplication.setApplicationName(APPLICATION)
     app.setApplicationDisplayName("Viseme Editor")
     editor = build_editor()
-    editor.open(argv[1] if len(argv) > 1 else None)
+    editor.open(arguments.file)
     code = app.exec()
     editor.close()
     return code

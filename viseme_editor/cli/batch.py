@@ -24,7 +24,13 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+from viseme_editor.core.errors import InputError
+from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
+                                       add_solve_options, add_version, export_options, format_extension,
+                                       fps_and_constraint, whole_number)
+from viseme_editor.cli.status import say
+
+EXIT_OK, EXIT_FAILED = 0, 1
 TRANSCRIPT_EXT = ".txt"
 # In a folder, only files with these extensions are jobs (a README or an image beside the takes is
 # not a failed job); files named on the command line are always tried.
@@ -138,11 +144,9 @@ def run_job(job: Job, fmt: str, settings: dict[str, Any], options: dict[str, Any
         import warnings
 
         from viseme_editor import pipeline
-        from viseme_editor.core.errors import InputError
-        from viseme_editor.visemes import BuildSettings, load_viseme_set
-
         from viseme_editor.io.atomic import write_atomic
-        from viseme_editor.io.export import ExportData, render
+        from viseme_editor.visemes import BuildSettings, load_viseme_set
+        from viseme_editor.cli.solve import render
 
         try:
             text = pipeline.read_transcript(job.transcript) if job.transcript else None
@@ -152,14 +156,7 @@ def run_job(job: Job, fmt: str, settings: dict[str, Any], options: dict[str, Any
                 warnings.simplefilter("ignore", RuntimeWarning)
                 run = pipeline.run(job.input, text=text, text_source=job.transcript, settings=bs, viseme_set=vs,
                                    timing=pipeline.DISTRIBUTE if settings.get("distribute") else pipeline.ALIGN)
-            if fmt == "json":
-                import json
-
-                data = json.dumps(run.to_json(), allow_nan=False, separators=(",", ":")) + "\n"
-            elif fmt == "csv":
-                data = run.to_csv()
-            else:
-                data = render(ExportData.from_pipeline(run), fmt, **options)
+            data = render(run, fmt, options)
             write_atomic(job.output, data)
         except pipeline.SolveFailed as e:
             return JobResult(job.input, job.output, "failed", str(e), seconds=time.perf_counter() - t0)
@@ -247,11 +244,11 @@ def _run_dask(jobs, todo, fmt, settings, options, address, done) -> None:
     try:
         from distributed import Client, as_completed as dask_completed
     except ImportError:
-        raise _UsageError("--dask needs the optional extra: pip install 'viseme-editor[dask]'") from None
+        raise UsageError("--dask needs the optional extra: pip install 'viseme-editor[dask]'") from None
     try:
         client = Client(address, timeout=10)
     except Exception as e:  # OSError, TimeoutError, ValueError for a bad address ...
-        raise _UsageError(f"--dask {address}: cannot reach the scheduler ({' '.join(str(e).split())})") from None
+        raise UsageError(f"--dask {address}: cannot reach the scheduler ({' '.join(str(e).split())})") from None
     try:
         futures = {client.submit(run_job, jobs[i], fmt, settings, options, pure=False): i for i in todo}
         for fut in dask_completed(list(futures)):
@@ -282,56 +279,30 @@ def summary_table(results: Iterable[JobResult]) -> str:
 # ----------------------------------------------------------------------------- command line
 
 
-class _UsageError(Exception):
-    pass
-
-
-def _parser(cli) -> argparse.ArgumentParser:
-    class P(argparse.ArgumentParser):
-        def error(self, message: str) -> None:
-            raise cli._UsageError(message)
-
-    p = P(prog=f"{cli.PROG} batch", description="Solve many inputs into OUTDIR, in parallel.")
+def parser() -> argparse.ArgumentParser:
+    p = Parser(prog=f"{PROG} batch", description="Solve many inputs into OUTDIR, in parallel.",
+               epilog="Exit status: 0 no job failed, 1 any job failed, 2 usage.")
+    add_version(p, PROG)
     p.add_argument("inputs", nargs="+", metavar="INPUTS", help="files, folders or glob patterns")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder (created if missing)")
-    p.add_argument("--format", default="json", choices=cli.FORMATS, help="output format (default json)")
+    add_format_option(p, default="json", help="output format (default json)")
     p.add_argument("--jobs", default=str(os.cpu_count() or 1), metavar="N", help="worker processes (default: cores)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:port)")
     p.add_argument("--force", action="store_true", help="redo jobs whose output is up to date")
-    p.add_argument("--fps", default="30", metavar="N", help="frame rate of the curves (default 30)")
-    p.add_argument("--constraint", default="1", metavar="X", help="global physical-limit scale (default 1)")
-    p.add_argument("--visemes", metavar="SET.json", help="viseme set file (default: the bundled set)")
-    p.add_argument("--distribute", action="store_true", help="audio: spread the transcript instead of aligning")
-    cli._export_options(p)
+    add_solve_options(p)
+    add_export_options(p)
     return p
 
 
-EXTENSIONS = {"json": ".json", "csv": ".csv"}
-
-
-def batch_main(argv: Sequence[str], cli: Any = None) -> int:
-    """The ``batch`` subcommand; raises ``cli._UsageError`` / InputError for ``cli.main`` to report.
-
-    ``cli`` is the calling command-line module (it may run as ``__main__``, whose _UsageError is not
-    ``viseme_editor.cli._UsageError``)."""
-    from viseme_editor.core.errors import InputError
-
-    from viseme_editor.io.export import EXPORTERS
-
-    if cli is None:
-        from viseme_editor import cli
-    p = _parser(cli)
+def batch_main(argv: Sequence[str]) -> int:
+    """The ``batch`` subcommand; raises UsageError / InputError for ``viseme_editor.cli.main`` to report."""
     try:
-        args = p.parse_args(list(argv))
-    except SystemExit as e:
+        args = parser().parse_args(list(argv))
+    except SystemExit as e:  # --help, --version
         return int(e.code or 0)
-    n_jobs = cli._number("--jobs", args.jobs, low=1.0, low_open=False, high=1024.0)
-    if n_jobs != int(n_jobs):
-        raise cli._UsageError(f"--jobs: expected a whole number, got {args.jobs!r}")
-    fps = cli._number("--fps", args.fps, low=0.0, low_open=True, high=cli.MAX_FPS)
-    constraint = cli._number("--constraint", args.constraint, low=0.0, low_open=False)
-    options = cli.export_options(args)
-    ext = EXTENSIONS.get(args.format) or EXPORTERS[args.format].extension
+    n_jobs = whole_number("--jobs", args.jobs, low=1, high=1024.0)
+    fps, constraint = fps_and_constraint(args)
+    options = export_options(args)
     outdir = args.output
     if os.path.exists(outdir) and not os.path.isdir(outdir):
         raise InputError(outdir, "is not a folder (-o names the output folder in batch mode)")
@@ -340,21 +311,18 @@ def batch_main(argv: Sequence[str], cli: Any = None) -> int:
     except OSError as e:
         raise InputError(outdir, f"cannot create the output folder ({e.strerror or e})") from None
     files, problems = expand_inputs(args.inputs)
-    jobs = plan_jobs(files, outdir, ext)
+    jobs = plan_jobs(files, outdir, format_extension(args.format))
     settings = {"fps": fps, "constraint": constraint, "visemes": args.visemes, "distribute": args.distribute}
     bar = ProgressBar(len(jobs))
     try:
-        results = run_batch(jobs, args.format, settings, options, n_jobs=int(n_jobs), dask_address=args.dask,
+        results = run_batch(jobs, args.format, settings, options, n_jobs=n_jobs, dask_address=args.dask,
                             force=args.force, progress=bar)
-    except _UsageError as e:
-        raise cli._UsageError(str(e)) from None
     finally:
         bar.close()
     results += [JobResult(msg.split(": ", 1)[0], "", "failed", msg) for msg in problems]
     for r in results:
         if r.status == "failed":
-            sys.stderr.write(f"{cli.PROG}: error: {' '.join(r.message.split())}\n")
-    sys.stderr.flush()
+            say(f"error: {r.message}")
     sys.stdout.write(summary_table(results))
     sys.stdout.flush()
     return EXIT_FAILED if any(r.status == "failed" for r in results) or not results else EXIT_OK

@@ -1,0 +1,121 @@
+"""What the commands of ``viseme-solve`` share: the usage error, number parsing, the output formats
+and the options both the single solve and ``batch`` take (frame rate, constraint, viseme set,
+timing, format, the exporters' options, ``--version``)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import math
+
+PROG = "viseme-solve"
+DISTRIBUTION = "viseme-editor"
+MAX_FPS = 1000.0
+BASE_FORMATS = ("json", "csv")
+BASE_EXTENSIONS = {"json": ".json", "csv": ".csv"}
+
+
+class UsageError(Exception):
+    """Bad usage of a command (exit status 2); the message is one line naming the option."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are a UsageError (one line), not the usage block and an exit."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(message)
+
+
+def package_version() -> str:
+    """The installed distribution's version; the source tree's when it is not installed."""
+    try:
+        return importlib.metadata.version(DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        import viseme_editor
+
+        return viseme_editor.__version__
+
+
+def add_version(parser: argparse.ArgumentParser, prog: str) -> None:
+    parser.add_argument("--version", action="version", version=f"{prog} {package_version()}")
+
+
+def formats() -> tuple[str, ...]:
+    """json, csv, then every exporter of viseme_editor.io.export."""
+    from viseme_editor.io.export import EXPORTERS
+
+    return BASE_FORMATS + tuple(name for name in EXPORTERS if name not in BASE_FORMATS)
+
+
+def format_extension(fmt: str) -> str:
+    """The file extension of an output in format `fmt` (".json", ".dat", ...)."""
+    from viseme_editor.io.export import EXPORTERS
+
+    return BASE_EXTENSIONS.get(fmt) or EXPORTERS[fmt].extension
+
+
+def number(option: str, raw: str, *, low: float, low_open: bool, high: float | None = None, what: str = "") -> float:
+    """`raw` as a finite float within the bounds, else a UsageError naming `option`."""
+    try:
+        value = float(raw)
+    except (TypeError, ValueError):
+        value = math.nan
+    ok = math.isfinite(value) and (value > low if low_open else value >= low) and (high is None or value <= high)
+    if not ok:
+        bounds = f"{'>' if low_open else '>='} {low:g}" + (f" and <= {high:g}" if high is not None else "")
+        raise UsageError(f"{option}: expected a number {bounds}{what}, got {raw!r}")
+    return value
+
+
+def whole_number(option: str, raw: str, *, low: int, high: float | None = None, what: str = "") -> int:
+    value = number(option, raw, low=float(low), low_open=False, high=high, what=what)
+    if value != int(value):
+        raise UsageError(f"{option}: expected a whole number{what}, got {raw!r}")
+    return int(value)
+
+
+# ----------------------------------------------------------------------------- shared options
+
+
+def add_solve_options(parser: argparse.ArgumentParser) -> None:
+    """--fps, --visemes, --constraint, --distribute: how an input becomes curves."""
+    parser.add_argument("--fps", metavar="N", default="30", help="frame rate of the curves (default 30)")
+    parser.add_argument("--visemes", metavar="SET.json", help="viseme set file (default: the bundled set)")
+    parser.add_argument("--constraint", metavar="X", default="1",
+                        help="global physical-limit scale: 1 = the set's limits, larger = tighter (damped), 0 = none")
+    parser.add_argument("--distribute", action="store_true",
+                        help="audio input: spread the transcript over the voiced regions instead of forced alignment")
+
+
+def fps_and_constraint(args: argparse.Namespace) -> tuple[float, float]:
+    fps = number("--fps", args.fps, low=0.0, low_open=True, high=MAX_FPS, what=" (frames per second)")
+    constraint = number("--constraint", args.constraint, low=0.0, low_open=False)
+    return fps, constraint
+
+
+def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str) -> None:
+    parser.add_argument("--format", choices=formats(), default=default, help=help)
+
+
+def add_export_options(parser: argparse.ArgumentParser) -> None:
+    """Options of the exporters (viseme_editor.io.export); each format uses the ones it needs."""
+    g = parser.add_argument_group("export options")
+    g.add_argument("--shapes", choices=("rhubarb", "preston_blair"),
+                   help="moho-dat / rhubarb-json: the mouth drawings (default: preston_blair for moho-dat, "
+                        "rhubarb for rhubarb-json)")
+    g.add_argument("--hold", metavar="FRAMES", default="1", help="moho-dat / rhubarb-json: minimum hold of a drawing")
+    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json: animate on twos")
+    g.add_argument("--tolerance", metavar="X", default="0.01", help="keys-json: largest error of the keys (default 0.01)")
+    g.add_argument("--arkit-mapping", metavar="FILE", help="arkit-csv: parameter to blendshape mapping "
+                                                          "(default: resources/export/arkit_mapping.json)")
+
+
+def export_options(args: argparse.Namespace) -> dict:
+    """The exporter keyword options from parsed arguments (usage errors for bad numbers)."""
+    opts = {"min_hold": whole_number("--hold", args.hold, low=1, what=" (frames)"),
+            "on_twos": bool(args.twos),
+            "tolerance": number("--tolerance", args.tolerance, low=0.0, low_open=True),
+            "arkit_mapping": args.arkit_mapping}
+    if args.shapes:
+        opts["shapes"] = args.shapes
+    return opts
