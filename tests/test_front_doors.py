@@ -4,6 +4,7 @@ README's command lines name only options the parsers know."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -140,8 +141,6 @@ def test_qt_options_reach_qapplication_and_file_opens(tmp_path):
     r = python("-c", RUN_EDITOR, tmp_path, "-platform", "offscreen", "-style", "fusion", ALIGNMENT, env=env,
                timeout=120)
     assert r.returncode == 0, r.stderr[-3000:]
-    import json
-
     report = json.loads(r.stdout.splitlines()[-1])
     assert report["platform"] == "offscreen" and report["style"].lower() == "fusion"
     assert report["document"] == ALIGNMENT.stem
