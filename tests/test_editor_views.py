@@ -101,10 +101,13 @@ def test_the_inspector_refreshes_once_per_change(qtbot, editor):
     doc, sel, inspector = ed.document, ed.selection, ed.window.inspector
     view, viewport = ed.window.timeline.view, ed.window.timeline.view.viewport()
 
+    refreshes = []
+    inspector.refreshed.connect(lambda: refreshes.append(1))
+
     def once(action) -> None:
-        before = inspector.refreshes
+        before = len(refreshes)
         action()
-        assert inspector.refreshes == before + 1, f"{inspector.refreshes - before} refreshes"
+        assert len(refreshes) == before + 1, f"{len(refreshes) - before} refreshes"
 
     once(lambda: qtbot.mouseClick(viewport, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[6].time)))
     assert sel.indices == (6,)

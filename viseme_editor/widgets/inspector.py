@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 
-from PySide6.QtCore import Qt
+from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QFormLayout, QGridLayout, QGroupBox, QHBoxLayout, QLabel,
                                QScrollArea, QSlider, QVBoxLayout, QWidget)
 
@@ -72,6 +72,8 @@ def slider_to_sigma(v: int) -> float:
 
 
 class Inspector(QWidget):
+    refreshed = Signal()  # the panel shows the document and selection as they are now
+
     def __init__(self, document, selection, prompter, parent: QWidget | None = None, *, start_dir=None) -> None:
         """start_dir() -> the folder file dialogs start in (the session's rule), or None for none."""
         super().__init__(parent)
@@ -156,7 +158,6 @@ class Inspector(QWidget):
         gf.addRow("Compare with", self.overlay)
         outer.addWidget(g)
 
-        self.refreshes = 0  # refresh() calls (tests: one per change)
         document.reset.connect(self._rebuild)
         document.changed.connect(self._document_changed)
         selection.changed.connect(self.refresh)
@@ -248,7 +249,10 @@ class Inspector(QWidget):
             self.override_rows[name] = (cb, sl, lab)
 
     def refresh(self) -> None:
-        self.refreshes += 1
+        self._show()
+        self.refreshed.emit()
+
+    def _show(self) -> None:
         doc, sel = self._doc, self._sel.indices
         s = doc.settings
         self.constraint.set_quietly(constraint_to_slider(s.constraint))
