@@ -83,7 +83,7 @@ def test_opens_demo_with_title_and_curves(editor):
     x, y = plot.curve.getOriginalDataset()
     assert len(y) == r.trajectory.shape[0] and np.allclose(y, r.curve("jaw_open"))
     assert editor.window.timeline.waveform.painted > 0
-    assert editor.runner.solve_thread_ids and threading.get_ident() not in editor.runner.solve_thread_ids
+    assert editor.runner.stats().thread_ids and threading.get_ident() not in editor.runner.stats().thread_ids
 
 
 def test_drag_viseme_changes_curve_locally_and_undo_restores_exactly(qtbot, editor):

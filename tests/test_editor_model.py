@@ -127,13 +127,13 @@ def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
         # engine 1 gets the builder's full problem, engine 0 derives it from the one before
         engines[1]._problems[(new, 1.786)] = build_document_problem(new, engines[1]._viseme_set(None), 1.786)
         outs = [e.run(req, lambda: False) for e in engines]
-        assert outs[0]["mode"] == outs[1]["mode"] == WINDOW
-        assert np.array_equal(outs[0]["result"].trajectory, outs[1]["result"].trajectory)
-        for a, b in zip(outs[0]["targets"].times + outs[0]["targets"].means + outs[0]["targets"].ranges,
-                        outs[1]["targets"].times + outs[1]["targets"].means + outs[1]["targets"].ranges):
+        assert outs[0].mode == outs[1].mode == WINDOW
+        assert np.array_equal(outs[0].result.trajectory, outs[1].result.trajectory)
+        for a, b in zip(outs[0].targets.times + outs[0].targets.means + outs[0].targets.ranges,
+                        outs[1].targets.times + outs[1].targets.means + outs[1].targets.ranges):
             assert np.array_equal(a, b)
         base = new
-    assert engines[0].derived == 3 and engines[1].derived == 0
+    assert engines[0].stats().derived == 3 and engines[1].stats().derived == 0
 
 
 def test_full_request_checks_a_derived_problem_and_a_mismatch_stops_deriving(monkeypatch):
@@ -148,9 +148,9 @@ def test_full_request_checks_a_derived_problem_and_a_mismatch_stops_deriving(mon
     engine.run(SolveRequest(1, state, 1.786, "spacetime", FULL), lambda: False)
     moved = replace(state, track=tr.moved_to(state.track, state.track, [6], 0.02, 1.786))
     engine.run(SolveRequest(2, moved, 1.786, "spacetime", WINDOW, 1, state), lambda: False)
-    assert engine.derived == 1
+    assert engine.stats().derived == 1
     engine.run(SolveRequest(3, moved, 1.786, "spacetime", FULL, 2, moved), lambda: False)
-    assert engine.derive_enabled and engine.derive_mismatches == 0
+    assert engine.stats().deriving and engine.stats().derive_mismatches == 0
     assert engine.problem(moved, 1.786) == model_problem.build_document_problem(moved, engine._viseme_set(None), 1.786)
 
     real = model_problem.moved_keys_problem
@@ -165,13 +165,13 @@ def test_full_request_checks_a_derived_problem_and_a_mismatch_stops_deriving(mon
     again = replace(state, track=tr.moved_to(state.track, state.track, [6], -0.02, 1.786))
     engine.run(SolveRequest(4, again, 1.786, "spacetime", WINDOW, 3, moved), lambda: False)
     out = engine.run(SolveRequest(5, again, 1.786, "spacetime", FULL, 4, again), lambda: False)
-    assert engine.derive_mismatches == 1 and not engine.derive_enabled
+    assert engine.stats().derive_mismatches == 1 and not engine.stats().deriving
     exact = model_problem.build_document_problem(again, engine._viseme_set(None), 1.786)
     assert engine.problem(again, 1.786) == exact
-    assert np.array_equal(out["targets"].means[0], [t.mean for t in exact.parameters[0].targets])
+    assert np.array_equal(out.targets.means[0], [t.mean for t in exact.parameters[0].targets])
     later = replace(state, track=tr.moved_to(state.track, state.track, [6], 0.01, 1.786))
     engine.run(SolveRequest(6, later, 1.786, "spacetime", WINDOW, 5, again), lambda: False)
-    assert engine.derived == 2  # no more derivations
+    assert engine.stats().derived == 2  # no more derivations
 
 
 def test_gesture_merges_into_one_undo_step_and_undo_restores_exactly(doc):
@@ -262,23 +262,23 @@ def test_engine_and_track_logic_import_no_qt():
 
 def test_engine_solves_a_window_then_full_without_qt(tmp_path):
     from viseme_editor.pipeline.problem import build_document_problem
-    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest
+    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest, Status
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
     engine = SolveEngine()
     first = engine.run(SolveRequest(1, state, 1.786, "spacetime", FULL), lambda: False)
-    assert first["result"].status == "optimal" and first["mode"] == FULL
+    assert first.result.status == "optimal" and first.mode == FULL
     moved = replace(state, track=tr.shifted(state.track, [8], 0.02, 2.0))
     win = engine.run(SolveRequest(2, moved, 1.786, "spacetime", WINDOW, 1, state), lambda: False)
-    assert win["mode"] == WINDOW and win["result"].window is not None
+    assert win.mode == WINDOW and win.result.window is not None
     full = engine.run(SolveRequest(3, moved, 1.786, "spacetime", FULL, 2, moved), lambda: False)
-    assert full["mode"] == FULL
+    assert full.mode == FULL
     import numpy as np
 
-    assert np.abs(full["result"].trajectory - win["result"].trajectory).max() < 0.02
+    assert np.abs(full.result.trajectory - win.result.trajectory).max() < 0.02
     cancelled = engine.run(SolveRequest(4, state, 1.786, "spacetime", FULL), lambda: True)
-    assert cancelled["error"] == "cancelled"
+    assert cancelled.status is Status.CANCELLED
 
 
 def test_a_gesture_is_one_undo_step_and_one_that_returns_to_its_start_leaves_none(doc):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import threading
 
 import numpy as np
@@ -36,8 +37,9 @@ def test_solves_off_the_gui_thread_and_latest_wins(qtbot, setup):
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
     assert solution.result is not None and solution.result.status == "optimal"
-    assert runner.solve_thread_ids and threading.get_ident() not in runner.solve_thread_ids
-    assert runner.solve_pids and os.getpid() not in runner.solve_pids  # solved in the solver process
+    stats = runner.stats()
+    assert stats.thread_ids and threading.get_ident() not in stats.thread_ids
+    assert stats.pids and os.getpid() not in stats.pids  # solved in the solver process
     # a burst of edits: only the last one's result is applied
     applied = []
     runner.applied.connect(lambda o: applied.append(o.request.id))
@@ -60,7 +62,7 @@ def test_window_solve_during_gesture_then_full(qtbot, setup):
         doc.move_keys([8], base, 0.03, merge_key=key)
     assert runner.last_outcome.mode == "window"
     assert solution.result.window is not None
-    assert runner.stats["sent_now"] >= 1, "the drag's request did not go straight to the idle solver process"
+    assert runner.stats().engine.deltas >= 1, "the drag's result did not come back as differences"
     with qtbot.waitSignal(runner.applied, timeout=10000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.end_gesture()
     assert runner.last_outcome.mode == "full" and solution.result.window is None
@@ -81,7 +83,7 @@ def test_in_process_engine_gives_the_same_curves(qtbot, qapp):
             with qtbot.waitSignal(runner.applied, timeout=15000):
                 doc.load(state)
             curves.append(solution.result.trajectory)
-            assert (os.getpid() in runner.solve_pids) == in_process
+            assert (os.getpid() in runner.stats().pids) == in_process
         finally:
             runner.shutdown()
     assert np.array_equal(curves[0], curves[1])
@@ -105,15 +107,14 @@ def test_a_dead_solver_process_is_replaced(qtbot, setup):
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     with qtbot.waitSignal(runner.applied, timeout=15000):
         doc.load(DocumentState(track=tr.track_from_alignment(al), words=al.words))
-    old = runner._worker._process
-    old._proc.kill()
-    old._proc.wait(5)
+    old = runner.last_outcome.pid
+    os.kill(old, signal.SIGKILL)
     with qtbot.waitSignal(runner.applied, timeout=15000, check_params_cb=lambda o: o.request.id == runner.latest_id):
         doc.set_settings(constraint=2.0)
     if runner.last_outcome.request.id != runner.latest_id or solution.result is None:
         with qtbot.waitSignal(runner.applied, timeout=15000):
             doc.set_settings(constraint=2.5)
-    assert runner._worker._process is not old and runner._worker._process.alive
+    assert runner.last_outcome.pid not in (0, old, os.getpid())  # a new solver process solved it
     assert solution.status.startswith("Spacetime")
 
 
@@ -122,8 +123,9 @@ def test_process_engine_differences_decode_to_exactly_the_in_process_results():
     the trajectory: decoded, every array equals (bitwise) what the same engine gives in-process."""
     from dataclasses import replace
 
-    from viseme_editor.services.solve.engine import (FULL, WINDOW, ProcessEngine, SolveEngine, SolveRequest, _Delta,
-                                                  _Ref, _StateMemory)
+    from viseme_editor.services.solve.engine import FULL, WINDOW, SolveEngine, SolveRequest
+    from viseme_editor.services.solve.process import ProcessEngine
+    from viseme_editor.services.solve.wire import _Delta, _Ref, _StateMemory
 
     al = read_alignment(os.path.join(DEMO, "demo_alignment.csv"))
     state = DocumentState(track=tr.track_from_alignment(al), words=al.words)
@@ -131,21 +133,21 @@ def test_process_engine_differences_decode_to_exactly_the_in_process_results():
     try:
         req = SolveRequest(1, state, 1.786, "spacetime", FULL)
         expected, got = local.run(req, lambda: False), child.run(req, lambda: False)
-        base, base_state = (got["result"], got["targets"]), state
+        base, base_state = (got.result, got.targets), state
         for rid, dt in enumerate((0.01, 0.025, -0.02, -0.02, 0.004), start=2):
             new = replace(state, track=tr.moved_to(state.track, state.track, [6], dt, 1.786))
             req = SolveRequest(rid, new, 1.786, "spacetime", WINDOW, rid - 1, base_state)
             expected, got = local.run(req, lambda: False), child.run(req, lambda: False, base)
-            assert got["mode"] == expected["mode"] == WINDOW
-            a, b = expected["result"], got["result"]
+            assert got.mode == expected.mode == WINDOW
+            a, b = expected.result, got.result
             assert a.trajectory.tobytes() == b.trajectory.tobytes()
             assert all(x.tobytes() == y.tobytes() for x, y in zip(a.target_violations, b.target_violations))
             assert (a.status, a.iterations, a.window) == (b.status, b.iterations, b.window)
-            for x, y in zip(expected["targets"].times + expected["targets"].means + expected["targets"].ranges,
-                            got["targets"].times + got["targets"].means + got["targets"].ranges):
+            for x, y in zip(expected.targets.times + expected.targets.means + expected.targets.ranges,
+                            got.targets.times + got.targets.means + got.targets.ranges):
                 assert x.tobytes() == y.tobytes()
-            base, base_state = (got["result"], got["targets"]), new
-        assert child.deltas == 5
+            base, base_state = (got.result, got.targets), new
+        assert child.stats().deltas == 5
     finally:
         child.close()
     # the state memory: a remembered state by reference, a dragged one as its changed keys

@@ -152,15 +152,19 @@ def _install_playback(editor: Editor) -> None:
 
 
 def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
-    """Export the mouth of the current solution into `folder` (asked for when None); the frame count."""
+    """Export the mouth of the full solve of the document as it is now into `folder` (asked for when
+    None); the frame count."""
     from viseme_editor.core.errors import InputError
     from viseme_editor.mouth.png_sequence import export_png_sequence
     from viseme_editor.mouth import MouthTrack
 
-    result = editor.solution.result
-    if result is None:
-        editor.prompter.error("Export mouth PNG sequence", "There are no curves yet: wait for the solve to finish.")
+    # the full solve of the state now, never a drag preview or an older state's (solved now if need
+    # be); taken before the folder dialog: it is modal, so this is the state written
+    outcome = editor.runner.full_solve()
+    if not outcome.solved:
+        editor.prompter.error("Export mouth PNG sequence", f"There are no curves to export: {outcome.message}")
         return 0
+    result = outcome.result
     folder = folder or editor.prompter.directory("Export mouth PNG sequence to folder",
                                                  start_dir=editor.session.start_dir())
     if not folder:
@@ -176,16 +180,20 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
 
 
 def export_curves(editor: Editor, fmt: str | None = None, path: str | None = None, **options) -> str | None:
-    """File > Export...: the current solution in a format of viseme_editor.io.export (asked for when
-    None), written atomically to `path` (asked for when None). The path written, or None."""
+    """File > Export...: the full solve of the document as it is now in a format of
+    viseme_editor.io.export (asked for when None), written atomically to `path` (asked for when
+    None). The path written, or None."""
     from viseme_editor.core.errors import InputError
     from viseme_editor.io.export import EXPORTERS, SHAPE_SETS, ExportData, export
 
     title = "Export"
-    result = editor.solution.result
-    if result is None:
-        editor.prompter.error(title, "There are no curves yet: wait for the solve to finish.")
+    # the full solve of the state now, never a drag preview or an older state's (solved now if need
+    # be); taken before the dialogs: they are modal, so this is the state written
+    outcome = editor.runner.full_solve()
+    if not outcome.solved:
+        editor.prompter.error(title, f"There are no curves to export: {outcome.message}")
         return None
+    result = outcome.result
     if fmt is None:
         labels = {f"{e.name}: {e.description}": e.name for e in EXPORTERS.values()}
         choice = editor.prompter.item(title, "Format", list(labels))
