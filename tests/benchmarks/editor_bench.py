@@ -182,7 +182,7 @@ def drag_latency(app, ed, probe, seconds: float, steps: int) -> tuple[list[float
     QTest.mousePress(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier, p0)
     pump(app, lambda: False, 0.02)
     QTest.mouseMove(vp, p0 + QPoint(8, 0))  # starts the drag
-    pump(app, lambda: not runner._deferred and runner.last_outcome.request.id == runner.latest_id, 30)
+    pump(app, lambda: not runner.busy, 30)
     plots = shown_plots(ed)
     assert plots, "no parameter plot on screen"
     out, engine, failed = [], [], 0
@@ -197,9 +197,7 @@ def drag_latency(app, ed, probe, seconds: float, steps: int) -> tuple[list[float
         last_move = t0
         before = runner.latest_id
         QTest.mouseMove(vp, p0 + QPoint(dx, 0))
-        latest = lambda: (runner.latest_id > before and not runner._deferred  # noqa: E731
-                          and runner.last_outcome is not None
-                          and runner.last_outcome.request.id == runner.latest_id)
+        latest = lambda: runner.latest_id > before and not runner.busy  # noqa: E731
         ok = pump(app, lambda: latest() and probe.view_end and probe.view_end[-1] > t0
                   and curves_current(ed, probe, plots), 10)
         if ok:
