@@ -17,9 +17,19 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Protocol
 
 from viseme_editor.services.solve.engine import EngineStats, SolveOutcome, SolveRequest
+
+
+class Engine(Protocol):
+    """What the worker runs requests on: `SolveEngine` (in this thread) or `ProcessEngine`."""
+
+    def run(self, request: SolveRequest, cancelled: Callable[[], bool], base: tuple | None = None) -> SolveOutcome: ...
+
+    def stats(self) -> EngineStats: ...
+
+    def close(self) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -32,7 +42,7 @@ class Delivery:
 
 
 class SolveWorker:
-    def __init__(self, make_engine: Callable[[], object], deliver: Callable[[Delivery], None]) -> None:
+    def __init__(self, make_engine: Callable[[], Engine], deliver: Callable[[Delivery], None]) -> None:
         self._make_engine = make_engine
         self._deliver = deliver
         self._cond = threading.Condition()
