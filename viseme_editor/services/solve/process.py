@@ -123,6 +123,16 @@ class ProcessEngine:
         self._results = Connection(r_res, writable=False)
         self._cancels = Connection(w_can, readable=False)
         self._memory = _StateMemory()  # in step with the child's
+        self._lost = False  # its pipes broke: it is ending (maybe not yet reapable)
+
+    def _restart(self) -> None:
+        self._close_pipes()  # a child still running exits when its pipes close
+        try:
+            self._proc.wait(2.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait(2.0)
+        self._start()
 
     @property
     def pid(self) -> int:
@@ -130,7 +140,7 @@ class ProcessEngine:
 
     @property
     def alive(self) -> bool:
-        return self._proc.poll() is None
+        return not self._lost and self._proc.poll() is None
 
     def stats(self) -> EngineStats:
         return dataclasses.replace(self._child_stats, deltas=self._deltas)
@@ -139,8 +149,7 @@ class ProcessEngine:
         """Solve `req` in the child. base: (result, targets) of the request's previous_id as the caller
         holds them; the child then answers with differences from them (decoded here, exactly)."""
         if not self.alive:  # the solver process died: start another
-            self._close_pipes()
-            self._start()
+            self._restart()
         if base is not None and (req.previous_id is None or base[0] is None or base[1] is None):
             base = None
         wire = dataclasses.replace(req, state=self._memory.encode(req.state),
@@ -150,6 +159,7 @@ class ProcessEngine:
             self._requests.send_bytes(pickle.dumps((wire, req.previous_id if base is not None else None),
                                                    protocol=pickle.HIGHEST_PROTOCOL))
         except (BrokenPipeError, OSError):
+            self._lost = True
             return ended
         self._memory.add(req.id, req.state)
         sent_cancel = False
@@ -159,9 +169,11 @@ class ProcessEngine:
                     self._cancels.send(req.id)
                     sent_cancel = True
                 if self._proc.poll() is not None:
+                    self._lost = True
                     return ended
             outcome, delta, self._child_stats = self._results.recv()
         except (EOFError, BrokenPipeError, OSError):
+            self._lost = True
             return ended
         outcome = dataclasses.replace(outcome, request=req)
         if delta is not None:
