@@ -1,7 +1,7 @@
 """What the views draw of the solve: the targets of the latest applied problem and its result.
 
 The solve runner writes here on the GUI thread; the curve plots and the track read from here.
-`targets` (services.solve_runner.Targets) holds per parameter the target times, means and +- ranges
+`targets` (services.solve.engine.Targets) holds per parameter the target times, means and +- ranges
 in track order; `result` is a solver.SolveResult whose trajectory belongs to those targets.
 Results derived from them (which keys the solver relaxed) are computed once per applied result
 and cached here, so every view reads the same answer whatever order it hears of the result in.
