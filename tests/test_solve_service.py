@@ -11,10 +11,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from PySide6.QtCore import QPoint, QPointF, Qt
+from PySide6.QtCore import QPoint, Qt
 from PySide6.QtGui import QImage
 
 from qt_conftest import *  # noqa: F401,F403 - fixtures
+from test_editor_gui import editor, track_pos  # noqa: F401 - the demo editor fixture
 from viseme_editor.core import track as tr
 from viseme_editor.core.track import DocumentState, VisemeKey
 from viseme_editor.io.alignment import read_alignment
@@ -23,34 +24,18 @@ DEMO = os.path.join(os.path.dirname(__file__), "..", "resources", "demo")
 
 
 @pytest.fixture
-def editor(qtbot, isolated_settings, prompter, tmp_path):
-    from viseme_editor.app import Editor
-
-    ed = Editor(prompter=prompter, recovery_dir=str(tmp_path / "recovery"), show=False)
-    qtbot.addWidget(ed.window)
-    ed.window.resize(1300, 900)
-    ed.window.show()
-    qtbot.waitExposed(ed.window)
-    with qtbot.waitSignal(ed.runner.applied, timeout=15000):
-        assert ed.open(None)
-    qtbot.waitUntil(lambda: not ed.runner.busy, timeout=15000)
-    qtbot.wait(150)  # let the views apply their new range
-    yield ed
-    ed.document.undo_stack.setClean()
-    ed.close()
-
-
-def _track_pos(ed, t: float) -> QPoint:
-    tl = ed.window.timeline
-    return tl.view.mapFromScene(tl.track_plot.vb.mapViewToScene(QPointF(t, 0.5)))
+def solved(qtbot, editor):
+    """The demo editor of test_editor_gui with its first solve applied."""
+    qtbot.waitUntil(lambda: not editor.runner.busy, timeout=15000)
+    return editor
 
 
 def _press_and_drag(qtbot, ed, i: int, seconds: float, steps: int = 6) -> tuple[QPoint, QPoint]:
     """Press on key i and move right by `seconds`, spaced like a hand (pyqtgraph drops moves closer
     than 10 ms); the button stays down. (start, end) in viewport coordinates."""
     viewport = ed.window.timeline.view.viewport()
-    start = _track_pos(ed, ed.document.track[i].time)
-    end = start + QPoint(int(seconds * (_track_pos(ed, 1.0).x() - _track_pos(ed, 0.0).x())), 0)
+    start = track_pos(ed, ed.document.track[i].time)
+    end = start + QPoint(int(seconds * (track_pos(ed, 1.0).x() - track_pos(ed, 0.0).x())), 0)
     qtbot.mousePress(viewport, Qt.MouseButton.LeftButton, pos=start)
     for s in range(1, steps + 1):
         p = start + (end - start) * (s / steps)
@@ -67,8 +52,8 @@ def _full_solve_of(doc):
     return solver.solve(build_document_problem(doc.state, doc.viseme_set, doc.audio_duration))
 
 
-def test_exports_during_a_drag_write_the_full_solve_of_the_dragged_state(qtbot, editor, tmp_path):
-    ed, doc = editor, editor.document
+def test_exports_during_a_drag_write_the_full_solve_of_the_dragged_state(qtbot, solved, tmp_path):
+    ed, doc = solved, solved.document
     viewport = ed.window.timeline.view.viewport()
     start_state = doc.state
     start, end = _press_and_drag(qtbot, ed, 10, 0.06)
@@ -106,10 +91,10 @@ def test_exports_during_a_drag_write_the_full_solve_of_the_dragged_state(qtbot, 
     assert ed.solution.result.window is None and ed.runner.full_solve() is ed.runner.last_outcome
 
 
-def test_an_export_right_after_an_edit_writes_the_new_state_not_the_shown_one(qtbot, editor, tmp_path):
+def test_an_export_right_after_an_edit_writes_the_new_state_not_the_shown_one(qtbot, solved, tmp_path):
     from viseme_editor.app import export_curves
 
-    ed, doc = editor, editor.document
+    ed, doc = solved, solved.document
     shown = ed.solution.result.trajectory.copy()
     assert ed.runner.full_solve() is ed.runner.last_outcome  # the applied full solve is current: no solve
     doc.set_settings(constraint=3.0)  # its solve cannot be applied before the event loop runs
@@ -122,8 +107,8 @@ def test_an_export_right_after_an_edit_writes_the_new_state_not_the_shown_one(qt
     assert not np.array_equal(rows, np.round(shown, 6))
 
 
-def test_every_outcome_applied_during_a_drag_is_the_latest_request(qtbot, editor):
-    ed, doc, runner = editor, editor.document, editor.runner
+def test_every_outcome_applied_during_a_drag_is_the_latest_request(qtbot, solved):
+    ed, doc, runner = solved, solved.document, solved.runner
     viewport = ed.window.timeline.view.viewport()
     applied = []
     runner.applied.connect(lambda o: applied.append((o.mode, o.request.id == runner.latest_id, o.request.state == doc.state)))
