@@ -230,6 +230,15 @@ def close_sink(sink) -> None:
             sink.deleteLater()
 
 
+def close_stream(sink, source) -> None:
+    """Stop the sink, then close the source it read from (both are deleted by the event loop)."""
+    try:
+        close_sink(sink)
+    finally:
+        source.close()
+        source.deleteLater()
+
+
 # ----------------------------------------------------------------------------- the stream
 
 
@@ -359,8 +368,4 @@ class AudioStream:
         return None
 
     def close(self) -> None:
-        try:
-            close_sink(self.sink)
-        finally:
-            self._source.close()
-            self._source.deleteLater()
+        close_stream(self.sink, self._source)

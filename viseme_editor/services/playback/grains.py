@@ -16,7 +16,7 @@ import numpy as np
 from PySide6.QtCore import QIODevice, QObject
 
 from viseme_editor.core.audio import Audio
-from viseme_editor.services.playback.device import DeviceFormat, close_sink, convert_samples, set_buffer_seconds
+from viseme_editor.services.playback.device import DeviceFormat, close_stream, convert_samples, set_buffer_seconds
 
 __all__ = ["GRAIN_SECONDS", "GRAIN_FADE", "grain_bytes", "GrainStream"]
 
@@ -96,8 +96,4 @@ class GrainStream:
         self._source.queue(grain_bytes(self._pcm, self._fmt, t))
 
     def close(self) -> None:
-        try:
-            close_sink(self.sink)
-        finally:
-            self._source.close()
-            self._source.deleteLater()
+        close_stream(self.sink, self._source)
