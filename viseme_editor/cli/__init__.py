@@ -8,7 +8,8 @@ The options both commands share are in viseme_editor.cli.options. Exit status: 0
 the solver's "relaxed" status, with a warning on stderr naming the missed visemes), 1 bad input or a
 file that cannot be read or written (batch: any job failed), 2 bad usage, 3 the solver did not
 finish, 4 an internal error, 130 interrupted. Every failure is one line on stderr and leaves no
-output file. Set VISEME_SOLVE_DEBUG=1 for tracebacks of internal errors.
+output file; an output never replaces a file the command reads (``-o`` naming an input is bad usage,
+a batch output that would be an input fails that job). Set VISEME_SOLVE_DEBUG=1 for tracebacks of internal errors.
 """
 
 from __future__ import annotations

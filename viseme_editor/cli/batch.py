@@ -27,7 +27,7 @@ from typing import Any, Iterable, Sequence
 from viseme_editor.core.errors import InputError
 from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
                                        add_solve_options, add_version, export_options, format_extension,
-                                       fps_and_constraint, whole_number)
+                                       fps_and_constraint, same_file, whole_number)
 from viseme_editor.cli.status import say
 
 EXIT_OK, EXIT_FAILED = 0, 1
@@ -108,7 +108,7 @@ def plan_jobs(files: Sequence[str], outdir: str, extension: str) -> list[Job]:
         base = os.path.basename(f)
         stem = os.path.splitext(base)[0]
         out = os.path.join(outdir, (base if stems[stem] > 1 else stem) + extension)
-        if os.path.abspath(out) == os.path.abspath(f):
+        if same_file(out, f):
             jobs.append(Job(f, out, problem=f"{f}: the output would overwrite this input; choose another -o folder"))
             continue
         if is_audio_file(f):

@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import math
+import os
+from typing import Iterable
 
 PROG = "viseme-solve"
 DISTRIBUTION = "viseme-editor"
@@ -72,6 +74,28 @@ def whole_number(option: str, raw: str, *, low: int, high: float | None = None, 
     if value != int(value):
         raise UsageError(f"{option}: expected a whole number{what}, got {raw!r}")
     return int(value)
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """True when `a` and `b` name one file: the same inode when both exist (symlinks, hard links,
+    ``./`` and ``../x/`` spellings), else the same resolved path (an output not written yet)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist (yet)
+        return os.path.realpath(a) == os.path.realpath(b)
+    except ValueError:  # a NUL in a path: no file has that name
+        return False
+
+
+def refuse_overwriting_inputs(output: str, inputs: Iterable[tuple[str, str | None]]) -> None:
+    """UsageError when `output` is one of the (option, path) `inputs`: writing it would replace
+    what the command reads, so nothing is read or written."""
+    for option, path in inputs:
+        if path and same_file(output, path):
+            raise UsageError(f"-o {output} would overwrite {option} {path} (the same file); choose another output")
 
 
 # ----------------------------------------------------------------------------- shared options

@@ -19,7 +19,9 @@ the audio). The output (stdout without ``-o``) is JSON::
 (``time`` is the instant the solver targets; extras: message, missed, violations, source, label_set,
 viseme_set, constraint, duration, notes), or CSV: ``frame,time,<parameters>``, one row per frame.
 ``--format`` defaults to csv when OUT ends in .csv, else json. The output is written to a temporary
-file beside OUT and renamed into place. Progress is shown on stderr only when stderr is a terminal.
+file beside OUT and renamed into place; an OUT that is one of the files read (INPUT, ``--audio``,
+``--text-file``, ``--visemes``, ``--arkit-mapping``, by any path or link) is a usage error, and
+nothing is read or written. Progress is shown on stderr only when stderr is a terminal.
 """
 
 from __future__ import annotations
@@ -37,7 +39,8 @@ from typing import Sequence, TextIO
 from viseme_editor.core.errors import InputError
 from viseme_editor.io.atomic import write_atomic
 from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
-                                       add_solve_options, add_version, export_options, fps_and_constraint)
+                                       add_solve_options, add_version, export_options, fps_and_constraint,
+                                       refuse_overwriting_inputs)
 from viseme_editor.cli.status import EXIT_OK, EXIT_SOLVER, CommandFailed, one_line, say
 
 USAGE = f"""%(prog)s INPUT [options]
@@ -153,6 +156,8 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
     options = export_options(args)
     if args.output == "":
         raise UsageError("-o: empty output file name")
+    if args.output is not None:
+        refuse_overwriting_inputs(args.output, _read_paths(args))
 
     text, text_source = args.text, None
     if args.text is not None and not args.text.strip():
@@ -196,6 +201,12 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
         progress.close()
     _warn(run, args)
     return EXIT_OK
+
+
+def _read_paths(args: argparse.Namespace) -> list[tuple[str, str | None]]:
+    """(option, path) of every file the command reads, which -o must never replace."""
+    return [("INPUT", args.input), ("--audio", args.audio), ("--text-file", args.text_file),
+            ("--visemes", args.visemes), ("--arkit-mapping", args.arkit_mapping)]
 
 
 def _warn(run, args) -> None:
