@@ -356,7 +356,8 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
     H, mh, ms, g, free = k.H, k.mh, k.ms, k.g, k.free
     cur = state.copy()
     residual = np.inf
-    status, message = "max_iterations", f"no convergence in {max_iter} iterations"
+    # no count here: the driver spends a solve's budget over several calls, and result.iterations totals them
+    status, message = "max_iterations", "no convergence within the iteration limit"
     best: tuple = (np.inf, None, np.inf)
     it = 0
     rph, rps = np.empty((2, H)), np.empty_like(cur.ss)
