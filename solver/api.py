@@ -9,7 +9,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .assemble import Stacked, assemble, target_arrays
+from . import pieces
+from .assemble import Stacked, assemble, rest_pins, target_arrays
 from .driver import run, unscale
 from .evaluate import DEFAULT_ELASTIC_PENALTY, HARD_TOLERANCE, hard_violation, make_result, window_result
 from .ipm import IpmOutcome
@@ -27,15 +28,23 @@ DEFAULT_MARGIN_SECONDS = 0.3
 
 def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Callable[[], bool] | None = None,
           tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER,
-          elastic_penalty: float = DEFAULT_ELASTIC_PENALTY) -> SolveResult:
+          elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, piece_threshold: int | None = None,
+          piece_frames: int = pieces.PIECE_FRAMES) -> SolveResult:
     """Solve the spacetime-constraints problem for all parameters.
 
     warm_start: a previous result of a similar problem (same frames and parameter names) to start from.
     cancel: called once per iteration; returning True abandons the solve (status "cancelled",
     the current iterate is returned).
+    piece_threshold: a clip of more frames than this (default pieces.PIECE_THRESHOLD) is solved in
+    overlapping pieces of about `piece_frames` frames, joined at pinned frames (solver/pieces.py):
+    memory and time grow linearly with its length; max_iter then applies to each piece, and
+    `iterations` is their sum.
     Raises ValueError for bad options; never for a conflicting set of limits (status "relaxed").
     """
     _check_options(problem, tol, max_iter, elastic_penalty)
+    for value, where in ((piece_threshold, "piece_threshold"), (piece_frames, "piece_frames")):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 8):
+            raise ValueError(f"{where}: must be an integer >= 8, got {value!r}")
     start = _time.perf_counter()
     params = list(range(len(problem.parameters)))
     trajectory = np.zeros((problem.n_frames, len(params)))
@@ -46,27 +55,46 @@ def solve(problem: Problem, *, warm_start: SolveResult | None = None, cancel: Ca
         if unchanged:
             trajectory[:, sorted(unchanged)] = warm_start.trajectory[:, sorted(unchanged)]
             params = [j for j in params if j not in unchanged]
+    duals = None
     if not params:
         outcome, st = _no_work(warm_start), None
+    elif pieces.needs_pieces(problem, piece_threshold):
+        limits_changed = _limits_changed(problem, warm_start, params)
+        pin_rest = not _rests_conflict(problem, params)
+
+        def solve_range(lo: int, hi: int, pins: dict) -> tuple[Stacked, IpmOutcome]:
+            return _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty, limits_changed,
+                                  frame_lo=lo, frame_hi=hi, pins=pins, pin_rest=pin_rest)
+
+        joined = pieces.solve_pieces(problem, params, solve_range, piece_frames=piece_frames)
+        outcome, st, duals = joined.outcome, None, (params, *joined.duals)
+        trajectory[:, params] = joined.trajectory
     else:
         limits_changed = _limits_changed(problem, warm_start, params)
         st, outcome = _solve_stacked(problem, params, warm_start, cancel, tol, max_iter, elastic_penalty,
                                      limits_changed)
         trajectory[:, params] = unscale(st, outcome.state.x)
     return make_result(problem, trajectory, outcome, st, _time.perf_counter() - start,
-                       previous=warm_start, elastic_penalty=elastic_penalty, tol=tol)
+                       previous=warm_start, elastic_penalty=elastic_penalty, tol=tol, duals=duals)
 
 
 def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult | None, cancel, tol: float,
-                   max_iter: int, elastic_penalty: float, limits_changed: bool = False) -> tuple[Stacked, IpmOutcome]:
-    st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=not _rests_conflict(problem, params))
+                   max_iter: int, elastic_penalty: float, limits_changed: bool = False, *, frame_lo: int = 0,
+                   frame_hi: int | None = None, pins: dict | None = None,
+                   pin_rest: bool | None = None) -> tuple[Stacked, IpmOutcome]:
+    """The whole clip, or frames frame_lo..frame_hi with `pins` held (a piece of a long clip)."""
+    pin_rest = not _rests_conflict(problem, params) if pin_rest is None else pin_rest
+    frames = dict(frame_lo=frame_lo, frame_hi=frame_hi, pins=pins)
+    st = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=pin_rest, **frames)
     outcome = run(st, warm_start, cancel, tol, max_iter, limits_changed=limits_changed)
-    pinned_conflict = st.fixed.any() and hard_violation(problem, params, unscale(st, outcome.state.x)) > HARD_TOLERANCE
+    # (on the whole clip the only pins are the rest poses; a piece's also hold its join)
+    rests_pinned = pin_rest and bool(rest_pins(problem, params, frame_lo, st.frame_lo + st.n - 1))
+    pinned_conflict = rests_pinned and hard_violation(problem, params, unscale(st, outcome.state.x)) > HARD_TOLERANCE
     left = max_iter - outcome.iterations
-    if st.fixed.any() and outcome.status != "cancelled" and left > 0 and \
+    if rests_pinned and outcome.status != "cancelled" and left > 0 and \
             (outcome.status != "optimal" or pinned_conflict):
         # the rest poses conflict with the physical limits: let them give way elastically
-        soft = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=False)
+        soft = assemble(problem, params=params, elastic_penalty=elastic_penalty, pin_rest=False, **frames)
         retry = run(soft, None, cancel, tol, left)
         retry.iterations += outcome.iterations
         if retry.status in ("optimal", "cancelled") or outcome.status != "optimal":

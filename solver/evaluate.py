@@ -100,7 +100,8 @@ def hard_violation(problem: Problem, params: list[int], trajectory: np.ndarray) 
 def make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, st: Stacked | None,
                 elapsed: float, previous: SolveResult | None = None,
                 elastic_penalty: float = DEFAULT_ELASTIC_PENALTY, exact: bool = True,
-                tol: float = 1e-9) -> SolveResult:
+                tol: float = 1e-9, duals: tuple | None = None) -> SolveResult:
+    """duals: (params, keys, z_l, z_u) of a solve in pieces (st is None then), for the warm memo."""
     status, message = outcome.status, outcome.message
     if not np.all(np.isfinite(trajectory)):
         status, message = INACCURATE, f"the iterate left the finite numbers ({message}); they were set to 0"
@@ -115,7 +116,8 @@ def make_result(problem: Problem, trajectory: np.ndarray, outcome: IpmOutcome, s
                    "the physical limits were kept and the total violation minimised")
     warm = None
     if status != CANCELLED:
-        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact and status in (OPTIMAL, RELAXED))
+        warm = _warm_memo(problem, st, outcome, previous, elastic_penalty, exact and status in (OPTIMAL, RELAXED),
+                          duals)
         warm["tol"] = tol if status in (OPTIMAL, RELAXED) else np.inf
     return SolveResult(
         trajectory=trajectory, parameter_names=tuple(problem.parameter_names), fps=problem.fps,
@@ -129,16 +131,19 @@ MIXED_LIMITS = "mixed"  # a window solved with other whole-clip limits than the 
 
 
 def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previous: SolveResult | None,
-               elastic_penalty: float, exact: bool = True) -> dict:
+               elastic_penalty: float, exact: bool = True, duals: tuple | None = None) -> dict:
     """What a later warm start needs: the problem's parameters and the duals of every row."""
     parts = []
+    solved_params = st.params if st is not None else ([] if duals is None else duals[0])
     if previous is not None and previous.warm and len(previous.warm.get("keys", ())):
         keys = previous.warm["keys"]
         # keep the previous duals of the parameters that were not re-solved here
-        keep = ~np.isin(keys // (8 << 40), np.asarray(st.params if st is not None else [], np.int64))
+        keep = ~np.isin(keys // (8 << 40), np.asarray(solved_params, np.int64))
         parts.append((keys[keep], previous.warm["z_l"][keep], previous.warm["z_u"][keep]))
     if st is not None:
         parts.append((row_keys(st), outcome.state.z_lower, outcome.state.z_upper))
+    elif duals is not None:
+        parts.append(tuple(duals[1:]))
     keys = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0, np.int64)
     z_l = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0)
     z_u = np.concatenate([p[2] for p in parts]) if parts else np.zeros(0)
@@ -153,14 +158,14 @@ def _warm_memo(problem: Problem, st: Stacked | None, outcome: IpmOutcome, previo
         solved = None
     else:
         old = (previous.warm or {}).get("parameters") if previous is not None else None
-        redone = set(st.params) if st is not None else set()
+        redone = set(solved_params)
         solved = tuple(None if (old is None or j in redone) else old[j] for j in range(len(problem.parameters)))
     # "limits": per column the whole-clip limits it was solved with; MIXED_LIMITS after a window solve
     # with other limits than the frames outside it; None: not known
     old_limits = (previous.warm or {}).get("limits") if previous is not None else None
     if old_limits is not None and len(old_limits) != len(problem.parameters):
         old_limits = None
-    redone = set(st.params) if st is not None else set()
+    redone = set(solved_params)
 
     def solved_with(j: int, par) -> object:
         before = None if old_limits is None else old_limits[j]
