@@ -64,6 +64,8 @@ def target_times(problem: Problem, params: list[int]) -> np.ndarray:
 
 def quiet_cut(times: np.ndarray, fps: float, first: int, last: int) -> int:
     """The frame in first..last farthest from any target time (the middle of the widest gap)."""
+    if len(times) == 0:
+        return last
     frames = np.arange(first, last + 1)
     t = frames / fps
     pos = np.searchsorted(times, t)
@@ -74,14 +76,14 @@ def quiet_cut(times: np.ndarray, fps: float, first: int, last: int) -> int:
 
 
 def lookahead_end(times: np.ndarray, fps: float, cut: int, n_frames: int, seconds: float, targets: int) -> int:
-    """Last frame of a piece whose cut is `cut`: `seconds` and `targets` distinct target times beyond it."""
+    """Last frame of a piece whose cut is `cut`: `seconds` and `targets` distinct target times beyond it,
+    however far that is. With fewer targets left the piece runs to the clip's end: across a stretch
+    without targets nothing damps a free end (the curve would drift on at its last velocity)."""
     t_cut = cut / fps
     later = times[times > t_cut]
-    t_end = t_cut + seconds
-    if len(later) >= targets:
-        t_end = max(t_end, later[targets - 1])
-    elif len(later):
+    if len(later) < targets:
         return n_frames - 1
+    t_end = max(t_cut + seconds, later[targets - 1])
     return min(n_frames - 1, int(np.ceil(t_end * fps)) + 2)
 
 

@@ -142,3 +142,32 @@ def test_bad_piece_options_are_refused(option, value):
     problem = random_problem(1, n_frames=301, n_params=1)
     with pytest.raises(ValueError, match=option):
         solver.solve(problem, **{option: value})
+
+
+def test_stretches_without_targets_are_crossed_not_cut_loose():
+    # speech, a minute without targets, speech, then a silent tail to a different rest pose: a piece
+    # whose free end lay in a silent stretch would drift at its last velocity and break the limits later
+    base = random_problem(8, n_frames=9001, n_params=2, fps=30.0, limit="active")
+    quiet = [(60.0, 120.0), (240.0, 300.0)]
+    params = []
+    for par in base.parameters:
+        kept = tuple(t for t in par.targets if not any(a <= t.time <= b for a, b in quiet))
+        params.append(dataclasses.replace(par, targets=kept, rest_end=1.0 - par.rest_start))
+    problem = dataclasses.replace(base, parameters=tuple(params))
+    whole = solver.solve(problem)
+    joined = solver.solve(problem, piece_threshold=1000, piece_frames=600)
+    assert joined.status == whole.status == solver.OPTIMAL
+    assert hard_limits_missed(problem, joined.trajectory) <= 1e-6
+    assert deviation_at_targets(problem, whole.trajectory, joined.trajectory) < 1e-4
+    assert joined.curve("p0")[-1] == pytest.approx(problem.parameters[0].rest_end)
+    # in the silent tail the curve is the whole-clip one (a free end there drifted 3e-2 away)
+    tail = slice(int(240 * problem.fps), None)
+    assert np.abs(whole.trajectory[tail] - joined.trajectory[tail]).max() < 1e-3
+
+
+def test_a_clip_without_targets_is_solved_in_pieces():
+    problem = solver.Problem.from_dict({"fps": 30, "n_frames": 3000, "parameters": [
+        {"name": "p", "rest_start": 0.2, "rest_end": 0.7, "accel_limit": 1.0, "value_min": 0.0, "value_max": 1.0}]})
+    result = solver.solve(problem, piece_threshold=1000, piece_frames=600)
+    assert result.status == solver.OPTIMAL
+    assert hard_limits_missed(problem, result.trajectory) <= 1e-6

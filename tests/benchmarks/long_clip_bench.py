@@ -84,8 +84,7 @@ def child(minutes: float, whole: bool) -> None:
     values = [v.tolist() for v in ref.target_values(problem, result.trajectory)]
     print(json.dumps({"wall": wall, "peak_mb": peak_mb, "base_mb": base_mb, "status": result.status,
                       "iterations": result.iterations, "pieces": int(found.group(1)) if found else 1,
-                      "frames": problem.n_frames, "values": values,
-                      "weights": [[t.weight for t in p.targets] for p in problem.parameters]}))
+                      "frames": problem.n_frames, "values": values}))
 
 
 def run_child(minutes: float, whole: bool = False) -> dict:
@@ -95,12 +94,9 @@ def run_child(minutes: float, whole: bool = False) -> dict:
 
 
 def deviation(a: dict, b: dict) -> float:
-    worst = 0.0
-    for va, vb, w in zip(a["values"], b["values"], a["weights"]):
-        va, vb, w = np.asarray(va), np.asarray(vb), np.asarray(w)
-        if (w > 0).any():
-            worst = max(worst, float(np.max(np.abs(va - vb)[w > 0])))
-    return worst
+    """Max |S(t_i) - S'(t_i)| over the targets of positive weight (the values are of those only)."""
+    return max((float(np.max(np.abs(np.subtract(va, vb)))) if len(va) else 0.0)
+               for va, vb in zip(a["values"], b["values"]))
 
 
 def size_table(minutes: tuple[float, ...]) -> None:
