@@ -25,6 +25,10 @@ too close for the acceleration bound) are they re-solved as soft rows too. When 
 together with the hard ones, the penalty is exact and the result is the solution of the hard
 problem (status "optimal"); otherwise the result minimises the weighted violation, keeps the hard
 (physical) limits and reports status "relaxed" with the violations.
+
+A clip of more than pieces.PIECE_THRESHOLD frames is solved in overlapping pieces joined at pinned
+frame pairs (solver/pieces.py): memory and time linear in its length, the whole-clip answer at the
+targets to the solver's accuracy.
 """
 
 from .problem import (
