@@ -239,3 +239,19 @@ def test_the_speaker_tier_with_speech_wins_over_an_empty_one(tmp_path):
     assert [(p.label, p.word) for p in a.phones] == [("sil", ""), ("HH", "hi"), ("AY1", "hi")]
     assert [w.text for w in a.words] == ["hi"]
     assert any("read 'anna - phones'" in n and "'ben - phones'" in n for n in a.notes)
+
+
+@pytest.mark.parametrize("value", ["nan", "NaN", "-inf", "inf", "Infinity"])
+def test_a_time_that_is_not_a_finite_number_is_named_with_its_line(tmp_path, value):
+    """`xmin = nan` was skipped as a label word: the error then named the next token (the xmax)."""
+    text = _grid([(0.0, 0.3, "M"), (0.3, 0.6, "AA1")]).replace("xmin = 0.3", f"xmin = {value}")
+    line = text.splitlines().index(f"            xmin = {value}") + 1
+    path = _write(tmp_path, "bad.TextGrid", text)
+    expect_input_error(read_textgrid, path, "the xmin of interval 2 of tier 1 ('phones')", repr(value),
+                       "is not a finite number", line=line)
+
+
+def test_words_that_start_like_nan_or_inf_are_still_labels(tmp_path):
+    """Only a bare nan/inf is a value: long-format labels such as `info` or `nano` stay skipped."""
+    text = _grid([(0.0, 0.3, "M"), (0.3, 0.6, "AA1")]).replace("tiers? <exists>", "info nano tiers? <exists>")
+    assert [p.label for p in read_textgrid(_write(tmp_path, "ok.TextGrid", text)).phones] == ["M", "AA1"]

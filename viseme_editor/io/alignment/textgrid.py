@@ -46,6 +46,8 @@ _TOKEN_RE = re.compile(
     r"|(?P<index>\[[^\]\"\n]*\])"
     r"|(?P<comment>![^\n]*)"
     r"|(?P<num>[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?)"
+    # written where a number belongs, these are a value (not a label to skip): read, then refused
+    r"|(?P<nonfinite>[-+]?(?i:nan|inf(?:inity)?)(?![A-Za-z0-9_?]))"
     r"|(?P<word>[A-Za-z_][A-Za-z0-9_?]*)"
     r"|(?P<other>[^\s])",
 )
@@ -89,6 +91,9 @@ class _Tokens:
             raise InputError(self.path, f"file ends early while reading {context} (truncated file?)")
         got_kind, value, offset = self.tokens[self.pos]
         self.pos += 1
+        if got_kind == "nonfinite" and kind == "num":
+            raise InputError(self.path, f"{context} is {value!r}, which is not a finite number",
+                             line=self.line_of(offset))
         if got_kind != kind:
             want = {"str": "a quoted text", "num": "a number", "flag": "<exists> or <absent>"}[kind]
             shown = value if len(value) <= 30 else value[:27] + "..."
