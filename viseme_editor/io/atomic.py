@@ -3,6 +3,7 @@ the old file (if any) untouched and no partial output behind."""
 
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 
@@ -32,7 +33,7 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
     except OSError as e:
-        raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
+        raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(data)
@@ -46,5 +47,24 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
         except OSError:
             pass
         if isinstance(e, OSError):
-            raise InputError(path, f"cannot write the output ({e.strerror or e})") from None
+            raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from None
         raise
+
+
+# what the system's words for these mean to someone saving a file
+_PLAIN = {
+    errno.ENOSPC: "no space left on the disk of {folder}",
+    errno.EDQUOT: "the disk quota of {folder} is used up",
+    errno.EROFS: "{folder} is on a read-only disk",
+    errno.EACCES: "no permission to write in {folder}",
+    errno.EPERM: "no permission to write in {folder}",
+}
+
+
+def write_problem(error: OSError, folder: str) -> str:
+    """Plain words for a failed write into `folder` (a full disk, a read-only disk, no permission),
+    else the system's message."""
+    plain = _PLAIN.get(error.errno)
+    if plain is not None:
+        return plain.format(folder=folder)
+    return error.strerror or str(error)
