@@ -53,11 +53,11 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
 
 # what the system's words for these mean to someone saving a file
 _PLAIN = {
-    errno.ENOSPC: "no space left on the disk of {folder}",
-    errno.EDQUOT: "the disk quota of {folder} is used up",
+    errno.ENOSPC: "No space left on the disk of {folder}",
+    errno.EDQUOT: "The disk quota of {folder} is used up",
     errno.EROFS: "{folder} is on a read-only disk",
-    errno.EACCES: "no permission to write in {folder}",
-    errno.EPERM: "no permission to write in {folder}",
+    errno.EACCES: "No permission to write in {folder}",
+    errno.EPERM: "No permission to write in {folder}",
 }
 
 
