@@ -39,7 +39,9 @@ def dominance_overrides(state: DocumentState, viseme_set: VisemeSet) -> dict[int
         if key.overrides:
             base = viseme_set.viseme_for(key.label, state.label_set).dominance
             values = {p: min(1.0, max(0.0, base[p] * key.dominance)) for p in viseme_set.parameter_names}
-            values.update(key.override_map)
+            # an override of a parameter the set lacks is kept in the key (a set that has it uses
+            # it again) and ignored here; the editor says so when it opens such a project
+            values.update((p, v) for p, v in key.override_map.items() if p in values)
             out[i] = values
         elif key.dominance != 1.0:
             out[i] = key.dominance
