@@ -77,6 +77,7 @@ class RecordingPrompter:
         # (title, start folder or suggested path) of every file dialog, in order
         self.dialogs: list[tuple[str, str]] = []
         self.answers: dict[str, list] = {}
+        self.recoveries: list[list] = []  # the entries offered by every recovery question
 
     def answer(self, kind: str, *values) -> None:
         self.answers.setdefault(kind, []).extend(values)
@@ -93,6 +94,11 @@ class RecordingPrompter:
 
     def ask_yes_no(self, title: str, text: str) -> bool:
         return self._next("yes_no", False)
+
+    def choose_recovery(self, title: str, entries: list) -> tuple[int | None, bool]:
+        """Answers (index, discard) from the "choose_recovery" queue; unanswered: (None, False), later."""
+        self.recoveries.append(list(entries))
+        return self._next("choose_recovery", (None, False))
 
     def ask_save_discard_cancel(self, title: str, text: str) -> str:
         return self._next("save_discard_cancel", "cancel")

@@ -553,7 +553,7 @@ def test_recovery_after_a_simulated_crash(qtbot, isolated_settings, tmp_path):
     assert os.listdir(rec)
 
     p2 = RecordingPrompter()
-    p2.answer("yes_no", True)
+    p2.answer("choose_recovery", (0, False))  # recover the first (the only) file offered
     second = Editor(prompter=p2, recovery_dir=rec, show=False)
     qtbot.addWidget(second.window)
     with qtbot.waitSignal(second.runner.applied, timeout=15000):

@@ -87,6 +87,9 @@ class Editor:
         self.window = MainWindow(self.document, self.selection, self.solution, self.playhead, self.session,
                                  self.prompter, view_state=self.view_state, controller=self.track_controller)
         self.runner.set_focus(lambda: self.view_state.visible_range)
+        self.autosaver.failed.connect(self.window.show_autosave_problem)
+        self.autosaver.resumed.connect(lambda text: (self.window.show_autosave_problem(None),
+                                                     self.window.statusBar().showMessage(text, 10_000)))
         if isinstance(self.prompter, QtPrompter):
             self.prompter.parent = self.window
         self.player = None

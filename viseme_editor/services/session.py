@@ -8,9 +8,11 @@ read and validated completely before `Document.load` replaces anything.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import threading
+import time
 from dataclasses import dataclass, replace
 from importlib import resources
 
@@ -110,6 +112,7 @@ class Session(QObject):
             return self._fail("Cannot open project", e, path)
         if warn:
             self.prompter.error("Audio missing", warn)
+        self._say_ignored_overrides(path)
         self.add_recent(path)
         return True
 
@@ -340,36 +343,67 @@ class Session(QObject):
 
     # ------------------------------------------------------------------ recovery
     def recover(self, directory: str) -> bool:
-        """Offer the newest recovery file left by an editor that did not exit cleanly."""
+        """Offer every recovery file left by an editor that did not exit cleanly.
+
+        `prompter.choose_recovery(title, entries)` answers (index, discard): (i, False) recovers
+        entry i, (i, True) discards it and asks again about the rest, (None, True) discards them
+        all, (None, False) is "later": the files stay and are offered at the next start. Files not
+        recovered or discarded stay too. A damaged file is renamed aside (RecoveryEntry.DAMAGED) and
+        named in a message: it is kept but never offered again, and never hides the others."""
+        entries, damaged = self._recovery_entries(directory)
+        if damaged:
+            self.prompter.error("Cannot recover", "\n\n".join(damaged))
+        while entries:
+            index, discard = self.prompter.choose_recovery("Recover unsaved work", list(entries)) or (None, False)
+            if index is None or not 0 <= index < len(entries):
+                if discard:
+                    for entry in entries:
+                        _remove(entry.path)
+                return False
+            chosen = entries.pop(index)
+            if not discard:
+                return self._recover_entry(chosen)
+            _remove(chosen.path)
+        return False
+
+    def _recovery_entries(self, directory: str) -> tuple[list[RecoveryEntry], list[str]]:
+        """The readable recovery files of `directory` (newest first) and a message per damaged one."""
         from viseme_editor.services.autosave import find_recovery_files
 
-        files = [f for f in find_recovery_files(directory) if self.autosaver is None or f != self.autosaver.path]
-        if not files:
-            return False
-        newest = files[0]
-        try:
-            data = project_io.load_project(newest)
-        except InputError as e:
-            self._fail("Cannot recover", e, newest)
-            return False
-        what = data.recovery_of or "an unsaved document"
-        if not self.prompter.ask_yes_no("Recover unsaved work",
-                                        f"The editor did not close cleanly. Recover the unsaved version of {what}?"):
-            for f in files:
-                _remove(f)
-            return False
+        own = None if self.autosaver is None else self.autosaver.path
+        entries, damaged = [], []
+        for path in find_recovery_files(directory):
+            if path == own or not os.path.exists(path):  # gone meanwhile: another editor took it
+                continue
+            try:
+                entries.append(RecoveryEntry.read(path))
+            except InputError as e:
+                damaged.append(_set_aside(path, e))
+        return entries, damaged
+
+    def _recover_entry(self, entry: RecoveryEntry) -> bool:
+        data = entry.data
         audio, _ = _linked_audio(data.audio_path)
         try:
             self.document.load(data.state, audio=audio, audio_path=data.audio_path,
                                path=data.recovery_of, dirty=True,
                                name=None if data.recovery_of else "Recovered")
         except InputError as e:
-            return self._fail("Cannot recover", e, newest)
-        for f in files:
-            _remove(f)
-        if self.autosaver is not None:
-            self.autosaver.save_now()
+            self.prompter.error("Cannot recover", _set_aside(entry.path, e))
+            return False
+        self._say_ignored_overrides(entry.project)
+        # the work now lives in this editor's own recovery file; the old one goes only once that is
+        # written (else it is offered again next time rather than lost)
+        if self.autosaver is None or self.autosaver.save_now():
+            _remove(entry.path)
         return True
+
+    def _say_ignored_overrides(self, source: str) -> None:
+        lines = ignored_overrides(self.document.state, self.document.viseme_set)
+        if lines:
+            self.prompter.info("Overrides ignored",
+                               f"{source}: the viseme set {self.document.viseme_set.name!r} has no parameter for "
+                               "these overrides; they are kept in the project but not used:\n" + "\n".join(lines))
 
     # ------------------------------------------------------------------ recent files (QSettings)
     def recent_files(self) -> list[str]:
@@ -406,6 +440,73 @@ class Session(QObject):
 
     def _remember_dir(self, path: str) -> None:
         QSettings().setValue(LAST_DIR_KEY, os.path.dirname(os.path.abspath(path)))
+
+
+@dataclass(frozen=True)
+class RecoveryEntry:
+    """One recovery file as the recovery question shows it: which project, when, how large."""
+
+    DAMAGED = ".damaged"  # appended to a recovery file that cannot be read: kept, never offered again
+
+    path: str
+    data: project_io.ProjectData
+    saved_at: float  # seconds since the epoch (the file's time when it does not say)
+    size: int  # bytes
+
+    @classmethod
+    def read(cls, path: str) -> "RecoveryEntry":
+        """Raises InputError naming the file when it cannot be read as a project."""
+        data = project_io.load_project(path)
+        try:
+            stat = os.stat(path)
+        except OSError as e:
+            raise InputError(path, f"cannot be read ({e.strerror or e})") from None
+        return cls(path, data, data.saved_at if data.saved_at is not None else stat.st_mtime, stat.st_size)
+
+    @property
+    def project(self) -> str:
+        """The project it is an unsaved version of, else what it was made from."""
+        if self.data.recovery_of:
+            return self.data.recovery_of
+        if self.data.audio_path:
+            return f"unsaved document of {os.path.basename(self.data.audio_path)}"
+        return "unsaved document"
+
+    @property
+    def time_text(self) -> str:
+        return time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(self.saved_at))
+
+    @property
+    def size_text(self) -> str:
+        return f"{self.size} bytes" if self.size < 1024 else f"{self.size / 1024:.1f} KB"
+
+    def describe(self) -> str:
+        return f"{self.project} (saved {self.time_text}, {self.size_text})"
+
+
+def ignored_overrides(state: DocumentState, viseme_set) -> list[str]:
+    """One line per key override of a parameter `viseme_set` lacks (the problem builder skips them)."""
+    names = set(viseme_set.parameter_names)
+    return [f"key {i + 1} ({k.label!r} at {k.time:.3f} s): {p!r}"
+            for i, k in enumerate(state.track) for p, _ in k.overrides if p not in names]
+
+
+def _set_aside(path: str, error: InputError) -> str:
+    """Rename a damaged recovery file so it is not offered again (nor in the way of the others);
+    the message naming it and where it is kept."""
+    text = str(error)
+    if os.path.basename(path) not in text:
+        text = f"{path}: {text}"
+    target = path + RecoveryEntry.DAMAGED
+    for n in itertools.count(2):
+        if not os.path.exists(target):
+            break
+        target = f"{path}.{n}{RecoveryEntry.DAMAGED}"
+    try:
+        os.replace(path, target)
+    except OSError as e:
+        return f"{text}\nIt could not be set aside ({e.strerror or e}): it stays where it is."
+    return f"{text}\nThe file is kept as {target} and not offered again."
 
 
 @dataclass(frozen=True)

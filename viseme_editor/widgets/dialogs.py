@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from PySide6.QtCore import QTimer
-from PySide6.QtWidgets import QComboBox, QFileDialog, QInputDialog, QMessageBox, QWidget
+from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QDialog, QDialogButtonBox, QFileDialog, QInputDialog,
+                               QLabel, QMessageBox, QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
 
 class QtPrompter:
@@ -23,6 +24,12 @@ class QtPrompter:
         b = QMessageBox.StandardButton
         answer = QMessageBox.question(self.parent, title, text, b.Save | b.Discard | b.Cancel, b.Save)
         return {b.Save: "save", b.Discard: "discard"}.get(answer, "cancel")
+
+    def choose_recovery(self, title: str, entries: list) -> tuple[int | None, bool]:
+        """Which recovery file to recover or discard (see RecoveryDialog); (None, False): later."""
+        dialog = RecoveryDialog(title, entries, self.parent)
+        dialog.exec()
+        return dialog.answer
 
     def open_path(self, title: str, filters: str, *, start_dir: str = "") -> str | None:
         """start_dir: the folder the dialog opens in ("": Qt's default, the working directory)."""
@@ -57,3 +64,49 @@ class QtPrompter:
             edit = combo.lineEdit()
             QTimer.singleShot(0, lambda: (edit.deselect(), edit.setCursorPosition(len(edit.text()))))
         return dialog.textValue() if dialog.exec() else None
+
+
+class RecoveryDialog(QDialog):
+    """The recovery files left by editors that did not close cleanly: project, time, size, one a
+    row. Recover or Discard act on the selected row; Later keeps them all for the next start.
+    `answer`: (row, False) recover, (row, True) discard it, (None, False) later."""
+
+    def __init__(self, title: str, entries: list, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle(title)
+        self.answer: tuple[int | None, bool] = (None, False)
+        text = ("The editor did not close cleanly. Recover the unsaved work of one of these? "
+                "Files you keep are offered again at the next start." if len(entries) > 1 else
+                "The editor did not close cleanly. Recover this unsaved work? Later keeps it for the next start.")
+        label = QLabel(text)
+        label.setWordWrap(True)
+        self.table = QTreeWidget()
+        self.table.setHeaderLabels(["Project", "Saved", "Size"])
+        self.table.setRootIsDecorated(False)
+        self.table.setSelectionMode(QAbstractItemView.SelectionMode.SingleSelection)
+        for entry in entries:
+            item = QTreeWidgetItem([entry.project, entry.time_text, entry.size_text])
+            item.setToolTip(0, entry.path)
+            self.table.addTopLevelItem(item)
+        self.table.resizeColumnToContents(0)
+        self.table.setCurrentItem(self.table.topLevelItem(0))
+        self.table.itemDoubleClicked.connect(lambda *_: self._choose(False))
+        buttons = QDialogButtonBox()
+        self.recover_button = buttons.addButton("&Recover", QDialogButtonBox.ButtonRole.AcceptRole)
+        self.discard_button = buttons.addButton("&Discard", QDialogButtonBox.ButtonRole.DestructiveRole)
+        self.later_button = buttons.addButton("&Later", QDialogButtonBox.ButtonRole.RejectRole)
+        self.recover_button.setDefault(True)
+        self.recover_button.clicked.connect(lambda: self._choose(False))
+        self.discard_button.clicked.connect(lambda: self._choose(True))
+        self.later_button.clicked.connect(self.reject)
+        layout = QVBoxLayout(self)
+        for widget in (label, self.table, buttons):
+            layout.addWidget(widget)
+        self.resize(640, 120 + 28 * min(len(entries), 8))
+
+    def _choose(self, discard: bool) -> None:
+        row = self.table.indexOfTopLevelItem(self.table.currentItem()) if self.table.currentItem() else -1
+        if row < 0:
+            return
+        self.answer = (row, discard)
+        self.accept()

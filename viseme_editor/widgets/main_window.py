@@ -57,6 +57,11 @@ class MainWindow(QMainWindow):
         self.time_label = QLabel("0.000 s")
         self.statusBar().addPermanentWidget(self.solve_label)
         self.statusBar().addPermanentWidget(self.time_label)
+        # stays until a write works again (a passing status message would be gone before it is read)
+        self.autosave_label = QLabel("")
+        self.autosave_label.setStyleSheet("color: #c0392b;")
+        self.autosave_label.hide()
+        self.statusBar().insertPermanentWidget(0, self.autosave_label)
 
         self._build_actions()
         self.timeline.view.installEventFilter(self)  # type a phoneme on the track to relabel
@@ -67,6 +72,12 @@ class MainWindow(QMainWindow):
         playhead.time_changed.connect(lambda t: self.time_label.setText(f"{t:.3f} s"))
         session.recent_changed.connect(self._fill_recent)
         self._update_title()
+
+    def show_autosave_problem(self, text: str | None) -> None:
+        """The autosave warning in the status bar until `text` is None (writes work again)."""
+        self.autosave_label.setText(text or "")
+        self.autosave_label.setToolTip(text or "")
+        self.autosave_label.setVisible(bool(text))
 
     # ------------------------------------------------------------------ actions
     def _action(self, menu, text: str, slot, shortcut=None, tip: str = "", checkable: bool = False,
