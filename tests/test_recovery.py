@@ -225,12 +225,11 @@ def test_autosave_failure_is_shown_once_retried_and_its_recovery_said(qtbot, edi
     failures = []
     ed.autosaver.failed.connect(failures.append)
     ed.document.set_dominance([3], 0.25)
-    qtbot.waitUntil(lambda: ed.window.autosave_label.isVisible() if ed.window.isVisible() else
-                    not ed.window.autosave_label.isHidden(), timeout=5000)
+    qtbot.waitUntil(lambda: not ed.window.autosave_label.isHidden(), timeout=5000)  # the window is not shown
     qtbot.wait(200)  # several more intervals: still retrying, warned once
     assert len(failures) == 1
     label = ed.window.autosave_label.text()
-    assert rec in label and reason in label and "Autosave" in label
+    assert rec in label and reason in label and "Autosave" in label and "cannot write the output" not in label
     assert ed.autosaver.problem is not None and not os.path.exists(ed.autosaver.path)
 
     os.remove(blocker)  # space again (or the folder can be made)
@@ -327,7 +326,7 @@ def test_an_override_of_a_parameter_the_set_lacks_is_said_ignored_and_kept(qtbot
     (title, text), = p.infos
     assert path in text and "key 3" in text and f"{t:.3f} s" in text and repr(label) in text and "'nose'" in text
     assert "jaw_open" not in text
-    assert p.errors == [] and solved.args  # the project solves, 'nose' ignored
+    assert p.errors == [] and solved.args[0].solved, solved.args[0].message  # solves, "nose" ignored
     key = ed.document.track[2]
     assert key.override_map == {"nose": 0.5, "jaw_open": 0.3}  # kept: a set with 'nose' uses it again
     problem = build_document_problem(ed.document.state, ed.document.viseme_set, ed.document.audio_duration)

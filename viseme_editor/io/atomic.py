@@ -13,8 +13,9 @@ from viseme_editor.core.errors import InputError
 def write_atomic(path: str | os.PathLike[str], data: str) -> None:
     """Write ``data`` (UTF-8) to ``path`` through a temporary file beside it, renamed into place.
 
-    InputError naming the path when the folder is missing, the path is a folder, or the write fails;
-    the old file (if any) is then untouched and no temporary file is left."""
+    InputError naming the path when the folder is missing, the path is a folder, or the write fails
+    (a full or read-only disk, a used-up quota, no permission: said so, naming the folder; the
+    OSError is its __cause__); the old file (if any) is then untouched and no temporary file is left."""
     path = os.fspath(path)
     if not path:
         raise InputError(None, "no output file name was given")
@@ -33,7 +34,7 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
     try:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
     except OSError as e:
-        raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from None
+        raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from e
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(data)
@@ -47,7 +48,7 @@ def write_atomic(path: str | os.PathLike[str], data: str) -> None:
         except OSError:
             pass
         if isinstance(e, OSError):
-            raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from None
+            raise InputError(path, f"cannot write the output ({write_problem(e, folder)})") from e
         raise
 
 

@@ -62,8 +62,9 @@ class Autosaver(QObject):
             project_io.save_recovery(self.path, self._doc.state, self._doc.audio_path, self._doc.path)
         except OSError as e:
             return self._failed(write_problem(e, self.directory))
-        except InputError as e:
-            return self._failed(e.problem)
+        except InputError as e:  # a failed write: its OSError says why in fewer words
+            cause = e.__cause__
+            return self._failed(write_problem(cause, self.directory) if isinstance(cause, OSError) else e.problem)
         if self.problem is not None:
             self.problem = None
             self.resumed.emit(f"Autosave works again: unsaved changes are kept in {self.directory}")
@@ -74,8 +75,9 @@ class Autosaver(QObject):
         first = self.problem is None
         self.problem = reason
         if first:
-            self.failed.emit(f"Autosave cannot write the recovery file in {self.directory} ({reason}): "
-                             "unsaved changes are not protected against a crash until it can; it keeps trying.")
+            where = "" if self.directory in reason else f" in {self.directory}"
+            self.failed.emit(f"Autosave cannot write the recovery file{where}: {reason}. Unsaved changes are "
+                             "not protected against a crash until it can; it keeps trying.")
         return False
 
     def discard(self) -> None:
