@@ -334,3 +334,26 @@ def test_an_override_of_a_parameter_the_set_lacks_is_said_ignored_and_kept(qtbot
     ed.document.set_dominance([0], 0.5)
     assert ed.session.save()
     assert project_io.load_project(path).state.track[2].override_map["nose"] == 0.5
+
+
+def test_a_recovered_file_stays_while_this_editor_cannot_autosave_it(qtbot, editors, tmp_path, small_disk):
+    """Recovered work is in a recovery file at all times: the old one goes only when the new
+    editor's own file is written (on a full disk it stays until then, as a crash would leave it)."""
+    from qt_conftest import RecordingPrompter
+
+    disk, mounted = small_disk
+    if not mounted:
+        pytest.skip("needs a tmpfs to fill (mount is not allowed here)")
+    rec = str(disk / "recovery")
+    crashed, edited = crashed_session(qtbot, editors, rec, str(tmp_path / "a.vproj"), 0.25)
+    filler = fill(disk)
+    p = RecordingPrompter()
+    p.answer("choose_recovery", (0, False))
+    ed = editors(p, rec)
+    assert ed.open(None) and ed.document.state == edited
+    assert os.path.exists(crashed) and not ed.window.autosave_label.isHidden()
+    os.remove(filler)
+    with qtbot.waitSignal(ed.autosaver.saved, timeout=5000):
+        ed.autosaver.save_now()  # what the next interval does
+    assert os.path.exists(ed.autosaver.path) and not os.path.exists(crashed)
+    assert ed.window.autosave_label.isHidden()

@@ -80,6 +80,9 @@ class Session(QObject):
         self.selection = selection
         self._align_thread: threading.Thread | None = None
         self._align_spans: tuple[Span, ...] = ()
+        self._superseded: str | None = None  # a recovered file this editor's own has not replaced yet
+        if autosaver is not None:
+            autosaver.saved.connect(self._drop_superseded)
         self._aligned.connect(self._on_aligned)
 
     # ------------------------------------------------------------------ errors
@@ -325,6 +328,7 @@ class Session(QObject):
         self.document.mark_saved(os.path.abspath(path))
         if self.autosaver is not None:
             self.autosaver.discard()
+        self._drop_superseded()
         self.add_recent(path)
         return True
 
@@ -393,10 +397,16 @@ class Session(QObject):
             return False
         self._say_ignored_overrides(entry.project)
         # the work now lives in this editor's own recovery file; the old one goes only once that is
-        # written (else it is offered again next time rather than lost)
+        # written (autosaver.saved) or the project saved: until then it is what a crash would leave
+        self._superseded = entry.path
         if self.autosaver is None or self.autosaver.save_now():
-            _remove(entry.path)
+            self._drop_superseded()
         return True
+
+    def _drop_superseded(self, *_) -> None:
+        if self._superseded is not None:
+            _remove(self._superseded)
+            self._superseded = None
 
     def _say_ignored_overrides(self, source: str) -> None:
         lines = ignored_overrides(self.document.state, self.document.viseme_set)

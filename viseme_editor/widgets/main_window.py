@@ -60,6 +60,7 @@ class MainWindow(QMainWindow):
         # stays until a write works again (a passing status message would be gone before it is read)
         self.autosave_label = QLabel("")
         self.autosave_label.setStyleSheet("color: #c0392b;")
+        self.autosave_label.setMaximumWidth(700)  # a long folder must not widen the window; the tooltip has all
         self.autosave_label.hide()
         self.statusBar().insertPermanentWidget(0, self.autosave_label)
 
