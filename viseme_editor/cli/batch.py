@@ -10,17 +10,28 @@ distributed scheduler (``--dask ADDRESS``, the optional ``dask`` extra). A faili
 (one line naming it) without stopping the others. A re-run skips a job whose output is newer than
 its input and transcript (``--force`` redoes everything). On a terminal a progress bar runs on
 stderr; at the end a summary table (file, status, frames, seconds, output or error) goes to stdout.
-Exit status: 0 when no job failed, 1 when any did, 2 for bad usage.
+
+Faults: a worker process that dies (SIGKILL, the out-of-memory killer) is replaced and its job alone
+is retried once; a job whose worker dies twice fails with that reason. Ctrl+C (SIGINT) or SIGTERM
+starts nothing more, cuts off the running jobs (no partial output is left), prints the summary
+(finished, failed, cut off, not started) and exits 130 or 143; the workers never outlive the batch.
+On Dask, pending tasks are cancelled and a task whose worker is lost is retried once.
+Exit status: 0 when no job failed, 1 when any did, 2 for bad usage, 130 / 143 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import glob
+import multiprocessing
+import multiprocessing.connection
 import os
+import signal
 import sys
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
@@ -205,8 +216,12 @@ class ProgressBar:
 
 def run_batch(jobs: Sequence[Job], fmt: str, settings: dict[str, Any], options: dict[str, Any], *,
               n_jobs: int = 1, dask_address: str | None = None, force: bool = False,
-              progress: ProgressBar | None = None) -> list[JobResult]:
-    """Run every job (skipping up-to-date ones unless ``force``); results in the order of ``jobs``."""
+              progress: ProgressBar | None = None, stop: StopSignals | None = None) -> list[JobResult]:
+    """Run every job (skipping up-to-date ones unless ``force``); results in the order of ``jobs``.
+
+    When ``stop`` catches SIGINT / SIGTERM, nothing more is started, running jobs are cut off (no
+    partial output is left) and the jobs not finished are reported as "interrupted" or "cancelled"."""
+    stop = stop or StopSignals()
     results: dict[int, JobResult] = {}
     todo = []
     for i, job in enumerate(jobs):
@@ -222,43 +237,316 @@ def run_batch(jobs: Sequence[Job], fmt: str, settings: dict[str, Any], options: 
         if progress:
             progress.step(r.input)
 
+    runner = run_job  # looked up at call time, so a test entry point can wrap it
     if dask_address:
-        _run_dask(jobs, todo, fmt, settings, options, dask_address, done)
+        _run_dask(jobs, todo, runner, (fmt, settings, options), dask_address, done, stop)
     elif n_jobs <= 1 or len(todo) <= 1:
-        for i in todo:
-            done(i, run_job(jobs[i], fmt, settings, options))
+        _run_here(jobs, todo, runner, (fmt, settings, options), done, stop)
     else:
-        with ProcessPoolExecutor(max_workers=min(n_jobs, len(todo))) as pool:
-            futures = {pool.submit(run_job, jobs[i], fmt, settings, options): i for i in todo}
-            for fut in as_completed(futures):
-                i = futures[fut]
-                try:
-                    r = fut.result()
-                except Exception as e:  # a worker died (killed, out of memory)
-                    r = JobResult(jobs[i].input, jobs[i].output, "failed", f"{jobs[i].input}: worker failed ({e})")
-                done(i, r)
+        _WorkerPool(jobs, runner, (fmt, settings, options), min(n_jobs, len(todo)), done, stop).run(todo)
+    for i in todo:
+        if i not in results:
+            results[i] = JobResult(jobs[i].input, jobs[i].output, "cancelled", "not started: the batch was interrupted")
     return [results[i] for i in range(len(jobs))]
 
 
-def _run_dask(jobs, todo, fmt, settings, options, address, done) -> None:
+# ----------------------------------------------------------------------------- signals and worker death
+
+CUT_OFF = "interrupted"  # the status of a job that was running when the batch was stopped
+RETRIES_AFTER_WORKER_DEATH = 1
+_GRACE_SECONDS = 1.0  # a cut-off worker gets this long to clean up before it is killed
+_POLL_SECONDS = 0.1
+
+
+class Interrupted(BaseException):
+    """Raised inside a job that is being cut off (a BaseException, so no ``except Exception`` keeps
+    it: it unwinds through the atomic write, which removes its temporary file)."""
+
+
+class StopSignals:
+    """While active, SIGINT and SIGTERM only set ``signum`` (the batch loops look at it and stop);
+    ``raise_now`` makes the handler raise Interrupted instead, to cut off a job running in this process."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.raise_now = False
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.signum = self.signum or signum
+        if self.raise_now:
+            self.raise_now = False
+            raise Interrupted(signum)
+
+    def __enter__(self) -> "StopSignals":
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous.clear()
+
+    @property
+    def exit_status(self) -> int:
+        """128 + the signal number, the shell's convention: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + int(self.signum or signal.SIGINT)
+
+
+def worker_died_message(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        return f"the worker process died (killed by signal {-exitcode}?)"
+    return f"the worker process died (exit status {exitcode})"
+
+
+def remove_partial_output(job: Job) -> None:
+    """Remove the temporary file a killed job may have left beside its output (the atomic write
+    renames a complete file into place, so the output itself is never partial)."""
+    folder = os.path.dirname(os.path.abspath(job.output))
+    for tmp in glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(os.path.basename(job.output))}.*.tmp")):
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+
+
+def _run_here(jobs, todo, runner, args, done, stop: StopSignals) -> None:
+    """One job at a time in this process; a signal cuts the running job off."""
+    for i in todo:
+        if stop.signum:
+            return
+        stop.raise_now = True
+        try:
+            r = runner(jobs[i], *args)
+        except Interrupted:
+            remove_partial_output(jobs[i])
+            done(i, JobResult(jobs[i].input, jobs[i].output, CUT_OFF, "cut off by the interrupt; no output written"))
+            return
+        finally:
+            stop.raise_now = False
+        done(i, r)
+
+
+# ----------------------------------------------------------------------------- the local worker pool
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Make this worker end when the batch process ends, however it ends (even by SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):
+            _watch_parent(parent_pid)
+    elif os.name == "posix":
+        _watch_parent(parent_pid)
+    if os.name == "posix" and os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def _preload_job_modules() -> None:
+    import viseme_editor.cli.solve  # noqa: F401  (render, and through it the pipeline and exporters)
+    import viseme_editor.io.atomic  # noqa: F401
+    import viseme_editor.visemes  # noqa: F401
+
+
+def _cut_off(signum: int, frame: object) -> None:
+    raise Interrupted(signum)
+
+
+def _worker_main(conn, parent_pid: int, runner, args) -> None:
+    """A pool worker: jobs in, results out, over its own pipe, until the pipe closes or SIGTERM."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C reaches the whole group: the batch decides
+    signal.signal(signal.SIGTERM, _cut_off)
     try:
-        from distributed import Client, as_completed as dask_completed
+        _die_with_parent(parent_pid)
+        while True:
+            task = conn.recv()
+            if task is None:
+                return
+            i, job = task
+            conn.send((i, runner(job, *args)))
+    except (Interrupted, EOFError, OSError):
+        return
+
+
+@dataclass
+class _Worker:
+    process: Any
+    conn: Any
+    job: int | None = None
+
+
+class _WorkerPool:
+    """Worker processes that each run one job at a time over their own pipe, so that the batch knows
+    which job a dead worker was running: that job alone is retried (once) in a new worker."""
+
+    def __init__(self, jobs: Sequence[Job], runner, args, size: int, done, stop: StopSignals) -> None:
+        self.jobs, self.runner, self.args, self.size, self.done, self.stop = jobs, runner, args, size, done, stop
+        fork = sys.platform.startswith("linux")
+        self.context = multiprocessing.get_context("fork" if fork else "spawn")
+        if fork:
+            _preload_job_modules()  # imported once here, so a new worker (a replacement too) starts warm
+        self.workers: list[_Worker] = []
+        self.deaths: dict[int, int] = {}
+
+    def run(self, todo: Sequence[int]) -> None:
+        queue = deque(todo)
+        try:
+            while (queue or self._busy()) and not self.stop.signum:
+                self._hand_out(queue)
+                self._collect(queue)
+        finally:
+            self._shut_down()
+
+    def _busy(self) -> list[_Worker]:
+        return [w for w in self.workers if w.job is not None]
+
+    def _hand_out(self, queue: deque) -> None:
+        for w in [w for w in self.workers if w.job is None and not w.process.is_alive()]:
+            self._forget(w)  # died between jobs: nothing to retry
+        while queue and not self.stop.signum:
+            idle = next((w for w in self.workers if w.job is None), None)
+            if idle is None:
+                if len(self.workers) >= self.size:
+                    return
+                idle = self._start_worker()
+            idle.job = queue.popleft()
+            try:
+                idle.conn.send((idle.job, self.jobs[idle.job]))
+            except OSError:  # it died meanwhile; _collect sees its sentinel
+                pass
+
+    def _start_worker(self) -> _Worker:
+        ours, theirs = self.context.Pipe()
+        process = self.context.Process(target=_worker_main, args=(theirs, os.getpid(), self.runner, self.args),
+                                       name="viseme-solve-batch-worker", daemon=True)
+        process.start()
+        theirs.close()
+        worker = _Worker(process, ours)
+        self.workers.append(worker)
+        return worker
+
+    def _collect(self, queue: deque) -> None:
+        busy = self._busy()
+        ready = set(multiprocessing.connection.wait([w.conn for w in busy] + [w.process.sentinel for w in busy],
+                                                    timeout=_POLL_SECONDS))
+        for w in busy:
+            if w.conn in ready or w.process.sentinel in ready:
+                self._take_result(w)
+                if w.job is not None and not w.process.is_alive():
+                    self._worker_died(w, queue)
+
+    def _take_result(self, w: _Worker) -> None:
+        try:
+            if not w.conn.poll():
+                return
+            i, result = w.conn.recv()
+        except (EOFError, OSError):
+            return
+        w.job = None
+        self.done(i, result)
+
+    def _forget(self, w: _Worker) -> None:
+        w.process.join()
+        self.workers.remove(w)
+        w.conn.close()
+
+    def _worker_died(self, w: _Worker, queue: deque) -> None:
+        self._forget(w)
+        i, job = w.job, self.jobs[w.job]
+        remove_partial_output(job)
+        self.deaths[i] = self.deaths.get(i, 0) + 1
+        if self.deaths[i] <= RETRIES_AFTER_WORKER_DEATH:
+            queue.appendleft(i)  # a new worker takes it next
+        else:
+            self.done(i, JobResult(job.input, job.output, "failed",
+                                   f"{job.input}: {worker_died_message(w.process.exitcode)}"))
+
+    def _shut_down(self) -> None:
+        """Stop every worker: idle ones are told to quit, running ones are cut off (SIGTERM, then
+        SIGKILL after a grace period); none outlives the batch."""
+        for w in self.workers:
+            try:
+                if w.job is None:
+                    w.conn.send(None)
+                else:
+                    w.process.terminate()
+            except OSError:
+                pass
+        deadline = time.monotonic() + _GRACE_SECONDS
+        for w in self.workers:
+            w.process.join(max(0.0, deadline - time.monotonic()))
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join()
+            if w.job is not None:
+                self._take_result(w)  # it may have finished just before the signal
+            if w.job is not None:
+                job = self.jobs[w.job]
+                remove_partial_output(job)
+                self.done(w.job, JobResult(job.input, job.output, CUT_OFF,
+                                           "cut off by the interrupt; no output written"))
+            w.conn.close()
+        self.workers.clear()
+
+
+# ----------------------------------------------------------------------------- Dask
+
+
+def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> None:
+    try:
+        from distributed import Client, KilledWorker
     except ImportError:
         raise UsageError("--dask needs the optional extra: pip install 'viseme-editor[dask]'") from None
     try:
         client = Client(address, timeout=10)
     except Exception as e:  # OSError, TimeoutError, ValueError for a bad address ...
         raise UsageError(f"--dask {address}: cannot reach the scheduler ({' '.join(str(e).split())})") from None
+    pending: dict[Any, int] = {}
+    deaths: dict[int, int] = {}
     try:
-        futures = {client.submit(run_job, jobs[i], fmt, settings, options, pure=False): i for i in todo}
-        for fut in dask_completed(list(futures)):
-            i = futures[fut]
-            try:
-                r = fut.result()
-            except Exception as e:
-                r = JobResult(jobs[i].input, jobs[i].output, "failed", f"{jobs[i].input}: worker failed ({e})")
-            done(i, r)
+        for i in todo:
+            pending[client.submit(runner, jobs[i], *args, pure=False)] = i
+        while pending and not stop.signum:
+            finished = [f for f in pending if f.done()]
+            if not finished:
+                time.sleep(_POLL_SECONDS)
+                continue
+            for fut in finished:
+                i = pending.pop(fut)
+                try:
+                    r = fut.result()
+                except KilledWorker:  # the scheduler gave up on it after its worker(s) died
+                    deaths[i] = deaths.get(i, 0) + 1
+                    if deaths[i] <= RETRIES_AFTER_WORKER_DEATH:
+                        pending[client.submit(runner, jobs[i], *args, pure=False)] = i
+                        continue
+                    r = JobResult(jobs[i].input, jobs[i].output, "failed",
+                                  f"{jobs[i].input}: the Dask worker process died running it")
+                except Exception as e:
+                    r = JobResult(jobs[i].input, jobs[i].output, "failed", f"{jobs[i].input}: worker failed ({e})")
+                done(i, r)
     finally:
+        if pending:  # interrupted: nothing more may start on the cluster
+            client.cancel(list(pending), force=True)
+            for i in pending.values():
+                done(i, JobResult(jobs[i].input, jobs[i].output, "cancelled",
+                                  "cancelled on the cluster when the batch was interrupted"))
         client.close()
 
 
@@ -281,7 +569,8 @@ def summary_table(results: Iterable[JobResult]) -> str:
 
 def parser() -> argparse.ArgumentParser:
     p = Parser(prog=f"{PROG} batch", description="Solve many inputs into OUTDIR, in parallel.",
-               epilog="Exit status: 0 no job failed, 1 any job failed, 2 usage.")
+               epilog="Exit status: 0 no job failed, 1 any job failed, 2 usage, 130 / 143 interrupted "
+                      "(SIGINT / SIGTERM).")
     add_version(p, PROG)
     p.add_argument("inputs", nargs="+", metavar="INPUTS", help="files, folders or glob patterns")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder (created if missing)")
@@ -314,15 +603,28 @@ def batch_main(argv: Sequence[str]) -> int:
     jobs = plan_jobs(files, outdir, format_extension(args.format))
     settings = {"fps": fps, "constraint": constraint, "visemes": args.visemes, "distribute": args.distribute}
     bar = ProgressBar(len(jobs))
-    try:
-        results = run_batch(jobs, args.format, settings, options, n_jobs=n_jobs, dask_address=args.dask,
-                            force=args.force, progress=bar)
-    finally:
-        bar.close()
-    results += [JobResult(msg.split(": ", 1)[0], "", "failed", msg) for msg in problems]
-    for r in results:
-        if r.status == "failed":
-            say(f"error: {r.message}")
-    sys.stdout.write(summary_table(results))
-    sys.stdout.flush()
+    with StopSignals() as stop:
+        try:
+            results = run_batch(jobs, args.format, settings, options, n_jobs=n_jobs, dask_address=args.dask,
+                                force=args.force, progress=bar, stop=stop)
+        finally:
+            bar.close()
+        results += [JobResult(msg.split(": ", 1)[0], "", "failed", msg) for msg in problems]
+        for r in results:
+            if r.status == "failed":
+                say(f"error: {r.message}")
+        sys.stdout.write(summary_table(results))
+        sys.stdout.flush()
+        if stop.signum:
+            say(f"error: {interrupted_summary(stop.signum, results)}")
+            return stop.exit_status
     return EXIT_FAILED if any(r.status == "failed" for r in results) or not results else EXIT_OK
+
+
+def interrupted_summary(signum: int, results: Iterable[JobResult]) -> str:
+    """``interrupted by SIGINT: 3 finished, 1 failed, 2 cut off, 34 not started``."""
+    counts = {"finished": 0, "failed": 0, "cut off": 0, "not started": 0}
+    for r in results:
+        key = {"failed": "failed", CUT_OFF: "cut off", "cancelled": "not started"}.get(r.status, "finished")
+        counts[key] += 1
+    return f"interrupted by {signal.Signals(signum).name}: " + ", ".join(f"{v} {k}" for k, v in counts.items())
