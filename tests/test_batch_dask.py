@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -13,6 +16,7 @@ distributed = pytest.importorskip("distributed", reason="the optional dask extra
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "alignments"
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "tests")])}
 
 
 @pytest.fixture(scope="module")
@@ -47,3 +51,76 @@ def test_unreachable_scheduler_is_a_usage_error(tmp_path):
                        timeout=120)
     assert r.returncode == 2
     assert "--dask tcp://127.0.0.1:9: cannot reach the scheduler" in r.stderr
+
+
+@pytest.fixture(scope="module")
+def fragile_cluster():
+    """A cluster whose scheduler gives up on a task at its first lost worker (allowed-failures 0), so
+    that what the test sees beyond it is the batch's own retry."""
+    import dask
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as c:
+        yield c
+
+
+def batch_that_can_kill_workers(cluster, inputs, out) -> subprocess.CompletedProcess:
+    """The test entry point wraps the job so that it can kill its worker (the workers import it from tests/)."""
+    return subprocess.run([sys.executable, "-c", "import batch_fault_entry; batch_fault_entry.main()", str(inputs),
+                           "-o", str(out), "--format", "textgrid", "--dask", cluster.scheduler_address],
+                          capture_output=True, text=True, timeout=180, env=ENV)
+
+
+def test_a_task_whose_worker_is_lost_is_retried_once(fragile_cluster, tmp_path):
+    d = tmp_path / "in"
+    d.mkdir()
+    for name in ("die_once.TextGrid", "line0.TextGrid", "line1.TextGrid"):
+        shutil.copy(DATA / "mfa_my_name_is_not_baldy.TextGrid", d / name)
+    (d / "die_once.TextGrid.armed").write_text("")
+    r = batch_that_can_kill_workers(fragile_cluster, d, tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    assert not (d / "die_once.TextGrid.armed").exists()  # it did kill its worker once
+    assert r.stdout.splitlines()[-1] == "3 ok" and r.stderr == ""
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["die_once.TextGrid", "line0.TextGrid",
+                                                                   "line1.TextGrid"]
+
+
+def test_a_task_that_loses_its_worker_twice_fails_with_the_reason(fragile_cluster, tmp_path):
+    d = tmp_path / "in"
+    d.mkdir()
+    shutil.copy(DATA / "mfa_my_name_is_not_baldy.TextGrid", d / "die_always.TextGrid")
+    r = batch_that_can_kill_workers(fragile_cluster, d, tmp_path / "out")
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.splitlines() == [f"viseme-solve: error: {d / 'die_always.TextGrid'}: "
+                                     "the Dask worker process died running it"]
+    assert r.stdout.splitlines()[-1] == "1 failed"
+    assert list((tmp_path / "out").iterdir()) == []
+
+
+@pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_cancels_the_pending_tasks_on_the_cluster(cluster, tmp_path, signum, status):
+    from test_batch_faults import long_inputs, outputs, summary_counts, wait_for_outputs
+
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "viseme_editor.cli", "batch", str(long_inputs(tmp_path / "in")),
+                             "-o", str(out), "--format", "json", "--dask", cluster.scheduler_address],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    wait_for_outputs(out, proc)
+    t0 = time.monotonic()
+    proc.send_signal(signum)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == status, stderr
+    assert time.monotonic() - t0 < 4.0
+    counts = summary_counts(stdout)
+    assert sum(counts.values()) == 40 and counts["cancelled"] >= 30
+    with distributed.Client(cluster) as client:  # nothing of the batch is left to run on the cluster
+        deadline = time.monotonic() + 10
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and \
+                time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+    written = outputs(out)
+    assert all(not n.startswith(".") for n in written)
+    # the tasks running at the signal may still finish (Dask cannot stop a running task), no more
+    assert len(written) <= counts.get("ok", 0) + counts.get("relaxed", 0) + 2 < 40

@@ -28,7 +28,7 @@ def env() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(TESTS)])}
 
 
-def long_label_file(path: Path, seconds: float = 20.0, seed: int = 0) -> None:
+def long_label_file(path: Path, seconds: float = 12.0, seed: int = 0) -> None:
     """An HTK label file of `seconds` of random phones: a job long enough (about a second) to be
     caught running by a signal."""
     rng = random.Random(seed)
@@ -40,14 +40,12 @@ def long_label_file(path: Path, seconds: float = 20.0, seed: int = 0) -> None:
     path.write_text("\n".join(rows) + "\n")
 
 
-@pytest.fixture
-def long_inputs(tmp_path) -> Path:
-    d = tmp_path / "in"
-    d.mkdir()
-    long_label_file(d / "line00.lab")
-    for i in range(1, 40):
-        shutil.copy(d / "line00.lab", d / f"line{i:02d}.lab")
-    return d
+def long_inputs(folder: Path, n: int = 40) -> Path:
+    folder.mkdir()
+    long_label_file(folder / "line00.lab")
+    for i in range(1, n):
+        shutil.copy(folder / "line00.lab", folder / f"line{i:02d}.lab")
+    return folder
 
 
 def start_batch(inputs: Path, out: Path, *extra: str) -> subprocess.Popen:
@@ -129,24 +127,23 @@ def test_a_job_that_kills_its_worker_is_retried_once_and_fails_alone_the_second_
     assert outputs(out) == sorted([f"line{i:02d}.json" for i in range(22)] + ["die_once.json"])
 
 
-def test_a_worker_killed_from_outside_is_replaced_and_its_job_redone(long_inputs, tmp_path):
+def test_a_worker_killed_from_outside_is_replaced_and_its_job_redone(tmp_path):
     out = tmp_path / "out"
-    proc = start_batch(long_inputs, out)
+    proc = start_batch(long_inputs(tmp_path / "in", 10), out)
     wait_for_outputs(out, proc)
     victim = workers_of(proc)[0]
     victim.send_signal(signal.SIGKILL)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
-    assert sum(summary_counts(stdout).values()) == 40
+    assert sum(summary_counts(stdout).values()) == 10
     assert set(summary_counts(stdout)) <= {"ok", "relaxed"}
-    assert len(outputs(out)) == 40  # no temporary file left by the killed job either
+    assert len(outputs(out)) == 10  # no temporary file left by the killed job either
 
 
 @pytest.mark.parametrize("signum, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_the_batch_at_once_and_leaves_no_worker_nor_partial_output(long_inputs, tmp_path,
-                                                                                 signum, status):
+def test_a_signal_stops_the_batch_at_once_and_leaves_no_worker_nor_partial_output(tmp_path, signum, status):
     out = tmp_path / "out"
-    proc = start_batch(long_inputs, out)
+    proc = start_batch(long_inputs(tmp_path / "in"), out)
     wait_for_outputs(out, proc)
     workers = workers_of(proc)
     assert len(workers) == 2
@@ -172,9 +169,9 @@ def test_a_signal_stops_the_batch_at_once_and_leaves_no_worker_nor_partial_outpu
     assert last.endswith(f"{counts['cancelled']} not started")
 
 
-def test_workers_die_with_the_batch_even_when_it_is_killed(long_inputs, tmp_path):
+def test_workers_die_with_the_batch_even_when_it_is_killed(tmp_path):
     out = tmp_path / "out"
-    proc = start_batch(long_inputs, out)
+    proc = start_batch(long_inputs(tmp_path / "in", 10), out)
     wait_for_outputs(out, proc)
     workers = workers_of(proc)
     assert len(workers) == 2

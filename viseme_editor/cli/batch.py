@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import glob
+import logging
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -31,6 +32,7 @@ import signal
 import sys
 import threading
 import time
+import uuid
 from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -513,15 +515,24 @@ def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> Non
         from distributed import Client, KilledWorker
     except ImportError:
         raise UsageError("--dask needs the optional extra: pip install 'viseme-editor[dask]'") from None
+    quiet = _DaskLogsQuiet()  # lost workers and rescheduled keys are ours to report, on one line each
     try:
         client = Client(address, timeout=10)
     except Exception as e:  # OSError, TimeoutError, ValueError for a bad address ...
+        quiet.restore()
         raise UsageError(f"--dask {address}: cannot reach the scheduler ({' '.join(str(e).split())})") from None
     pending: dict[Any, int] = {}
     deaths: dict[int, int] = {}
+    # Keys (name, job, attempt) put the jobs in one task group, so that the scheduler queues them and
+    # hands each worker only as many as it has threads: a lost worker then takes only its own jobs down.
+    name = f"viseme-solve-batch-{uuid.uuid4().hex[:12]}"
+
+    def submit(i: int) -> None:
+        pending[client.submit(runner, jobs[i], *args, key=(name, i, deaths.get(i, 0)))] = i
+
     try:
         for i in todo:
-            pending[client.submit(runner, jobs[i], *args, pure=False)] = i
+            submit(i)
         while pending and not stop.signum:
             finished = [f for f in pending if f.done()]
             if not finished:
@@ -534,7 +545,7 @@ def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> Non
                 except KilledWorker:  # the scheduler gave up on it after its worker(s) died
                     deaths[i] = deaths.get(i, 0) + 1
                     if deaths[i] <= RETRIES_AFTER_WORKER_DEATH:
-                        pending[client.submit(runner, jobs[i], *args, pure=False)] = i
+                        submit(i)
                         continue
                     r = JobResult(jobs[i].input, jobs[i].output, "failed",
                                   f"{jobs[i].input}: the Dask worker process died running it")
@@ -548,6 +559,21 @@ def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> Non
                 done(i, JobResult(jobs[i].input, jobs[i].output, "cancelled",
                                   "cancelled on the cluster when the batch was interrupted"))
         client.close()
+        quiet.restore()
+
+
+class _DaskLogsQuiet:
+    """Raise the ``distributed`` loggers (each has its own level) above their warnings for the run."""
+
+    def __init__(self) -> None:
+        names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+        self.levels = {n: logging.getLogger(n).level for n in names}
+        for n in names:
+            logging.getLogger(n).setLevel(logging.CRITICAL)
+
+    def restore(self) -> None:
+        for n, level in self.levels.items():
+            logging.getLogger(n).setLevel(level)
 
 
 def summary_table(results: Iterable[JobResult]) -> str:
