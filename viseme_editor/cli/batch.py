@@ -458,7 +458,7 @@ class _WorkerPool:
             if not w.conn.poll():
                 return
             i, result = w.conn.recv()
-        except (EOFError, OSError):
+        except Exception:  # EOF, or a message cut short by the worker's death: no result
             return
         w.job = None
         self.done(i, result)
