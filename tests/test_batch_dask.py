@@ -107,20 +107,31 @@ def test_a_signal_cancels_the_pending_tasks_on_the_cluster(cluster, tmp_path, si
                              "-o", str(out), "--format", "json", "--dask", cluster.scheduler_address],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     wait_for_outputs(out, proc)
+    at_signal = len(outputs(out))
     t0 = time.monotonic()
     proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=30)
+    elapsed = time.monotonic() - t0
     assert proc.returncode == status, stderr
-    assert time.monotonic() - t0 < 4.0
+    assert elapsed < 6.0, (elapsed, stderr)  # cancelling and closing the client are round trips
     counts = summary_counts(stdout)
-    assert sum(counts.values()) == 40 and counts["cancelled"] >= 30
+    assert sum(counts.values()) == 40 and counts["cancelled"] >= 30, stdout
     with distributed.Client(cluster) as client:  # nothing of the batch is left to run on the cluster
-        deadline = time.monotonic() + 10
-        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and \
-                time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+        assert eventually(lambda: not client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.tasks)))
+        # a task running at the signal goes on (Dask cannot stop a running task) and writes atomically
+        assert eventually(lambda: not any(client.run(lambda dask_worker: dask_worker.state.executing_count)
+                                          .values()))
     written = outputs(out)
     assert all(not n.startswith(".") for n in written)
-    # the tasks running at the signal may still finish (Dask cannot stop a running task), no more
-    assert len(written) <= counts.get("ok", 0) + counts.get("relaxed", 0) + 2 < 40
+    finished = counts.get("ok", 0) + counts.get("relaxed", 0)
+    # at most the tasks on the worker at the signal (3 for its 2 threads) are written after it
+    assert finished <= len(written) <= at_signal + 3, (at_signal, written, stdout)
+
+
+def eventually(condition, timeout: float = 15.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.1)
+    return True

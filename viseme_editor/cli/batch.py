@@ -533,18 +533,15 @@ def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> Non
     try:
         for i in todo:
             submit(i)
-        while pending and not stop.signum:
-            finished = [f for f in pending if f.done()]
-            if not finished:
-                time.sleep(_POLL_SECONDS)
-                continue
+        while pending:
+            finished = [f for f in pending if f.done()]  # taken even after a signal: they are done
             for fut in finished:
                 i = pending.pop(fut)
                 try:
                     r = fut.result()
                 except KilledWorker:  # the scheduler gave up on it after its worker(s) died
                     deaths[i] = deaths.get(i, 0) + 1
-                    if deaths[i] <= RETRIES_AFTER_WORKER_DEATH:
+                    if deaths[i] <= RETRIES_AFTER_WORKER_DEATH and not stop.signum:
                         submit(i)
                         continue
                     r = JobResult(jobs[i].input, jobs[i].output, "failed",
@@ -552,6 +549,10 @@ def _run_dask(jobs, todo, runner, args, address, done, stop: StopSignals) -> Non
                 except Exception as e:
                     r = JobResult(jobs[i].input, jobs[i].output, "failed", f"{jobs[i].input}: worker failed ({e})")
                 done(i, r)
+            if stop.signum:
+                break
+            if not finished:
+                time.sleep(_POLL_SECONDS)
     finally:
         if pending:  # interrupted: nothing more may start on the cluster
             client.cancel(list(pending), force=True)
