@@ -40,9 +40,9 @@ def long_label_file(path: Path, seconds: float = 12.0, seed: int = 0) -> None:
     path.write_text("\n".join(rows) + "\n")
 
 
-def long_inputs(folder: Path, n: int = 40) -> Path:
+def long_inputs(folder: Path, n: int = 40, seconds: float = 12.0) -> Path:
     folder.mkdir()
-    long_label_file(folder / "line00.lab")
+    long_label_file(folder / "line00.lab", seconds)
     for i in range(1, n):
         shutil.copy(folder / "line00.lab", folder / f"line{i:02d}.lab")
     return folder
@@ -171,12 +171,12 @@ def test_a_signal_stops_the_batch_at_once_and_leaves_no_worker_nor_partial_outpu
 
 def test_workers_die_with_the_batch_even_when_it_is_killed(tmp_path):
     out = tmp_path / "out"
-    proc = start_batch(long_inputs(tmp_path / "in", 10), out)
-    wait_for_outputs(out, proc)
+    proc = start_batch(long_inputs(tmp_path / "in", 4, seconds=120.0), out)  # jobs of several seconds
     workers = workers_of(proc)
     assert len(workers) == 2
-    proc.send_signal(signal.SIGKILL)  # no handler runs in the batch: the workers notice on their own
+    time.sleep(1.0)  # both are in the middle of a job now
+    proc.send_signal(signal.SIGKILL)  # no handler runs in the batch: the kernel tells the workers
     proc.communicate(timeout=30)
-    assert_all_gone(workers, timeout=3.0)
+    assert_all_gone(workers, timeout=1.5)  # long before their jobs would have ended
     assert no_process_mentions(str(out))
-    assert all(not n.startswith(".") for n in outputs(out))  # cut off by SIGTERM, they clean up
+    assert outputs(out) == []  # cut off by SIGTERM, they removed their temporary files
