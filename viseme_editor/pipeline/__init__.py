@@ -29,11 +29,14 @@ Steps and what they report
 4. ``track_entries``: per key its phone's start and end, the instant the solver targets, the label,
    the viseme it resolved to and its word (the input's phones, and the silence keys of its gaps).
 
-Every bad input ends in :class:`viseme_editor.core.errors.InputError` (naming the file and the problem).
+Every bad input ends in :class:`viseme_editor.core.errors.InputError` (naming the file and the problem),
+also a clip too long to solve in the memory there is (:class:`SolveTooLarge`, see :mod:`.memory`):
+refused after reading, before the build and the solve allocate anything per frame.
 """
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import io
 import os
@@ -44,6 +47,7 @@ from typing import Any, Callable, Sequence
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment
 
+from viseme_editor.pipeline.memory import SolveTooLarge, check_document_memory, check_solve_memory
 from viseme_editor.pipeline.document import (
     ALIGN, DISTRIBUTE, TIMINGS, LoadedInput, Progress, load_document, read_input, refuse_special_file,
     state_from_alignment,
@@ -51,6 +55,7 @@ from viseme_editor.pipeline.document import (
 
 __all__ = [
     "ALIGN", "AUDIO_EXTENSIONS", "DISTRIBUTE", "TIMINGS", "LoadedInput", "Missed", "PipelineResult", "SolveFailed",
+    "SolveTooLarge",
     "TrackEntry", "build", "is_audio_file", "load_document", "load_input", "missed_visemes", "read_input",
     "read_transcript", "refuse_special_file", "run", "solve_alignment", "solve_document", "solve_problem",
     "state_from_alignment", "track_entries",
@@ -116,14 +121,16 @@ class PipelineResult:
     notes: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     state: Any = None  # the DocumentState solved (what the editor would open)
+    # the visemes the solution misses (missed_visemes): found once, when the result is made, for the
+    # JSON output and the command line's warning alike (dataclasses.replace finds them again)
+    missed: tuple[Missed, ...] = field(init=False, default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "missed", missed_visemes(self.problem, self.result, self.track))
 
     @property
     def status(self) -> str:
         return self.result.status
-
-    @property
-    def missed(self) -> tuple[Missed, ...]:
-        return missed_visemes(self.problem, self.result, self.track)
 
     def to_json(self) -> dict[str, Any]:
         """The ``--format json`` document: fps, n_frames, parameters, curves, track, status (+ extras)."""
@@ -230,7 +237,19 @@ def build(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: 
     from viseme_editor.pipeline.problem import build_document_problem
 
     state = _checked_state(alignment, viseme_set, settings, audio_duration)
+    check_document_memory(state, viseme_set, audio_duration, settings, alignment.source)
     return build_document_problem(state, viseme_set, audio_duration, settings)
+
+
+def _refuse_too_large(state: Any, keys: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None,
+                      source: str | None) -> None:
+    """SolveTooLarge (an InputError) before the build when the solve would not fit in memory."""
+    from viseme_editor.pipeline.problem import build_settings
+    from viseme_editor.visemes import clip_frames
+
+    build = build_settings(state, base=settings)
+    check_solve_memory(clip_frames(keys, build, audio_duration), len(viseme_set.parameter_names), build.fps,
+                       source or None)
 
 
 def _checked_state(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None) -> Any:
@@ -269,11 +288,17 @@ def track_entries(alignment: Alignment, viseme_set: Any, problem: Any) -> tuple[
 
 
 def missed_visemes(problem: Any, result: Any, track: Sequence[TrackEntry]) -> tuple[Missed, ...]:
-    """The visemes (and rest poses) whose limits the solution misses, one entry per viseme, in time order."""
+    """The visemes (and rest poses) whose limits the solution misses, one entry per viseme, in time order.
+
+    Linear in the violations (a nearest-key look-up is a bisection): 100k tiny phones have tens of
+    thousands of violations."""
     scale = {}
     for par in problem.parameters:
         values = [t.mean for t in par.targets] + [v for v in (par.rest_start, par.rest_end) if v is not None]
         scale[par.name] = max(1.0, (max(values) - min(values)) if values else 1.0)
+    by_name = {par.name: par for par in problem.parameters}
+    nearest_target = _Nearest([e.time for e in track])
+    nearest_release = _Nearest([e.end for e in track])  # a release speed sits at the end of its bilabial
     hits: dict[tuple[int, float], dict[str, Any]] = {}
     n_track = len(track)
     for v in result.violations:
@@ -281,13 +306,12 @@ def missed_visemes(problem: Any, result: Any, track: Sequence[TrackEntry]) -> tu
             continue
         index, label, vis, t = -1, "", "", float(v.time)
         if v.kind == "range":
-            par = problem.parameter(v.parameter)
             if v.index < n_track:
                 index = v.index
             else:
-                label, vis, t = "(gap)", "sil", float(par.targets[v.index].time)
+                label, vis, t = "(gap)", "sil", float(by_name[v.parameter].targets[v.index].time)
         elif v.kind in ("value_bound", "velocity"):
-            index = _track_index_at(track, t, release=v.kind == "velocity")
+            index = (nearest_release if v.kind == "velocity" else nearest_target).index(t)
         else:
             label, vis = ("(rest at start)" if v.kind == "rest_start" else "(rest at end)"), "rest"
         if index >= 0:
@@ -304,12 +328,34 @@ def missed_visemes(problem: Any, result: Any, track: Sequence[TrackEntry]) -> tu
     return tuple(sorted(out, key=lambda m: (m.time, m.index)))
 
 
-def _track_index_at(track: Sequence[TrackEntry], t: float, *, release: bool) -> int:
-    if not track:
-        return -1
-    if release:  # a release speed sits at the end of its bilabial
-        return min(range(len(track)), key=lambda i: abs(track[i].end - t))
-    return min(range(len(track)), key=lambda i: abs(track[i].time - t))
+class _Nearest:
+    """The index of the value nearest to t, the lowest index on a tie: what
+    ``min(range(n), key=lambda i: abs(values[i] - t))`` gives, in O(log n) per look-up. Values need
+    not be sorted (a dragged key's span may overlap its neighbours')."""
+
+    def __init__(self, values: Sequence[float]) -> None:
+        first: dict[float, int] = {}
+        for i, x in enumerate(values):
+            first.setdefault(x, i)
+        self._values = sorted(first)
+        self._first = [first[x] for x in self._values]
+
+    def index(self, t: float) -> int:
+        values = self._values
+        if not values:
+            return -1
+        # |x - t| grows (weakly, in floating point) away from t on either side, so the nearest are
+        # the neighbours of t's insertion point and the run of equal distances next to them
+        right = bisect.bisect_left(values, t)
+        best = min(abs(values[i] - t) for i in (right - 1, right) if 0 <= i < len(values))
+        lo = right - 1
+        while lo >= 0 and abs(values[lo] - t) == best:
+            lo -= 1
+        hi = right
+        while hi < len(values) and abs(values[hi] - t) == best:
+            hi += 1
+        nearest = self._first[lo + 1:hi]
+        return min(nearest) if nearest else 0  # t is NaN: min() over NaN distances keeps the first
 
 
 # ----------------------------------------------------------------------------- everything
@@ -365,6 +411,7 @@ def solve_document(state: Any, viseme_set: Any, settings: Any = None, *, audio_d
     t1 = time.perf_counter()
     keys = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
     alignment = keys if alignment is None else alignment
+    _refuse_too_large(state, keys, viseme_set, settings, audio_duration, alignment.source)
     say("build", f"building the problem for {len(state.track)} keys")
     problem = build_document_problem(state, viseme_set, audio_duration, settings)
     track = tuple(e if k.span is None else dataclasses.replace(e, start=k.span[0], end=k.span[1])

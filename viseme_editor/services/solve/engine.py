@@ -157,6 +157,7 @@ class SolveEngine:
     def problem(self, state, audio_duration, base_state=None, exact: bool = False):
         """The problem of `state` (cached); derived from the cached problem of `base_state` when given
         and only key times differ; with `exact`, the builder's own (see the class docstring)."""
+        from viseme_editor.pipeline.memory import check_document_memory
         from viseme_editor.pipeline.problem import build_document_problem, moved_keys_problem
 
         key = (state, audio_duration)
@@ -189,6 +190,7 @@ class SolveEngine:
                     self._derive_arrays(base.parameters[j], p.parameters[j], changed, times)
                 self._store(key, p, times, derived=True)
                 return p
+        check_document_memory(state, vs, audio_duration)  # SolveTooLarge (an InputError) before the build
         p = build_document_problem(state, vs, audio_duration)
         self._store(key, p)
         return p
