@@ -167,8 +167,7 @@ def detect_format(path: PathLike, text: str) -> str | None:
         if '"w"' in text:
             return "pocketsphinx"
         return _BY_EXTENSION.get(ext)
-    lines = [ln.strip() for ln in s.split("\n") if ln.strip() and not ln.lstrip().startswith("#")]
-    first = lines[0] if lines else ""
+    first = _first_content_line(s)
     if "\t" in first or "," in first:
         delim = "\t" if "\t" in first else ","
         fields = [f.strip() for f in first.split(delim)]
@@ -186,6 +185,21 @@ def detect_format(path: PathLike, text: str) -> str | None:
     if len(fields) >= 3 and _is_number(fields[0]) and _is_number(fields[1]):
         return "htk"
     return _BY_EXTENSION.get(ext)
+
+
+def _first_content_line(text: str) -> str:
+    """The first line that is not blank or a comment, stripped ("" for none), found without
+    splitting the whole file."""
+    pos = 0
+    while pos <= len(text):
+        stop = text.find("\n", pos)
+        if stop < 0:
+            stop = len(text)
+        line = text[pos:stop].strip()
+        if line and not line.startswith("#"):
+            return line
+        pos = stop + 1
+    return ""
 
 
 def _looks_like_csv_header(fields: list[str]) -> bool:

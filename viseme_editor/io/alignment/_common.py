@@ -161,7 +161,7 @@ def load_json(path: PathLike, text: str, what: str = "JSON") -> object:
         raise InputError(path, f"is not valid {what} ({exc})") from None
 
 
-@dataclass
+@dataclass(slots=True)  # a million of them for a long file: no per-object dict
 class RawPhone:
     """A phone as an importer read it, with where it came from (for messages)."""
 
@@ -230,8 +230,9 @@ def finish(
     if len(raw) > MAX_PHONES:
         raise InputError(path, f"has {len(raw)} phones; more than {MAX_PHONES} is not a speech alignment")
     for p in raw:
-        check_time(path, p.start, f"start time of {p.describe()}", p.line)
-        check_time(path, p.end, f"end time of {p.describe()}", p.line)
+        if not (0.0 <= p.start <= MAX_TIME and 0.0 <= p.end <= MAX_TIME):  # the message only when it is needed
+            check_time(path, p.start, f"start time of {p.describe()}", p.line)
+            check_time(path, p.end, f"end time of {p.describe()}", p.line)
         if p.end < p.start:
             raise InputError(path, f"{p.describe()} ends before it starts", line=p.line)
     phones: list[Phone] = []

@@ -11,6 +11,8 @@ Words are runs of consecutive phones with the same (non-empty) word cell.
 from __future__ import annotations
 
 import csv
+import itertools
+from typing import Iterator
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment, Word
@@ -43,24 +45,50 @@ def _is_number(tok: str) -> bool:
         return False
 
 
+def _row(path: PathLike, line: str, delim: str) -> list[str]:
+    try:
+        return [c.strip() for c in _cells(line, delim)]
+    except (csv.Error, StopIteration) as exc:
+        raise InputError(path, f"is not a readable CSV table ({exc})") from None
+
+
+def _cells(line: str, delim: str) -> list[str]:
+    """The cells of one line: a plain split when nothing is quoted (what csv gives then, a few
+    times faster on a million rows), else the csv module's RFC 4180 reading of the line alone."""
+    if '"' not in line:
+        return line.split(delim)
+    return next(csv.reader([line], delimiter=delim))
+
+
+def _content_lines(text: str) -> Iterator[tuple[int, str]]:
+    """(line number, line) of every line that is not blank or a comment, one at a time (a million
+    rows are not copied into a list of lines first)."""
+    n, pos = 0, 0
+    while pos <= len(text):
+        stop = text.find("\n", pos)
+        if stop < 0:
+            stop = len(text)
+        n += 1
+        line = text[pos:stop]
+        pos = stop + 1
+        if line.strip() and not line.lstrip().startswith("#"):
+            yield n, line
+
+
 def read_csv_text(path: PathLike, text: str) -> Alignment:
-    lines = [(n, ln) for n, ln in enumerate(text.split("\n"), 1) if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
+    lines = _content_lines(text)
+    n0, first = next(lines, (0, ""))
+    if not first:
         raise InputError(path, "file is empty")
-    first = lines[0][1]
     if "\t" in first:
         delim = "\t"
     elif "," in first:
         delim = ","
     else:
-        raise InputError(path, "expected comma- or tab-separated columns start,end,phoneme",
-                         line=lines[0][0])
-    try:
-        rows = [(n, [c.strip() for c in next(csv.reader([ln], delimiter=delim))]) for n, ln in lines]
-    except (csv.Error, StopIteration) as exc:
-        raise InputError(path, f"is not a readable CSV table ({exc})") from None
+        raise InputError(path, "expected comma- or tab-separated columns start,end,phoneme", line=n0)
     cols = {"start": 0, "end": 1, "label": 2, "word": 3}
-    n0, head = rows[0]
+    head = _row(path, first, delim)
+    data_rows: Iterator[tuple[int, str]] = lines
     if head and not _is_number(head[0]):
         names = [h.strip().lower().lstrip("\ufeff") for h in head]
         found = {}
@@ -73,13 +101,17 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
         elif len(head) not in (3, 4):
             raise InputError(path, f"the header {delim.join(head)[:60]!r} does not name start, end and "
                                    "phoneme columns", line=n0)
-        rows = rows[1:]
-        if not rows:
+        second = next(lines, None)
+        if second is None:
             raise InputError(path, "has a header row but no data rows")
+        data_rows = itertools.chain([second], lines)
+    else:
+        data_rows = itertools.chain([(n0, first)], lines)
     raw: list[RawPhone] = []
     positional = cols == {"start": 0, "end": 1, "label": 2, "word": 3}
     need = max(cols.values()) + 1 if not positional else 3
-    for n, row in rows:
+    for n, line in data_rows:
+        row = _row(path, line, delim)
         if positional and len(row) not in (3, 4):
             raise InputError(path, f"expected 3 or 4 columns (start, end, phoneme[, word]), found {len(row)}",
                              line=n)
