@@ -310,3 +310,56 @@ def test_the_editor_opens_a_day_long_clip_and_shows_the_refusal(qtbot, isolated_
 
 
 
+
+
+# ----------------------------------------------------------------------------- editing many keys
+
+
+def brute_force_shift_bounds(track, indices, end):
+    """shift_bounds as first written: each selected key walks over the selected keys next to it."""
+    import math
+
+    from viseme_editor.core.track import EDGE, MIN_SPACING
+
+    sel = sorted(set(indices))
+    if not sel:
+        return 0.0, 0.0
+    chosen = set(sel)
+    lo, hi = -math.inf, math.inf
+    for i in sel:
+        t = track[i].time
+        j = i - 1
+        while j >= 0 and j in chosen:
+            j -= 1
+        floor = track[j].time + MIN_SPACING if j >= 0 else min(EDGE, t)
+        j = i + 1
+        while j < len(track) and j in chosen:
+            j += 1
+        ceil = track[j].time - MIN_SPACING if j < len(track) else end
+        lo = max(lo, floor - t)
+        hi = min(hi, ceil - t)
+    return min(lo, 0.0), max(hi, 0.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(gaps=st.lists(st.floats(min_value=0.0, max_value=0.5), min_size=1, max_size=30), data=st.data())
+def test_shift_bounds_equal_the_brute_force_definition(gaps, data):
+    from viseme_editor.core.track import VisemeKey, shift_bounds
+
+    times, t = [], 0.0
+    for g in gaps:
+        t += g
+        times.append(t)
+    track = tuple(VisemeKey(time=x, label="AA") for x in times)
+    indices = data.draw(st.lists(st.integers(0, len(track) - 1), max_size=len(track)))
+    end = times[-1] + data.draw(st.floats(min_value=0.0, max_value=1.0))
+    assert shift_bounds(track, indices, end) == brute_force_shift_bounds(track, indices, end)
+
+
+def test_every_key_of_an_hour_selected_moves_between_the_edge_and_the_end():
+    from viseme_editor.core.track import VisemeKey, shift_bounds
+
+    n = 36_000
+    keys = CountingTrack([VisemeKey(time=0.1 * i + 0.1, label="AA") for i in range(n)], budget=4 * n)
+    lo, hi = shift_bounds(keys, range(n), 0.1 * n + 1.0)
+    assert lo == pytest.approx(-0.05) and hi == pytest.approx(1.0)  # EDGE, the end

@@ -123,17 +123,21 @@ def shift_bounds(track: Sequence[VisemeKey], indices: Iterable[int], end: float)
     sel = sorted(set(indices))
     if not sel:
         return 0.0, 0.0
-    chosen = set(sel)
+    # the unselected neighbours of each run of consecutive selected keys, found in one pass each
+    # way (select all and nudge: tens of thousands of keys)
+    below = [0] * len(sel)
+    for pos, i in enumerate(sel):
+        below[pos] = below[pos - 1] if pos and sel[pos - 1] == i - 1 else i - 1
+    above = [0] * len(sel)
+    for pos in range(len(sel) - 1, -1, -1):
+        i = sel[pos]
+        above[pos] = above[pos + 1] if pos + 1 < len(sel) and sel[pos + 1] == i + 1 else i + 1
     lo, hi = -math.inf, math.inf
-    for i in sel:
+    for pos, i in enumerate(sel):
         t = track[i].time
-        j = i - 1
-        while j >= 0 and j in chosen:
-            j -= 1
+        j = below[pos]
         floor = track[j].time + MIN_SPACING if j >= 0 else min(EDGE, t)
-        j = i + 1
-        while j < len(track) and j in chosen:
-            j += 1
+        j = above[pos]
         ceil = track[j].time - MIN_SPACING if j < len(track) else end
         lo = max(lo, floor - t)
         hi = min(hi, ceil - t)
