@@ -14,8 +14,7 @@ Cases (files written to a temporary folder, default set, 30 fps x 10 parameters)
 Each case runs in a fresh process: wall time per stage (read the file, make the document, the memory
 check, build the problem, solve, find the missed visemes, write JSON, write CSV) and the process's
 peak RSS (resource.getrusage(RUSAGE_CHILDREN).ru_maxrss in a parent whose only child it is), and
-whether it was solved
-or refused with the memory message. VISEME_MAX_MEMORY_MB is set to --limit-mb so that the refusals
+whether it was solved or refused with the memory message. VISEME_MAX_MEMORY_MB is set to --limit-mb so that the refusals
 do not depend on what else the machine runs. Prints a markdown table. Not collected by pytest.
 """
 

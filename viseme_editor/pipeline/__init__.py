@@ -47,7 +47,7 @@ from typing import Any, Callable, Sequence
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment
 
-from viseme_editor.pipeline.memory import SolveTooLarge, check_document_memory, check_solve_memory
+from viseme_editor.pipeline.memory import SolveTooLarge, check_document_memory
 from viseme_editor.pipeline.document import (
     ALIGN, DISTRIBUTE, TIMINGS, LoadedInput, Progress, load_document, read_input, refuse_special_file,
     state_from_alignment,
@@ -237,19 +237,8 @@ def build(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: 
     from viseme_editor.pipeline.problem import build_document_problem
 
     state = _checked_state(alignment, viseme_set, settings, audio_duration)
-    check_document_memory(state, viseme_set, audio_duration, settings, alignment.source)
+    check_document_memory(state, viseme_set, audio_duration, settings, alignment.source or None)
     return build_document_problem(state, viseme_set, audio_duration, settings)
-
-
-def _refuse_too_large(state: Any, keys: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None,
-                      source: str | None) -> None:
-    """SolveTooLarge (an InputError) before the build when the solve would not fit in memory."""
-    from viseme_editor.pipeline.problem import build_settings
-    from viseme_editor.visemes import clip_frames
-
-    build = build_settings(state, base=settings)
-    check_solve_memory(clip_frames(keys, build, audio_duration), len(viseme_set.parameter_names), build.fps,
-                       source or None)
 
 
 def _checked_state(alignment: Alignment, viseme_set: Any, settings: Any, audio_duration: float | None) -> Any:
@@ -410,8 +399,9 @@ def solve_document(state: Any, viseme_set: Any, settings: Any = None, *, audio_d
     timings = dict(timings or {})
     t1 = time.perf_counter()
     keys = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
+    source = None if alignment is None else alignment.source or None  # the document's keys name no file
     alignment = keys if alignment is None else alignment
-    _refuse_too_large(state, keys, viseme_set, settings, audio_duration, alignment.source)
+    check_document_memory(state, viseme_set, audio_duration, settings, source, keys)
     say("build", f"building the problem for {len(state.track)} keys")
     problem = build_document_problem(state, viseme_set, audio_duration, settings)
     track = tuple(e if k.span is None else dataclasses.replace(e, start=k.span[0], end=k.span[1])

@@ -98,15 +98,17 @@ def check_solve_memory(n_frames: int, n_parameters: int, fps: float, source: str
 
 
 def check_document_memory(state: Any, viseme_set: Any, audio_duration: float | None, settings: Any = None,
-                          source: str | None = None) -> None:
+                          source: str | None = None, keys: Any = None) -> None:
     """check_solve_memory for the problem build_document_problem would build of `state` (its frame
-    count from the keys alone: linear in the keys, nothing per frame)."""
+    count from the keys alone: linear in the keys, nothing per frame). `keys`: the state's
+    alignment_from_track, when the caller has it."""
     from viseme_editor.core.track import alignment_from_track
     from viseme_editor.pipeline.problem import build_settings
     from viseme_editor.visemes import clip_frames
 
     build = build_settings(state, base=settings)
-    keys = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
+    if keys is None:
+        keys = alignment_from_track(state.track, state.label_set, state.words, audio_duration)
     check_solve_memory(clip_frames(keys, build, audio_duration), len(viseme_set.parameter_names), build.fps, source)
 
 
