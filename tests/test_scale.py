@@ -187,6 +187,19 @@ def test_the_estimate_is_linear_in_frames_times_parameters_with_the_measured_con
     assert estimate_solve_memory(2 * 1807, 10) == 2 * estimate_solve_memory(1807, 10)
 
 
+def test_a_clip_solved_in_pieces_is_estimated_by_one_piece_plus_a_little_per_frame():
+    from solver.pieces import PIECE_THRESHOLD
+
+    hour = 3600 * 60 + 1  # 60 fps
+    assert hour > PIECE_THRESHOLD
+    need = estimate_solve_memory(hour, 10, fps=60)
+    assert need < 2**30  # measured: 436 MB peak for the hour at 60 fps x 10 (tests/benchmarks/long_clip_bench.py)
+    assert need < hour * 10 * SOLVER_BYTES_PER_FRAME_PARAMETER / 5
+    # linear beyond the piece: each further hour adds the same
+    assert estimate_solve_memory(3 * hour, 10, 60) - estimate_solve_memory(2 * hour, 10, 60) == \
+        estimate_solve_memory(2 * hour, 10, 60) - need
+
+
 def test_the_limit_comes_from_the_environment_or_the_available_memory(monkeypatch):
     monkeypatch.setenv(MEMORY_LIMIT_ENV, "64")
     assert memory_limit()[0] == 64 * 2**20
@@ -234,7 +247,7 @@ def papagayo_at_1000_fps(tmp_path) -> Path:
     return path
 
 
-def run_cli_capped(*args, env_limit_mb: str | None = "8192", address_space_gb: float = 3.0):
+def run_cli_capped(*args, env_limit_mb: str | None = "2048", address_space_gb: float = 3.0):
     """viseme-solve in a child process that cannot map more than address_space_gb: a solve that
     allocated per frame would die of a MemoryError (exit 4), not print the refusal."""
     def cap() -> None:
@@ -259,7 +272,7 @@ def test_viseme_solve_refuses_a_day_long_clip_in_one_line_before_allocating_it(t
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert lines[0].startswith(f"viseme-solve: error: {src}: the clip is too long to solve at once"), lines[0]
-    assert f"{MEMORY_LIMIT_ENV}=8192" in lines[0] and "--fps" in lines[0] and "split the clip" in lines[0]
+    assert f"{MEMORY_LIMIT_ENV}=2048" in lines[0] and "--fps" in lines[0] and "split the clip" in lines[0]
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == [src.name]
 
 

@@ -6,8 +6,9 @@ before building it and refuse, with one line naming the limit and the way around
 estimate is over the limit: a fraction of the memory the machine has available, or
 VISEME_MAX_MEMORY_MB.
 
-The estimate is ``estimate_solve_memory`` alone: when the solver's memory changes (solving long
-clips in overlapping pieces), update that one function.
+The estimate is ``estimate_solve_memory`` alone: when the solver's memory changes, update that one
+function. Clips longer than the solver's piece threshold are solved in overlapping pieces, so their
+memory is one piece's plus a small amount per frame: an hour at 30 fps fits in a few hundred MB.
 """
 
 from __future__ import annotations
@@ -28,6 +29,13 @@ FALLBACK_LIMIT_MB = 4096
 # frames, 590 phones, default set and settings): peak RSS grew by 2.58-2.62 KB per frame x parameter
 # (resource.getrusage), tracemalloc's peak was 2.43 KB; 240 s and 600 s gave 2.47 and 2.45 KB.
 SOLVER_BYTES_PER_FRAME_PARAMETER = 2600
+# Clips solved in pieces: what stays for the whole clip per frame x parameter. Measured on 20 and 60
+# minutes at 60 fps x 10 (tests/benchmarks/long_clip_bench.py): ~80-100 B above the process's base;
+# twice that here for the margin.
+WHOLE_CLIP_BYTES_PER_FRAME_PARAMETER = 200
+# A piece's lookahead beyond its cut is at least 3 s and 40 distinct target times: 10 s covers both
+# at a viseme every 0.25 s.
+PIECE_MARGIN_SECONDS = 10.0
 
 
 class SolveTooLarge(InputError):
@@ -46,13 +54,22 @@ class SolveTooLarge(InputError):
             Exception.__init__(self, problem)
 
 
-def estimate_solve_memory(n_frames: int, n_parameters: int) -> int:
+def estimate_solve_memory(n_frames: int, n_parameters: int, fps: float = 60.0) -> int:
     """Bytes the solve of n_frames x n_parameters needs at its peak.
 
-    Assumes the solver holds the whole clip at once (its banded system over every frame), so memory
-    is linear in frames x parameters with SOLVER_BYTES_PER_FRAME_PARAMETER; a solver that solves long
-    clips in overlapping pieces needs less, and this is the function to change then."""
-    return int(n_frames) * int(n_parameters) * SOLVER_BYTES_PER_FRAME_PARAMETER
+    Up to solver.pieces.PIECE_THRESHOLD frames the solver holds the whole clip at once (its banded
+    system over every frame): SOLVER_BYTES_PER_FRAME_PARAMETER each. A longer clip is solved in
+    overlapping pieces: one piece's system (PIECE_FRAMES plus the lookahead beyond its cut, taken
+    as PIECE_MARGIN_SECONDS) and the whole-clip arrays (trajectory, result, targets' arrays),
+    WHOLE_CLIP_BYTES_PER_FRAME_PARAMETER each."""
+    from solver.pieces import PIECE_FRAMES, PIECE_THRESHOLD
+
+    n_frames, n_parameters = int(n_frames), int(n_parameters)
+    if n_frames <= PIECE_THRESHOLD:
+        return n_frames * n_parameters * SOLVER_BYTES_PER_FRAME_PARAMETER
+    piece = min(n_frames, PIECE_FRAMES + int(math.ceil(PIECE_MARGIN_SECONDS * fps)))
+    return (piece * n_parameters * SOLVER_BYTES_PER_FRAME_PARAMETER
+            + n_frames * n_parameters * WHOLE_CLIP_BYTES_PER_FRAME_PARAMETER)
 
 
 def available_memory() -> int | None:
@@ -91,7 +108,7 @@ def memory_limit() -> tuple[int, str]:
 
 def check_solve_memory(n_frames: int, n_parameters: int, fps: float, source: str | None = None) -> None:
     """SolveTooLarge when the solve of n_frames x n_parameters would not fit in memory_limit()."""
-    need = estimate_solve_memory(n_frames, n_parameters)
+    need = estimate_solve_memory(n_frames, n_parameters, fps)
     limit, limit_from = memory_limit()
     if need > limit:
         raise SolveTooLarge(source, n_frames, n_parameters, float(fps), need, limit, limit_from)
