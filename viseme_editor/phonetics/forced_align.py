@@ -50,6 +50,7 @@ import re
 import threading
 import time
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Sequence
 
 import numpy as np
@@ -59,7 +60,7 @@ from viseme_editor.core.audio import Audio
 from viseme_editor.io.audio import load_audio
 from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
 from viseme_editor.phonetics import cmu
-from viseme_editor.phonetics.arpabet import SILENCE, base, is_vowel
+from viseme_editor.phonetics.arpabet import SILENCE, base, duration_weight, is_vowel
 from viseme_editor.phonetics.g2p import DICTIONARY, Transcription, TranscribedWord, text_to_phonemes
 from viseme_editor.phonetics.voiced import (
     Region,
@@ -69,7 +70,7 @@ from viseme_editor.phonetics.voiced import (
     spread_words,
 )
 
-__all__ = ["force_align", "get_decoder", "decoder_load_seconds", "SAMPLE_RATE"]
+__all__ = ["AlignReport", "MAX_CHUNK_SECONDS", "force_align", "force_align_report", "get_decoder", "decoder_load_seconds", "SAMPLE_RATE"]
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +82,10 @@ _MAX_ROUNDS = 3
 _CMN_INIT = "40,3,-1"  # pocketsphinx's initial cepstral mean for the en-us model
 _MIN_SPEECH_OVERLAP = 0.25  # fraction of a word's span that must lie on speech to trust it
 _PHRASE_PAUSE = 0.2  # s: a gap between speech regions this long separates phrases
+MAX_CHUNK_SECONDS = 60.0
+_CORE = (0.4, 0.75)  # a chunk's core ends at the longest pause in this part of it (fractions of its length)
+_WORD_SLACK = 1.15  # a chunk is given 15% more words than expected in its audio ...
+_SLACK_WORDS = 3  # ... and this many more
 
 _lock = threading.RLock()
 _decoder = None
@@ -119,12 +124,47 @@ class _Aligned:
     phones: list[Phone]
 
 
+_RESAMPLE_BLOCK = 120.0  # s: longer recordings are resampled block by block (bounded scratch memory)
+_RESAMPLE_MARGIN = 1.0  # s of audio either side of a block, so the filter's edges fall outside it
+
+
 def _pcm16(audio: Audio) -> np.ndarray:
-    x = audio.mono().resampled(SAMPLE_RATE).samples[:, 0].astype(np.float64)
+    mono = audio.mono()
+    if mono.duration <= _RESAMPLE_BLOCK:
+        x = mono.resampled(SAMPLE_RATE).samples[:, 0].astype(np.float64)
+    else:
+        x = _resampled_in_blocks(mono)
     peak = float(np.max(np.abs(x))) if x.size else 0.0
-    if peak > 0:
-        x = x * (0.8 / peak)  # level does not matter to the model (cepstral mean normalisation), clipping would
-    return np.round(x * 32767.0).astype(np.int16)
+    out = np.empty(x.shape, np.int16)
+    step = 1 << 22
+    for i in range(0, len(x), step):
+        y = x[i:i + step].astype(np.float64)
+        if peak > 0:
+            y *= 0.8 / peak  # level does not matter to the model (cepstral mean normalisation), clipping would
+        out[i:i + step] = np.round(y * 32767.0)
+    return out
+
+
+def _resampled_in_blocks(mono: Audio) -> np.ndarray:
+    """``mono`` at SAMPLE_RATE as float32, resampled in blocks cut at whole periods of the exact ratio
+    (the polyphase filter that :meth:`Audio.resampled` uses on long recordings)."""
+    from scipy.signal import resample_poly
+
+    ratio = Fraction(SAMPLE_RATE, mono.sample_rate)
+    up, down = ratio.numerator, ratio.denominator
+    x = mono.samples[:, 0]
+    n = len(x)
+    block = max(down, int(_RESAMPLE_BLOCK * mono.sample_rate) // down * down)
+    margin = -(-int(_RESAMPLE_MARGIN * mono.sample_rate) // down) * down
+    out = np.empty(-(-n * up // down), np.float32)
+    for b0 in range(0, n, block):
+        b1 = min(n, b0 + block)
+        lo, hi = max(0, b0 - margin), min(n, b1 + margin)
+        y = resample_poly(x[lo:hi].astype(np.float64), up, down)
+        o0, o1 = b0 * up // down, min(len(out), -(-b1 * up // down))
+        skip = (b0 - lo) * up // down
+        out[o0:o1] = y[skip:skip + o1 - o0]
+    return out
 
 
 def _decoder_name(decoder, word: TranscribedWord) -> str:
@@ -223,7 +263,7 @@ def _align_span(
     t0: float,
     t1: float,
     regions: Sequence[Region],
-) -> tuple[list[_Aligned], str | None, list[str]]:
+) -> tuple[list[_Aligned], str | None, list[tuple[float, str]]]:
     """Align words[first:last] to the audio between t0 and t1. Returns the trusted aligned words
     (a prefix, possibly empty), a reason when not all were aligned, and notes on local repairs."""
     s0, s1 = int(round(t0 * SAMPLE_RATE)), int(round(t1 * SAMPLE_RATE))
@@ -274,8 +314,8 @@ def _align_span(
     if squeezed and not repairs:
         # Not changed (fast speech looks like this too), only reported.
         text = ", ".join(repr(words[a.index].text) for a in squeezed[:5])
-        return aligned, reason, [f"pocketsphinx pressed {text} into its minimum length (30 ms a phone): "
-                                 "such a word may not be in the recording - check the transcript"]
+        return aligned, reason, [(squeezed[0].start, f"pocketsphinx pressed {text} into its minimum length (30 ms a phone): "
+                                 "such a word may not be in the recording - check the transcript")]
     return aligned, reason, repairs
 
 
@@ -288,11 +328,11 @@ def _squeezed(a: _Aligned) -> bool:
 def _repair_squeezes(
     aligned: list[_Aligned], silences: Sequence[tuple[float, float, int]], words: Sequence[TranscribedWord],
     regions: Sequence[Region],
-) -> list[str]:
+) -> list[tuple[float, str]]:
     """Where pocketsphinx put a long silence on speech and squeezed the words next to it to minimum
     length (a transcript word that was not spoken, or a word said differently), spread those words over
-    the speech from the silence's start to the end of the squeezed run instead. Returns notes."""
-    notes: list[str] = []
+    the speech from the silence's start to the end of the squeezed run instead. Returns (time, note)s."""
+    notes: list[tuple[float, str]] = []
     for s0, s1, pos in silences:
         if s1 - s0 < 0.15 or _overlap(s0, s1, regions) < 0.8 * (s1 - s0):
             continue
@@ -316,10 +356,10 @@ def _repair_squeezes(
             aligned[i] = _Aligned(aligned[i].index, w.start, w.end, list(phones[k:k + n]))
             k += n
         text = " ".join(words[aligned[i].index].text for i in idx)
-        notes.append(
+        notes.append((s0,
             f"pocketsphinx put a pause on speech at {s0:.2f}-{s1:.2f} s and squeezed {text!r} to minimum length "
             f"(a word not spoken, or said differently?); spread {text!r} over {lo:.2f}-{hi:.2f} s instead - check the transcript"
-        )
+        ))
     return notes
 
 
@@ -355,17 +395,41 @@ def _words_text(words: Sequence[TranscribedWord], a: int, b: int, limit: int = 6
     return " ".join(ws if len(ws) <= limit else ws[:limit] + ["..."])
 
 
+@dataclass(frozen=True)
+class AlignReport:
+    """How a recording was aligned: the chunks (start, end, aligned by pocketsphinx or not) and how
+    many words were spread over speech regions instead of aligned."""
+
+    chunks: tuple[tuple[float, float, bool], ...]
+    words_spread: int
+
+
 def force_align(
     audio: Audio | str | os.PathLike[str],
     transcript: Transcription | str,
     *,
     fallback: bool = True,
+    max_chunk_seconds: float = MAX_CHUNK_SECONDS,
 ) -> Alignment:
     """Phones and words of ``transcript`` timed on ``audio`` (an :class:`Audio` or a path).
+
+    Recordings longer than ``max_chunk_seconds`` are aligned in chunks of at most that length, cut
+    at pauses (memory and time linear in length).
 
     Raises :class:`InputError` when the audio cannot be read, holds no speech, or the transcript has
     no words; with ``fallback=False`` also when pocketsphinx cannot align every word.
     """
+    return force_align_report(audio, transcript, fallback=fallback, max_chunk_seconds=max_chunk_seconds)[0]
+
+
+def force_align_report(
+    audio: Audio | str | os.PathLike[str],
+    transcript: Transcription | str,
+    *,
+    fallback: bool = True,
+    max_chunk_seconds: float = MAX_CHUNK_SECONDS,
+) -> tuple[Alignment, AlignReport]:
+    """:func:`force_align` and a report of the chunks it used."""
     if not isinstance(audio, Audio):
         audio = load_audio(audio)
     transcription = text_to_phonemes(transcript) if isinstance(transcript, str) else transcript
@@ -374,72 +438,200 @@ def force_align(
         raise InputError(None, "the transcript has no words to align")
     if audio.n_frames == 0:
         raise InputError(audio.path, "contains no audio samples (zero length)")
+    if not max_chunk_seconds > 2.0:
+        raise ValueError(f"max_chunk_seconds must be more than 2 s, got {max_chunk_seconds!r}")
     regions = detect_voiced_regions(audio)
     if not regions:
         raise no_speech_error(audio)
     duration = audio.duration
     pcm = _pcm16(audio)
-    notes: list[str] = []
-    aligned: list[_Aligned] = []
-    fell_back = False
-
+    run = _Run(words, regions, pcm, audio.path, fallback)
     with _lock:
-        decoder = get_decoder()
-        first, t = 0, 0.0
+        run.decoder = get_decoder()
+        if duration <= max_chunk_seconds:
+            run.align_whole(0.0, duration)
+        else:
+            run.align_chunked(duration, max_chunk_seconds)
+    aligned = sorted(run.aligned, key=lambda a: a.index)
+    _absorb_pauses_on_speech(aligned, regions)
+    phones = [p for a in aligned for p in a.phones]
+    phones = _clean_phones(phones, duration)
+    out_words = tuple(Word(a.start, a.end, words[a.index].text) for a in aligned)
+    alignment = Alignment(
+        phones=tuple(fill_silence(phones, 0.0, duration)),
+        words=out_words,
+        label_set=ARPABET,
+        source="pocketsphinx+fallback" if run.fell_back else "pocketsphinx",
+        notes=tuple(run.notes) + tuple(transcription.warnings),
+    )
+    return alignment, AlignReport(tuple(run.chunks), run.words_spread)
+
+
+class _Run:
+    """One alignment: the words placed so far, notes, and the chunks used."""
+
+    def __init__(self, words: Sequence[TranscribedWord], regions: Sequence[Region], pcm: np.ndarray,
+                 path, fallback: bool) -> None:
+        self.words, self.regions, self.pcm, self.path, self.fallback = words, regions, pcm, path, fallback
+        self.decoder = None
+        self.aligned: list[_Aligned] = []
+        self.notes: list[str] = []
+        self.fell_back = False
+        self.chunks: list[tuple[float, float, bool]] = []
+        self.words_spread = 0
+
+    def span(self, first: int, last: int, t0: float, t1: float, keep_until: float = float("inf")):
+        """_align_span, with the repair notes about words kept (those ending by ``keep_until``) taken."""
+        got, reason, repairs = _align_span(self.decoder, self.pcm, self.words, first, last, t0, t1, self.regions)
+        for at, note in repairs:
+            if at <= keep_until:
+                self.notes.append(note)
+                self.fell_back = self.fell_back or note.startswith("pocketsphinx put a pause")
+        return got, reason
+
+    def fail(self, reason: str) -> None:
+        self.fell_back = True
+        if not self.fallback:
+            raise InputError(self.path, f"forced alignment failed: {reason}")
+
+    def spread(self, a: int, b: int, t0: float, t1: float) -> None:
+        placed = _spread(self.words, a, b, t0, t1, self.regions, self.aligned, self.notes)
+        self.words_spread += len(placed)
+        self.aligned += placed
+
+    def align_whole(self, t0: float, t1: float, first: int = 0) -> None:
+        """words[first:] on t0..t1 with every fallback (the whole recording when it is short)."""
+        words = self.words
+        start_index, t, spread_before = first, t0, self.words_spread
         for _round in range(_MAX_ROUNDS):
             start_first, start_t = first, t
-            got, reason, repairs = _align_span(decoder, pcm, words, first, len(words), t, duration, regions)
-            aligned += got
-            notes += repairs
-            fell_back = fell_back or any(n.startswith("pocketsphinx put a pause") for n in repairs)
+            got, reason = self.span(first, len(words), t, t1)
+            self.aligned += got
             if got:
                 first = got[-1].index + 1
                 t = got[-1].end
             if reason is None:
                 break
-            fell_back = True
-            if not fallback:
-                raise InputError(audio.path, f"forced alignment failed: {reason}")
+            self.fail(reason)
             where = f"from {start_t:.2f} s" if start_first else "from the start"
-            notes.append(f"pocketsphinx could not align {_words_text(words, start_first, len(words))!r} {where}: {reason}")
+            self.notes.append(f"pocketsphinx could not align {_words_text(words, start_first, len(words))!r} {where}: {reason}")
             if not got or first >= len(words):
                 break
-            notes.append(f"aligning the remaining {len(words) - first} words again from {t:.2f} s")
-        if first < len(words) and first == 0:
-            # Nothing aligned: try phrase by phrase when pauses and punctuation agree.
-            groups = _phrase_groups(words, 0, len(words))
-            chunks = _chunks(regions, 0.0, duration)
-            if len(groups) > 1 and len(groups) == len(chunks):
-                notes.append(f"split into {len(groups)} phrases at pauses and aligned each separately")
-                placed: list[_Aligned] = []
-                leftovers: list[tuple[int, int, float, float]] = []
-                for (a, b), (c0, c1) in zip(groups, chunks):
-                    got, reason, repairs = _align_span(decoder, pcm, words, a, b, c0, c1, regions)
-                    placed += got
-                    notes += repairs
-                    done = got[-1].index + 1 if got else a
-                    if done < b:
-                        leftovers.append((done, b, got[-1].end if got else c0, c1))
-                        notes.append(f"phrase {_words_text(words, a, b)!r}: {reason}")
-                aligned = placed
-                for a, b, c0, c1 in leftovers:
-                    aligned += _spread(words, a, b, c0, c1, regions, aligned, notes)
-                first = len(words)
-    if first < len(words):
-        aligned += _spread(words, first, len(words), t, duration, regions, aligned, notes)
-    aligned.sort(key=lambda a: a.index)
-    _absorb_pauses_on_speech(aligned, regions)
-    phones = [p for a in aligned for p in a.phones]
-    phones = _clean_phones(phones, duration)
-    out_words = tuple(Word(a.start, a.end, words[a.index].text) for a in aligned)
-    notes += list(transcription.warnings)
-    return Alignment(
-        phones=tuple(fill_silence(phones, 0.0, duration)),
-        words=out_words,
-        label_set=ARPABET,
-        source="pocketsphinx+fallback" if fell_back else "pocketsphinx",
-        notes=tuple(notes),
-    )
+            self.notes.append(f"aligning the remaining {len(words) - first} words again from {t:.2f} s")
+        if first < len(words) and first == start_index:
+            first = self.align_phrases(first, t0, t1)
+        if first < len(words):
+            self.spread(first, len(words), t, t1)
+        self.chunks.append((t0, t1, self.words_spread == spread_before))
+
+    def align_phrases(self, first: int, t0: float, t1: float) -> int:
+        """Nothing aligned: phrase by phrase when pauses and punctuation agree. Returns the next unplaced word."""
+        groups = _phrase_groups(self.words, first, len(self.words))
+        chunks = _chunks(self.regions, t0, t1)
+        if not (len(groups) > 1 and len(groups) == len(chunks)):
+            return first
+        self.notes.append(f"split into {len(groups)} phrases at pauses and aligned each separately")
+        leftovers: list[tuple[int, int, float, float]] = []
+        for (a, b), (c0, c1) in zip(groups, chunks):
+            got, reason = self.span(a, b, c0, c1)
+            self.aligned += got
+            done = got[-1].index + 1 if got else a
+            if done < b:
+                leftovers.append((done, b, got[-1].end if got else c0, c1))
+                self.notes.append(f"phrase {_words_text(self.words, a, b)!r}: {reason}")
+        for a, b, c0, c1 in leftovers:
+            self.spread(a, b, c0, c1)
+        return len(self.words)
+
+    def align_chunked(self, duration: float, max_chunk: float) -> None:
+        """Chunk by chunk: each chunk is given the audio up to a pause at most ``max_chunk`` s on and a
+        few more words than it is expected to hold; only the words that end by an earlier pause (its
+        core) are kept, so what pocketsphinx does with the words it was given too many or too few stays
+        in the slack at the chunk's end. The next chunk starts after the last kept word."""
+        words = self.words
+        weight = np.concatenate([[0.0], np.cumsum([_word_weight(w) for w in words])])
+        pauses = _pauses(self.regions)
+        speech = _SpeechTime(self.regions)
+        rate = weight[-1] / max(speech.between(0.0, duration), 1e-9)  # phone weight per second of speech
+        first, t = 0, 0.0
+        while first < len(words):
+            if t + max_chunk >= duration:
+                self.align_whole(t, duration, first)
+                return
+            end = _latest_pause(pauses, t + 0.8 * max_chunk, t + max_chunk) or t + max_chunk
+            core_end = _longest_pause(pauses, t + _CORE[0] * max_chunk, t + _CORE[1] * max_chunk) or t + _CORE[1] * max_chunk
+            expected = weight[first] + rate * speech.between(t, end) * _WORD_SLACK
+            last = min(len(words), int(np.searchsorted(weight, expected)) + _SLACK_WORDS)
+            for _retry in range(3):
+                got, reason = self.span(first, last, t, end, keep_until=core_end)
+                kept = [a for a in got if a.end <= core_end + 1e-6]
+                if len(kept) < len(got) or reason is not None or last == len(words):
+                    break
+                last = min(len(words), last + max(_SLACK_WORDS, (last - first) // 2))  # too few words given
+            if len(kept) < len(got):  # pocketsphinx went past the core: trust the core
+                self.aligned += kept
+                self.chunks.append((t, core_end, True))
+                nxt = got[len(kept)]
+                first = nxt.index
+                t = max(kept[-1].end if kept else t, min(core_end, nxt.start))
+            elif kept and kept[-1].end > t + 1.0:  # lost track inside the core: start again after the last good word
+                self.aligned += kept
+                self.chunks.append((t, kept[-1].end, True))
+                first, t = kept[-1].index + 1, kept[-1].end
+            else:
+                first, t = self.spread_chunk(first, t, core_end, rate, weight, reason or "no words were aligned")
+            done = self.aligned_weight_and_time(weight, speech)
+            if done is not None:
+                rate = done
+
+    def spread_chunk(self, first: int, t: float, core_end: float, rate: float, weight: np.ndarray, reason: str) -> tuple[int, float]:
+        """A chunk pocketsphinx could not align: the words expected in its core are spread over it."""
+        self.fail(reason)
+        expected = weight[first] + rate * _SpeechTime(self.regions).between(t, core_end)
+        last = max(first + 1, min(len(self.words), int(np.searchsorted(weight, expected))))
+        self.notes.append(f"pocketsphinx could not align the chunk {t:.2f}-{core_end:.2f} s "
+                          f"({_words_text(self.words, first, last)!r}): {reason}")
+        self.spread(first, last, t, core_end)
+        self.chunks.append((t, core_end, False))
+        return last, core_end
+
+    def aligned_weight_and_time(self, weight: np.ndarray, speech: "_SpeechTime") -> float | None:
+        """Phone weight per second of speech in what pocketsphinx aligned so far (None before any)."""
+        if not self.aligned:
+            return None
+        last = self.aligned[-1]
+        time_spoken = speech.between(0.0, last.end)
+        return float(weight[last.index + 1] / time_spoken) if time_spoken > 1.0 else None
+
+
+def _word_weight(word: TranscribedWord) -> float:
+    return sum(duration_weight(p) for p in word.phonemes) or 1.0
+
+
+def _pauses(regions: Sequence[Region]) -> list[tuple[float, float]]:
+    """(middle, length) of each gap between speech regions."""
+    return [(0.5 * (a.end + b.start), b.start - a.end) for a, b in zip(regions, regions[1:])]
+
+
+def _latest_pause(pauses: Sequence[tuple[float, float]], lo: float, hi: float) -> float | None:
+    inside = [m for m, _d in pauses if lo <= m <= hi]
+    return inside[-1] if inside else None
+
+
+def _longest_pause(pauses: Sequence[tuple[float, float]], lo: float, hi: float) -> float | None:
+    inside = [(d, m) for m, d in pauses if lo <= m <= hi]
+    return max(inside)[1] if inside else None
+
+
+class _SpeechTime:
+    """Seconds of speech between two times (cumulative over the regions)."""
+
+    def __init__(self, regions: Sequence[Region]) -> None:
+        self.starts = np.array([r.start for r in regions])
+        self.ends = np.array([r.end for r in regions])
+
+    def between(self, t0: float, t1: float) -> float:
+        return float(np.sum(np.clip(np.minimum(self.ends, t1) - np.maximum(self.starts, t0), 0.0, None)))
 
 
 _MAX_ABSORBED_PAUSE = 0.25

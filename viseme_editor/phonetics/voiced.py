@@ -44,16 +44,26 @@ class Region:
         return self.end - self.start
 
 
+_LEVEL_BLOCK = 30000  # frames computed at a time: bounded scratch memory on long recordings
+
+
 def frame_levels_db(audio: Audio, *, hop: float = HOP, window: float = WINDOW) -> np.ndarray:
     """RMS level (about the frame's mean) in dBFS of each frame; frame k covers [k*hop, k*hop + window).
     Digital silence is -120."""
-    x = audio.mono().samples[:, 0].astype(np.float64)
+    x = audio.mono().samples[:, 0]
     sr = audio.sample_rate
     h = max(1, int(round(hop * sr)))
     w = max(h, int(round(window * sr)))
     n = max(0, int(np.ceil(len(x) / h)))
-    if n == 0:
-        return np.zeros(0)
+    out = np.zeros(n)
+    for k0 in range(0, n, _LEVEL_BLOCK):
+        k1 = min(n, k0 + _LEVEL_BLOCK)
+        out[k0:k1] = _levels_db(x[k0 * h:(k1 - 1) * h + w].astype(np.float64), k1 - k0, h, w)
+    return out
+
+
+def _levels_db(x: np.ndarray, n: int, h: int, w: int) -> np.ndarray:
+    """Levels of the n frames starting at x[0], x[h], ... (zeros past the end of x)."""
     pad = np.concatenate([x, np.zeros(w + h)])
     c2 = np.concatenate([[0.0], np.cumsum(pad * pad)])
     c1 = np.concatenate([[0.0], np.cumsum(pad)])
