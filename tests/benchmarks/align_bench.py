@@ -53,13 +53,16 @@ def story_text(n_words: int, seed: int = 1) -> str:
     return " ".join(sentences)
 
 
-WORDS_PER_MINUTE = 165  # espeak-ng at 175 wpm with its pauses, measured on this text
+WORDS_PER_MINUTE = 210  # espeak-ng at -s 175 on this text, its pauses included (measured)
 
 
-def synthesize_wav(folder: Path, seconds: float, seed: int = 1) -> tuple[Path, Path]:
-    """espeak-ng speech of about ``seconds`` (a little more) and its transcript, written to ``folder``."""
-    text = story_text(int(seconds / 60.0 * WORDS_PER_MINUTE) + 5, seed)
-    txt, wav = folder / f"story_{seconds:g}s_{seed}.txt", folder / f"story_{seconds:g}s_{seed}.wav"
+def synthesize_wav(folder: Path, seconds: float, seed: int = 1, *, n_words: int | None = None) -> tuple[Path, Path]:
+    """espeak-ng speech of about ``seconds`` (or of ``n_words`` words) and its transcript, written to
+    ``folder`` (kept there: a second call with the same arguments reuses it)."""
+    if n_words is None:
+        n_words = int(seconds / 60.0 * WORDS_PER_MINUTE) + 5
+    text = story_text(n_words, seed)
+    txt, wav = folder / f"story_{n_words}w_{seed}.txt", folder / f"story_{n_words}w_{seed}.wav"
     if not wav.exists():
         txt.write_text(text + "\n")
         part = wav.with_suffix(".part.wav")
@@ -69,17 +72,20 @@ def synthesize_wav(folder: Path, seconds: float, seed: int = 1) -> tuple[Path, P
 
 
 _CHILD = """
-import json, resource, sys, time
+import json, sys, time
 sys.path.insert(0, {root!r})
 t0 = time.perf_counter()
-from viseme_editor.phonetics.forced_align import force_align
+from viseme_editor.phonetics.forced_align import force_align_report
+from viseme_editor.phonetics.g2p import text_to_phonemes
 from viseme_editor.io.audio import load_audio
+text = open({txt!r}).read()
 audio = load_audio({wav!r})
-al = force_align(audio, open({txt!r}).read(){extra})
+al, report = force_align_report(audio, text{extra})
 wall = time.perf_counter() - t0
-fallen = sum(1 for n in al.notes if "spread over the speech" in n)
-print(json.dumps(dict(wall=wall, duration=audio.duration, words=len(al.words), notes=list(al.notes),
-                      chunks=al.chunks if hasattr(al, "chunks") else None)))
+expected = [w.text for w in text_to_phonemes(text).words]
+print(json.dumps(dict(wall=wall, duration=audio.duration, words=len(al.words), spread=report.words_spread,
+                      chunks=len(report.chunks), failed_chunks=sum(1 for c in report.chunks if not c[2]),
+                      words_equal=[w.text for w in al.words] == expected, notes=list(al.notes))))
 """
 
 
@@ -97,18 +103,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, nargs="+", default=[1, 10, 60])
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "viseme_align_bench")
+    parser.add_argument("--extra", default="", help="more arguments to force_align, e.g. ', max_chunk_seconds=1e9'")
     args = parser.parse_args()
     args.cache.mkdir(parents=True, exist_ok=True)
-    print("| speech (min) | wall (s) | x real time | peak RSS (MB) | chunks | words aligned | words fallen back |")
+    print("| speech (min) | wall (s) | x real time | peak RSS (MB) | chunks (failed) | words aligned | words fallen back |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for minutes in args.minutes:
         t0 = time.perf_counter()
         wav, txt = synthesize_wav(args.cache, minutes * 60.0)
-        print(f"<!-- synthesized {minutes:g} min in {time.perf_counter() - t0:.0f} s -->", file=sys.stderr)
-        r = run_one(wav, txt)
-        print(json.dumps(r)[:2000], file=sys.stderr)
+        print(f"synthesized {minutes:g} min in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+        r = run_one(wav, txt, args.extra)
+        assert r["words_equal"], "the aligned words differ from the transcript"
         print(f"| {r['duration'] / 60:.1f} | {r['wall']:.1f} | {r['duration'] / r['wall']:.1f}x | {r['peak_mb']:.0f} | "
-              f"{r['chunks']} | {r['words']} | |", flush=True)
+              f"{r['chunks']} ({r['failed_chunks']}) | {r['words'] - r['spread']} | {r['spread']} |", flush=True)
 
 
 if __name__ == "__main__":

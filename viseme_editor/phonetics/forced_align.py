@@ -56,7 +56,7 @@ from typing import Sequence
 import numpy as np
 
 from viseme_editor.core.errors import InputError
-from viseme_editor.core.audio import Audio
+from viseme_editor.core.audio import FFT_RESAMPLE_MAX, Audio
 from viseme_editor.io.audio import load_audio
 from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
 from viseme_editor.phonetics import cmu
@@ -83,9 +83,10 @@ _CMN_INIT = "40,3,-1"  # pocketsphinx's initial cepstral mean for the en-us mode
 _MIN_SPEECH_OVERLAP = 0.25  # fraction of a word's span that must lie on speech to trust it
 _PHRASE_PAUSE = 0.2  # s: a gap between speech regions this long separates phrases
 MAX_CHUNK_SECONDS = 60.0
-_CORE = (0.4, 0.75)  # a chunk's core ends at the longest pause in this part of it (fractions of its length)
-_WORD_SLACK = 1.15  # a chunk is given 15% more words than expected in its audio ...
-_SLACK_WORDS = 3  # ... and this many more
+_CORE = (0.5, 0.75)  # a chunk's core ends at the longest pause in this part of it (fractions of its length)
+_CHUNK_END = 0.85  # its audio ends at the last pause after this fraction of its length
+_CHUNK_ATTEMPTS = 4  # alignments of one chunk with more or fewer words before it is given up
+_SLACK_WORDS = 3  # words added at least when a chunk was given too few
 
 _lock = threading.RLock()
 _decoder = None
@@ -124,13 +125,13 @@ class _Aligned:
     phones: list[Phone]
 
 
-_RESAMPLE_BLOCK = 120.0  # s: longer recordings are resampled block by block (bounded scratch memory)
+_RESAMPLE_BLOCK = 120.0  # s: recordings that Audio.resampled would filter (not FFT) go block by block
 _RESAMPLE_MARGIN = 1.0  # s of audio either side of a block, so the filter's edges fall outside it
 
 
 def _pcm16(audio: Audio) -> np.ndarray:
     mono = audio.mono()
-    if mono.duration <= _RESAMPLE_BLOCK:
+    if mono.n_frames <= FFT_RESAMPLE_MAX or mono.sample_rate == SAMPLE_RATE:
         x = mono.resampled(SAMPLE_RATE).samples[:, 0].astype(np.float64)
     else:
         x = _resampled_in_blocks(mono)
@@ -544,10 +545,12 @@ class _Run:
         return len(self.words)
 
     def align_chunked(self, duration: float, max_chunk: float) -> None:
-        """Chunk by chunk: each chunk is given the audio up to a pause at most ``max_chunk`` s on and a
-        few more words than it is expected to hold; only the words that end by an earlier pause (its
-        core) are kept, so what pocketsphinx does with the words it was given too many or too few stays
-        in the slack at the chunk's end. The next chunk starts after the last kept word."""
+        """Chunk by chunk: each chunk is given the audio up to a pause at most ``max_chunk`` s on and the
+        words expected up to a point well past an earlier pause, which ends its core. Only the words
+        that end in the core are kept, so what pocketsphinx does with the last words it was given (too
+        few for the audio: it stretches them) stays in the slack at the chunk's end. Given more words
+        than the audio holds it finds no alignment at all, so the estimate errs on the low side. The
+        next chunk starts after the last kept word."""
         words = self.words
         weight = np.concatenate([[0.0], np.cumsum([_word_weight(w) for w in words])])
         pauses = _pauses(self.regions)
@@ -558,16 +561,12 @@ class _Run:
             if t + max_chunk >= duration:
                 self.align_whole(t, duration, first)
                 return
-            end = _latest_pause(pauses, t + 0.8 * max_chunk, t + max_chunk) or t + max_chunk
-            core_end = _longest_pause(pauses, t + _CORE[0] * max_chunk, t + _CORE[1] * max_chunk) or t + _CORE[1] * max_chunk
-            expected = weight[first] + rate * speech.between(t, end) * _WORD_SLACK
-            last = min(len(words), int(np.searchsorted(weight, expected)) + _SLACK_WORDS)
-            for _retry in range(3):
-                got, reason = self.span(first, last, t, end, keep_until=core_end)
-                kept = [a for a in got if a.end <= core_end + 1e-6]
-                if len(kept) < len(got) or reason is not None or last == len(words):
-                    break
-                last = min(len(words), last + max(_SLACK_WORDS, (last - first) // 2))  # too few words given
+            end = _latest_pause(pauses, t + _CHUNK_END * max_chunk, t + max_chunk) or t + max_chunk
+            core_end = (_longest_pause(pauses, t + _CORE[0] * max_chunk, t + _CORE[1] * max_chunk)
+                        or t + _CORE[1] * max_chunk)
+            target = 0.5 * (core_end + end)
+            last = int(np.searchsorted(weight, weight[first] + rate * speech.between(t, target)))
+            got, reason, kept = self.align_chunk(first, min(max(last, first + 1), len(words)), t, end, core_end)
             if len(kept) < len(got):  # pocketsphinx went past the core: trust the core
                 self.aligned += kept
                 self.chunks.append((t, core_end, True))
@@ -580,9 +579,24 @@ class _Run:
                 first, t = kept[-1].index + 1, kept[-1].end
             else:
                 first, t = self.spread_chunk(first, t, core_end, rate, weight, reason or "no words were aligned")
-            done = self.aligned_weight_and_time(weight, speech)
-            if done is not None:
-                rate = done
+            rate = self.rate(weight, speech) or rate
+
+    def align_chunk(self, first: int, last: int, t0: float, t1: float, core_end: float):
+        """words[first:last] on t0..t1, with fewer words if pocketsphinx finds no alignment (too many
+        for the audio) and more if all of them fit in the core (too few to reach its end)."""
+        words = self.words
+        for _attempt in range(_CHUNK_ATTEMPTS):
+            got, reason = self.span(first, last, t0, t1, keep_until=core_end)
+            kept = [a for a in got if a.end <= core_end + 1e-6]
+            if len(kept) < len(got):
+                break
+            if not got and last - first > 1:
+                last = first + max(1, int((last - first) * 0.85))
+            elif got and reason is None and last < len(words):
+                last = min(len(words), last + max(_SLACK_WORDS, (last - first) // 5))
+            else:
+                break
+        return got, reason, kept
 
     def spread_chunk(self, first: int, t: float, core_end: float, rate: float, weight: np.ndarray, reason: str) -> tuple[int, float]:
         """A chunk pocketsphinx could not align: the words expected in its core are spread over it."""
@@ -595,7 +609,7 @@ class _Run:
         self.chunks.append((t, core_end, False))
         return last, core_end
 
-    def aligned_weight_and_time(self, weight: np.ndarray, speech: "_SpeechTime") -> float | None:
+    def rate(self, weight: np.ndarray, speech: "_SpeechTime") -> float | None:
         """Phone weight per second of speech in what pocketsphinx aligned so far (None before any)."""
         if not self.aligned:
             return None
