@@ -39,6 +39,21 @@ with a note. The words up to the first failure are kept; then, in this order:
    shortening the last aligned word if there is none.
 
 Every step taken is said in ``Alignment.notes`` (source "pocketsphinx", or "pocketsphinx+fallback").
+
+Long recordings
+---------------
+pocketsphinx's time and memory grow faster than the length of what it aligns (an hour passed 8 GB),
+and it finds no alignment at all for many espeak-ng recordings of two minutes (measured). A recording
+longer than ``max_chunk_seconds`` (60 s) is therefore aligned chunk by chunk with the one decoder.
+A chunk's audio runs from the end of the last word kept to a pause at most that far on; it is given
+the words expected there (phone weight per second of speech, measured on what was aligned so far),
+rather too few than too many: given more words than the audio holds pocketsphinx finds no alignment,
+then the chunk is tried again with fewer. Only the words that end by the longest pause in the middle
+part of the chunk (its core) are kept; the next chunk starts after them. A chunk that cannot be aligned
+is tried again at half the length (down to 8 s), then has the words expected in its core spread over
+its speech, with a note naming its time range. The
+audio is resampled and measured block by block, so memory is linear in length with a bounded peak
+for the aligner. :func:`force_align_report` also says which chunks were used.
 """
 
 from __future__ import annotations
@@ -85,8 +100,11 @@ _PHRASE_PAUSE = 0.2  # s: a gap between speech regions this long separates phras
 MAX_CHUNK_SECONDS = 60.0
 _CORE = (0.5, 0.75)  # a chunk's core ends at the longest pause in this part of it (fractions of its length)
 _CHUNK_END = 0.85  # its audio ends at the last pause after this fraction of its length
-_CHUNK_ATTEMPTS = 4  # alignments of one chunk with more or fewer words before it is given up
+_MIN_CHUNK = 8.0  # s: a chunk that fails is tried again at half length down to this
+_CHUNK_ATTEMPTS = 3  # alignments of one chunk with more or fewer words before it is given up
 _SLACK_WORDS = 3  # words added at least when a chunk was given too few
+_FILL = 0.97  # a chunk is given the words expected in this fraction of its speech ...
+_SHRINK = 0.92  # ... and this fraction of them again while pocketsphinx finds no alignment (too many)
 
 _lock = threading.RLock()
 _decoder = None
@@ -335,6 +353,8 @@ def _repair_squeezes(
     the speech from the silence's start to the end of the squeezed run instead. Returns (time, note)s."""
     notes: list[tuple[float, str]] = []
     for s0, s1, pos in silences:
+        if pos > len(aligned):
+            break  # after words the trust check dropped
         if s1 - s0 < 0.15 or _overlap(s0, s1, regions) < 0.8 * (s1 - s0):
             continue
         after = pos
@@ -556,17 +576,22 @@ class _Run:
         pauses = _pauses(self.regions)
         speech = _SpeechTime(self.regions)
         rate = weight[-1] / max(speech.between(0.0, duration), 1e-9)  # phone weight per second of speech
-        first, t = 0, 0.0
+        first, t, limit = 0, 0.0, max_chunk
         while first < len(words):
-            if t + max_chunk >= duration:
-                self.align_whole(t, duration, first)
+            final = t + limit >= duration  # the rest of the recording, with all the words left
+            if final:
+                end = core_end = duration
+                last = len(words)
+            else:
+                end = _latest_pause(pauses, t + _CHUNK_END * limit, t + limit) or t + limit
+                core_end = _longest_pause(pauses, t + _CORE[0] * limit, t + _CORE[1] * limit) or t + _CORE[1] * limit
+                expected = weight[first] + _FILL * rate * speech.between(t, end)
+                last = min(max(int(np.searchsorted(weight, expected)), first + 1), len(words))
+            got, reason, kept = self.align_chunk(first, last, t, end, core_end, may_shrink=not final)
+            if final and reason is None and kept and kept[-1].index == len(words) - 1:
+                self.aligned += kept
+                self.chunks.append((t, duration, True))
                 return
-            end = _latest_pause(pauses, t + _CHUNK_END * max_chunk, t + max_chunk) or t + max_chunk
-            core_end = (_longest_pause(pauses, t + _CORE[0] * max_chunk, t + _CORE[1] * max_chunk)
-                        or t + _CORE[1] * max_chunk)
-            target = 0.5 * (core_end + end)
-            last = int(np.searchsorted(weight, weight[first] + rate * speech.between(t, target)))
-            got, reason, kept = self.align_chunk(first, min(max(last, first + 1), len(words)), t, end, core_end)
             if len(kept) < len(got):  # pocketsphinx went past the core: trust the core
                 self.aligned += kept
                 self.chunks.append((t, core_end, True))
@@ -577,11 +602,18 @@ class _Run:
                 self.aligned += kept
                 self.chunks.append((t, kept[-1].end, True))
                 first, t = kept[-1].index + 1, kept[-1].end
+            elif limit > _MIN_CHUNK:  # pocketsphinx often aligns a shorter piece of what it cannot align whole
+                limit = max(_MIN_CHUNK, 0.5 * limit)
+                continue
+            elif final:
+                self.align_whole(t, duration, first)
+                return
             else:
                 first, t = self.spread_chunk(first, t, core_end, rate, weight, reason or "no words were aligned")
+            limit = max_chunk
             rate = self.rate(weight, speech) or rate
 
-    def align_chunk(self, first: int, last: int, t0: float, t1: float, core_end: float):
+    def align_chunk(self, first: int, last: int, t0: float, t1: float, core_end: float, *, may_shrink: bool):
         """words[first:last] on t0..t1, with fewer words if pocketsphinx finds no alignment (too many
         for the audio) and more if all of them fit in the core (too few to reach its end)."""
         words = self.words
@@ -590,8 +622,8 @@ class _Run:
             kept = [a for a in got if a.end <= core_end + 1e-6]
             if len(kept) < len(got):
                 break
-            if not got and last - first > 1:
-                last = first + max(1, int((last - first) * 0.85))
+            if not got and may_shrink and last - first > 1:
+                last = first + max(1, int((last - first) * _SHRINK))
             elif got and reason is None and last < len(words):
                 last = min(len(words), last + max(_SLACK_WORDS, (last - first) // 5))
             else:
