@@ -565,12 +565,11 @@ class _Run:
         return len(self.words)
 
     def align_chunked(self, duration: float, max_chunk: float) -> None:
-        """Chunk by chunk: each chunk is given the audio up to a pause at most ``max_chunk`` s on and the
-        words expected up to a point well past an earlier pause, which ends its core. Only the words
-        that end in the core are kept, so what pocketsphinx does with the last words it was given (too
-        few for the audio: it stretches them) stays in the slack at the chunk's end. Given more words
-        than the audio holds it finds no alignment at all, so the estimate errs on the low side. The
-        next chunk starts after the last kept word."""
+        """Chunk by chunk: each chunk is given the audio up to a pause at most ``max_chunk`` s on and
+        rather fewer words than expected in it (given more than the audio holds, pocketsphinx finds no
+        alignment; given fewer, it stretches the last ones). Only the words that end by the longest
+        pause in the chunk's middle part (its core) are kept, so that stretching stays in the slack at
+        the chunk's end; the next chunk starts after the last kept word."""
         words = self.words
         weight = np.concatenate([[0.0], np.cumsum([_word_weight(w) for w in words])])
         pauses = _pauses(self.regions)
@@ -592,12 +591,12 @@ class _Run:
                 self.aligned += kept
                 self.chunks.append((t, duration, True))
                 return
-            if len(kept) < len(got):  # pocketsphinx went past the core: trust the core
+            if kept and len(kept) < len(got):  # pocketsphinx went past the core: trust the core
                 self.aligned += kept
                 self.chunks.append((t, core_end, True))
                 nxt = got[len(kept)]
                 first = nxt.index
-                t = max(kept[-1].end if kept else t, min(core_end, nxt.start))
+                t = max(kept[-1].end, min(core_end, nxt.start))
             elif kept and kept[-1].end > t + 1.0:  # lost track inside the core: start again after the last good word
                 self.aligned += kept
                 self.chunks.append((t, kept[-1].end, True))
