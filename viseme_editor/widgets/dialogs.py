@@ -88,7 +88,8 @@ class RecoveryDialog(QDialog):
             item = QTreeWidgetItem([entry.project, entry.time_text, entry.size_text])
             item.setToolTip(0, entry.path)
             self.table.addTopLevelItem(item)
-        self.table.resizeColumnToContents(0)
+        for column in range(3):  # every time and size whole; a long project path widens the dialog
+            self.table.resizeColumnToContents(column)
         self.table.setCurrentItem(self.table.topLevelItem(0))
         self.table.itemDoubleClicked.connect(lambda *_: self._choose(False))
         buttons = QDialogButtonBox()
@@ -102,7 +103,8 @@ class RecoveryDialog(QDialog):
         layout = QVBoxLayout(self)
         for widget in (label, self.table, buttons):
             layout.addWidget(widget)
-        self.resize(640, 120 + 28 * min(len(entries), 8))
+        width = sum(self.table.columnWidth(c) for c in range(3)) + 60
+        self.resize(min(max(640, width), 1100), 120 + 28 * min(len(entries), 8))
 
     def _choose(self, discard: bool) -> None:
         row = self.table.indexOfTopLevelItem(self.table.currentItem()) if self.table.currentItem() else -1
