@@ -125,7 +125,7 @@ def test_formats_list():
 
 @pytest.mark.parametrize("label, canon", [
     ("AA1", "AA1"), ("aa1", "AA1"), ("ZH", "ZH"), ("iy0", "IY0"), ("sil", "sil"), ("", "sil"), ("SIL", "sil"),
-    ("sp", "sil"), ("spn", "sil"), ("<sil>", "sil"), ("AX", None), ("M1", None), ("AA3", None), ("aj", None),
+    ("sp", "sil"), ("spn", "AH0"), ("<sil>", "sil"), ("AX", "AH0"), ("M1", None), ("AA3", None), ("aj", None),
 ])
 def test_arpabet(label, canon):
     assert L.canonical(label, "arpabet") == canon

@@ -78,16 +78,16 @@ def test_stress_digits_are_kept():
 
 def test_mfa_speaker_tiers_pick_the_first_speakers_phones_and_words():
     a = read_textgrid(DATA / "mfa_two_speakers.TextGrid")
-    # baldy was out of the dictionary: MFA wrote <unk> / spn, spn is silence for the mouth
-    assert ("sil", 1.21, 1.66, "") in _phones(a)
+    # baldy was out of the dictionary: MFA wrote <unk> / spn, spn is speech: a neutral vowel
+    assert ("AH0", 1.21, 1.66, "<unk>") in _phones(a)
     assert [w.text for w in a.words] == ["my", "name", "is", "not", "<unk>"]
     assert any("anna - phones" in n and "ben - phones" in n for n in a.notes)
 
 
-def test_mfa_silence_labels_and_empty_intervals_become_sil(tmp_path):
+def test_mfa_silence_labels_and_empty_intervals_become_sil_and_spn_a_neutral_vowel(tmp_path):
     path = _write(tmp_path, "sil.TextGrid", _grid([(0, 0.1, ""), (0.1, 0.2, "sil"), (0.2, 0.3, "M"),
                                                    (0.3, 0.4, "spn"), (0.4, 0.5, "sp")]))
-    assert [p.label for p in read_textgrid(path).phones] == ["sil", "sil", "M", "sil", "sil"]
+    assert [p.label for p in read_textgrid(path).phones] == ["sil", "sil", "M", "AH0", "sil"]
 
 
 def test_a_single_unnamed_tier_is_read_as_phones(tmp_path):
@@ -183,8 +183,10 @@ def test_rounding_overlap_under_1ms_is_clipped(tmp_path):
 
 
 def test_unknown_label(tmp_path):
-    _assert_error(_write(tmp_path, "ipa.TextGrid", _grid([(0, 0.1, "m"), (0.1, 0.3, "aj")])),
-                  "unknown phone label 'aj'", "ARPAbet", "IPA")
+    _assert_error(_write(tmp_path, "ipa.TextGrid", _grid([(0, 0.1, "m"), (0.1, 0.3, "aj"), (0.3, 0.4, "x7")])),
+                  "unknown phone label 'x7'", "IPA phone")
+    _assert_error(_write(tmp_path, "arpa.TextGrid", _grid([(0, 0.1, "M"), (0.1, 0.3, "AY1"), (0.3, 0.4, "QX")])),
+                  "unknown phone label 'QX'", "ARPAbet")
 
 
 def test_stress_digit_on_a_consonant_is_unknown(tmp_path):

@@ -15,6 +15,7 @@ from pathlib import Path
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment, Phone, Word
 
+from . import ipa as _ipa
 from . import labels as _labels
 
 MAX_BYTES = 64 * 1024 * 1024  # no alignment file is this large; refuse before reading it
@@ -185,12 +186,33 @@ def label_set_for(
     path: PathLike, raw: list[RawPhone], order: tuple[str, ...] = _labels.CLASSIFY_ORDER, hint: str = ""
 ) -> str:
     """Choose the label set that holds every label, or raise naming the first unknown label."""
-    label_set, bad = _labels.classify({p.label for p in raw}, order)
+    in_file_order = list(dict.fromkeys(p.label for p in raw))  # a set's order varies with the hash seed
+    label_set, bad = _labels.classify(in_file_order, order)
     if label_set is not None:
         return label_set
     first = next(p for p in raw if p.label == bad)
+    meant = _labels.likely_set(in_file_order, order)
     raise InputError(path, f"unknown phone label {bad!r} ({first.place()}): expected "
-                           f"{_labels.DESCRIPTION[order[0]]}{hint}", line=first.line)
+                           f"{_labels.DESCRIPTION[meant]}{hint}", line=first.line)
+
+
+def resolve_labels(path: PathLike, raw: list[RawPhone], order: tuple[str, ...] = _labels.CLASSIFY_ORDER,
+                   hint: str = "") -> tuple[str, list[str]]:
+    """Choose the label set (see :func:`label_set_for`), make every label canonical in it, and return
+    the set the Alignment carries with the notes on what was approximated (IPA read by features)."""
+    label_set = label_set_for(path, raw, order, hint)
+    notes: list[str] = []
+    if label_set == _labels.IPA:
+        approximated: dict[str, str] = {}
+        for p in raw:
+            read = _ipa.read_ipa(p.label)
+            if read is not None and read[1]:
+                approximated.setdefault(p.label.strip(), read[0])
+        if approximated:
+            shown = ", ".join(_ipa.approximation(k, v) for k, v in approximated.items())
+            notes.append(f"IPA phones outside the English table were read by their features: {shown}")
+    canonical_labels(path, raw, label_set)
+    return _labels.label_set_of(label_set), notes
 
 
 def canonical_labels(path: PathLike, raw: list[RawPhone], label_set: str) -> None:

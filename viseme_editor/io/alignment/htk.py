@@ -24,12 +24,11 @@ from . import labels as L
 from ._common import (
     PathLike,
     RawPhone,
-    canonical_labels,
     decode,
     finish,
-    label_set_for,
     parse_number,
     read_bytes,
+    resolve_labels,
 )
 
 _NUM_RE = re.compile(r"^[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?$")
@@ -118,8 +117,8 @@ def read_htk_text(path: PathLike, text: str) -> Alignment:
         RawPhone(a / divisor, b / divisor, label, line=n)
         for (n, _, _, label, _), (a, b) in zip(rows, values)
     ]
-    label_set = label_set_for(path, raw)
-    canonical_labels(path, raw, label_set)
+    label_set, label_notes = resolve_labels(path, raw)
+    notes += label_notes
     silence = L.SILENCE[label_set]
     words: list[Word] = []
     current: list = []  # [text, start, end]

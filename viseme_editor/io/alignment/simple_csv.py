@@ -21,12 +21,11 @@ from . import labels as L
 from ._common import (
     PathLike,
     RawPhone,
-    canonical_labels,
     decode,
     finish,
-    label_set_for,
     parse_number,
     read_bytes,
+    resolve_labels,
 )
 
 _NAMES = {
@@ -124,8 +123,7 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
         wi = cols.get("word")
         word = row[wi] if wi is not None and wi < len(row) else ""
         raw.append(RawPhone(start, end, label, word=word, line=n))
-    label_set = label_set_for(path, raw)
-    canonical_labels(path, raw, label_set)
+    label_set, notes = resolve_labels(path, raw)
     silence = L.SILENCE[label_set]
     words: list[Word] = []
     run: list = []
@@ -140,7 +138,7 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
         run = [p.word, p.start, p.end] if p.word else []
     if run:
         words.append(Word(run[1], run[2], run[0]))
-    return finish(path, raw, label_set=label_set, words=words)
+    return finish(path, raw, label_set=label_set, words=words, notes=notes)
 
 
 def read_csv(path: PathLike) -> Alignment:

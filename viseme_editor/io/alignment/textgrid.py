@@ -14,7 +14,7 @@ Montreal Forced Aligner (2.x, through praatio) writes the long format with one I
 ``"words"`` and one ``"phones"`` per speaker; with several speakers the tiers are named
 ``"<speaker> - words"`` and ``"<speaker> - phones"``. Silence is an empty interval (older
 versions wrote ``sil``/``sp``), unknown speech is ``spn``; the ARPA models write stress digits
-(``AY1``), the IPA models write IPA symbols (not supported here).
+(``AY1``), the IPA models write IPA symbols (read through :mod:`.ipa`).
 """
 
 from __future__ import annotations
@@ -32,11 +32,10 @@ from ._common import (
     PathLike,
     RawPhone,
     attach_words,
-    canonical_labels,
     finish,
-    label_set_for,
     read_bytes,
     decode,
+    resolve_labels,
 )
 
 _TOKEN_RE = re.compile(
@@ -230,9 +229,8 @@ def read_textgrid_text(path: PathLike, text: str) -> Alignment:
     ]
     if not raw:
         raise InputError(path, f"the phone tier {phone_tier.name!r} has no intervals")
-    label_set = label_set_for(path, raw, hint=" (the IPA models of Montreal Forced Aligner are not supported;"
-                                              " align with an ARPA model such as english_us_arpa)")
-    canonical_labels(path, raw, label_set)
+    label_set, label_notes = resolve_labels(path, raw)
+    notes += label_notes
     words: list[Word] = []
     word_tier = _word_tier(interval_tiers, phone_tier)
     if word_tier is not None:
