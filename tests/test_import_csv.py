@@ -91,5 +91,6 @@ def test_missing_empty_binary_encoding_truncated(tmp_path):
     _err(tmp_path / "missing.csv", "not found")
     _err(_write(tmp_path, "empty.csv", ""), "empty")
     _err(_write(tmp_path, "bin.csv", bytes(range(256))), "binary")
-    _err(_write(tmp_path, "latin.csv", b"0,0.1,M,caf\xe9\n"), "UTF-8")
+    latin = read_csv(_write(tmp_path, "latin.csv", b"0,0.1,M,caf\xe9\n"))
+    assert latin.words[0].text == "café" and any("Windows-1252" in n for n in latin.notes)
     _err(_write(tmp_path, "cut.csv", "0,0.1,M\n0.1,"), "columns", line=2)

@@ -130,3 +130,26 @@ def test_an_ipa_file_with_one_unknown_label_names_it_as_ipa(tmp_path):
     with pytest.raises(InputError) as e:
         read_alignment(_csv(tmp_path, "bad.csv", ["m", "ə", "ɹ", "Q9", "ɪ"]))
     assert "'Q9'" in str(e.value) and "IPA" in str(e.value) and e.value.line == 5
+
+
+# ---------------------------------------------------------------- encodings
+
+
+SPANISH_PGO = ("lipsync version 1\r\nmañana.wav\r\n24\r\n30\r\n1\r\n\tVoz 1\r\n\tmañana\r\n\t1\r\n\t\tmañana\r\n"
+               "\t\t2\r\n\t\t20\r\n\t\t1\r\n\t\t\tmañana 2 20 3\r\n\t\t\t\t2 MBP\r\n\t\t\t\t8 AI\r\n"
+               "\t\t\t\t14 etc\r\n")
+
+
+def test_a_papagayo_file_saved_in_latin1_loads_with_a_note(tmp_path):
+    path = tmp_path / "mañana.pgo"
+    path.write_bytes(SPANISH_PGO.encode("cp1252"))
+    a = read_alignment(path)
+    assert [w.text for w in a.words] == ["mañana"]
+    assert [p.label for p in a.phones] == ["rest", "MBP", "AI", "etc"]
+    assert any("Windows-1252" in n for n in a.notes)
+
+
+def test_cp1252_punctuation_is_read_as_windows_writes_it(tmp_path):
+    path = tmp_path / "quotes.csv"
+    path.write_bytes("start,end,phone,word\n0,0.1,M,\u201cma\u201d\n".encode("cp1252"))
+    assert read_alignment(path).words[0].text == "\u201cma\u201d"

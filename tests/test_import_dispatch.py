@@ -102,7 +102,7 @@ def test_json_of_unknown_shape(tmp_path):
     (b" \n\t\n", "empty"),
     (bytes(range(256)) * 8, "binary"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
-    (b"0.00\tX\n0.50\t\xe9\n", "UTF-8"),
+    (b"0.00\tX\n0.50\t\xe9\n1.00\tX\n", "'é'"),  # not UTF-8: read as cp1252, then an unknown shape
     (b"\xff\xfe" + b"\x00\xd8", "UTF-16"),  # a lone surrogate: broken UTF-16
     (b"0.00\tX\x01\n", "control character"),
 ])

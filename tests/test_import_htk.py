@@ -85,8 +85,10 @@ def test_binary_garbage(tmp_path):
     _err(_write(tmp_path, "bin.lab", b"\x00\x01\x02\xff" * 50), "binary")
 
 
-def test_wrong_encoding(tmp_path):
-    _err(_write(tmp_path, "latin.lab", b"0 1000000 sil\n1000000 2000000 \xe9\n"), "UTF-8")
+def test_a_file_that_is_not_utf8_is_read_as_cp1252_with_a_note(tmp_path):
+    a = read_htk(_write(tmp_path, "latin.lab", b"0 1000000 sil\n1000000 2000000 m caf\xe9\n"))
+    assert [(p.label, p.word) for p in a.phones] == [("sil", ""), ("M", "café")]
+    assert any("Windows-1252" in n for n in a.notes)
 
 
 def test_negative_time(tmp_path):

@@ -188,4 +188,4 @@ def test_missing_empty_binary_encoding(tmp_path):
         _err(reader, tmp_path / "missing.pgo", "not found")
         _err(reader, _write(tmp_path, "empty.pgo", ""), "empty")
         _err(reader, _write(tmp_path, "bin.pgo", bytes(range(256))), "binary")
-        _err(reader, _write(tmp_path, "latin.pgo", b"lipsync version 1\n\xe9.wav\n"), "UTF-8")
+    _err(read_pgo, _write(tmp_path, "latin.pgo", b"lipsync version 1\n\xe9.wav\n"), "ends early")

@@ -104,4 +104,4 @@ def test_missing_empty_binary_encoding(tmp_path):
     _err(tmp_path / "missing.json", "not found")
     _err(_write(tmp_path, "empty.json", "\n\n"), "empty")
     _err(_write(tmp_path, "bin.json", bytes(range(256))), "binary")
-    _err(_write(tmp_path, "latin.json", b'{"b":0,"d":1,"t":"caf\xe9","w":[]}'), "UTF-8")
+    _err(_write(tmp_path, "latin.json", b'{"b":0,"d":1,"t":"caf\xe9","w":[{"b":0,"d":1,"t":"Q9"}]}'), "'Q9'")

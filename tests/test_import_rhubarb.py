@@ -158,4 +158,5 @@ def test_missing_empty_binary_encoding(tmp_path):
         _err(reader, tmp_path / "missing.tsv", "not found")
         _err(reader, _write(tmp_path, "empty.tsv", ""), "empty")
         _err(reader, _write(tmp_path, "bin.tsv", bytes(range(256))), "binary")
-        _err(reader, _write(tmp_path, "latin.tsv", b"0.00\tX\n0.10\t\xc4\n"), "UTF-8")
+    # not UTF-8: read as cp1252, so the bad byte is an unknown shape, not an encoding refusal
+    _err(read_rhubarb_tsv, _write(tmp_path, "latin.tsv", b"0.00\tX\n0.10\t\xc4\n0.20\tX\n"), "'Ä'")

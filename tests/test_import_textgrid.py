@@ -135,7 +135,8 @@ def test_binary_garbage(tmp_path):
 def test_wrong_encoding_latin1(tmp_path):
     text = _grid([(0, 0.3, "M")]).replace('name = "phones"', 'name = "phones"').encode("utf-8")
     latin = text.replace(b'"M"', b'"M"') + b'! caf\xe9\n'
-    _assert_error(_write(tmp_path, "l.TextGrid", latin), "UTF-8")
+    a = read_textgrid(_write(tmp_path, "l.TextGrid", latin))  # not UTF-8: read as cp1252, with a note
+    assert [p.label for p in a.phones] == ["M"] and any("Windows-1252" in n for n in a.notes)
 
 
 def test_utf16_without_bom_is_refused(tmp_path):

@@ -52,7 +52,7 @@ from pathlib import Path
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment
 
-from ._common import _NUMBER_RE, PathLike, decode, load_json, read_bytes
+from ._common import _NUMBER_RE, PathLike, load_json, read_with
 from .htk import read_htk, read_htk_text, read_lab
 from .papagayo import read_pg2, read_pg2_text, read_pgo, read_pgo_text
 from .pocketsphinx import read_pocketsphinx, read_pocketsphinx_json, read_pocketsphinx_text
@@ -209,7 +209,10 @@ def _looks_like_csv_header(fields: list[str]) -> bool:
 
 def read_alignment(path: PathLike) -> Alignment:
     """Read an alignment file of any supported format (content decides; the extension breaks ties)."""
-    text = decode(path, read_bytes(path))
+    return read_with(path, _read_alignment_text)
+
+
+def _read_alignment_text(path: PathLike, text: str) -> Alignment:
     kind = detect_format(path, text)
     if kind is None:
         raise InputError(path, "is not an alignment format this program reads (TextGrid, HTK .lab, "

@@ -9,8 +9,9 @@ import json
 import math
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment, Phone, Word
@@ -69,10 +70,16 @@ _BOMS = (
 )
 
 
-def decode(path: PathLike, data: bytes) -> str:
-    """Text from bytes: UTF-8 (with or without BOM) or UTF-16 LE/BE with BOM.
+LEGACY_ENCODING_NOTE = ("the file is not UTF-8 text; it was read as Windows-1252 (Latin-1), the encoding "
+                        "older Windows tools such as the original Papagayo save in")
 
-    Anything else (binary data, Latin-1, UTF-16 without BOM) is an InputError that says so.
+
+def decode(path: PathLike, data: bytes, notes: list[str] | None = None) -> str:
+    """Text from bytes: UTF-8 (with or without BOM) or UTF-16 LE/BE with BOM; other bytes that are
+    not valid UTF-8 are read as Windows-1252 (Latin-1 where cp1252 leaves a byte undefined), with
+    :data:`LEGACY_ENCODING_NOTE` appended to ``notes``.
+
+    Binary data (NUL bytes, control characters) and broken UTF-16 are InputErrors that say so.
     """
     encoding = "utf-8"
     body = data
@@ -86,9 +93,13 @@ def decode(path: PathLike, data: bytes) -> str:
     try:
         text = body.decode(encoding)
     except UnicodeDecodeError as exc:
-        bad = body[exc.start:exc.start + 1]
-        raise InputError(path, f"is not valid {encoding.upper()} text (byte 0x{bad.hex()} at offset "
-                               f"{exc.start + len(data) - len(body)}); save it as UTF-8") from None
+        if encoding != "utf-8" or data.startswith(_BOMS[0][0]):
+            bad = body[exc.start:exc.start + 1]
+            raise InputError(path, f"is not valid {encoding.upper()} text (byte 0x{bad.hex()} at offset "
+                                   f"{exc.start + len(data) - len(body)}); save it as UTF-8") from None
+        text = _legacy_decode(body)
+        if notes is not None:
+            notes.append(LEGACY_ENCODING_NOTE)
     text = text.replace("\r\n", "\n").replace("\r", "\n")
     bad_char = _CONTROL_RE.search(text)
     if bad_char:
@@ -102,8 +113,32 @@ def decode(path: PathLike, data: bytes) -> str:
     return text
 
 
-def read_text(path: PathLike) -> str:
-    return decode(path, read_bytes(path))
+# Latin-1 and Windows-1252 differ only in 0x80-0x9F, where cp1252 has printable characters
+# (except five bytes it leaves undefined, kept as Latin-1).
+_CP1252_OVER_LATIN1 = {i: bytes([i]).decode("cp1252") for i in range(0x80, 0xA0)
+                       if i not in (0x81, 0x8D, 0x8F, 0x90, 0x9D)}
+
+
+def _legacy_decode(body: bytes) -> str:
+    return body.decode("latin-1").translate(_CP1252_OVER_LATIN1)
+
+
+def read_text(path: PathLike, notes: list[str] | None = None) -> str:
+    return decode(path, read_bytes(path), notes)
+
+
+def with_notes(alignment: Alignment, notes: list[str]) -> Alignment:
+    """``alignment`` with ``notes`` (about the file as a whole, such as its encoding) first."""
+    if not notes:
+        return alignment
+    return replace(alignment, notes=tuple(notes) + alignment.notes)
+
+
+def read_with(path: PathLike, text_reader: Callable[[PathLike, str], Alignment]) -> Alignment:
+    """Read and decode ``path`` and hand the text to ``text_reader``, keeping the decoding's notes."""
+    notes: list[str] = []
+    text = read_text(path, notes)
+    return with_notes(text_reader(path, text), notes)
 
 
 def parse_number(path: PathLike, token: str, what: str, line: int | None = None) -> float:

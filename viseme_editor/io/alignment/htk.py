@@ -28,6 +28,7 @@ from ._common import (
     finish,
     parse_number,
     read_bytes,
+    read_with,
     resolve_labels,
 )
 
@@ -142,7 +143,7 @@ def read_htk_text(path: PathLike, text: str) -> Alignment:
 
 def read_htk(path: PathLike) -> Alignment:
     """Read an HTK label file (.lab/.rec) or the first entry of a master label file (.mlf)."""
-    return read_htk_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_htk_text)
 
 
 read_lab = read_htk

@@ -47,6 +47,7 @@ from ._common import (
     json_str,
     load_json,
     read_bytes,
+    read_with,
 )
 
 MAX_FPS = 1000.0
@@ -245,7 +246,7 @@ def read_pgo_text(path: PathLike, text: str) -> Alignment:
 
 def read_pgo(path: PathLike) -> Alignment:
     """Read a Papagayo .pgo file ("lipsync version 1"); frames become seconds with its fps."""
-    return read_pgo_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_pgo_text)
 
 
 # ---------------------------------------------------------------- .pg2
@@ -318,4 +319,4 @@ def read_pg2_text(path: PathLike, text: str) -> Alignment:
 
 def read_pg2(path: PathLike) -> Alignment:
     """Read a Papagayo-NG .pg2 project (JSON); the label set comes from its "phoneme_set"."""
-    return read_pg2_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_pg2_text)

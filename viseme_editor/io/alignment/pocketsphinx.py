@@ -28,6 +28,7 @@ from ._common import (
     json_str,
     load_json,
     read_bytes,
+    read_with,
 )
 
 _ALT_RE = re.compile(r"\(\d+\)$")
@@ -125,7 +126,7 @@ def read_pocketsphinx_text(path: PathLike, text: str) -> Alignment:
 
 def read_pocketsphinx_json(path: PathLike) -> Alignment:
     """Read pocketsphinx's JSON lines with phone alignment (``-phone_align yes``)."""
-    return read_pocketsphinx_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_pocketsphinx_text)
 
 
 read_pocketsphinx = read_pocketsphinx_json

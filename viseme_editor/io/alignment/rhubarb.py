@@ -33,6 +33,7 @@ from ._common import (
     load_json,
     parse_number,
     read_bytes,
+    read_with,
 )
 
 _DTD_RE = re.compile(r"<!\s*(DOCTYPE|ENTITY|ELEMENT|ATTLIST|NOTATION)", re.IGNORECASE)
@@ -147,22 +148,25 @@ def read_rhubarb_xml_text(path: PathLike, text: str) -> Alignment:
 
 def read_rhubarb_tsv(path: PathLike) -> Alignment:
     """Read Rhubarb's TSV output (time<TAB>shape; the last line marks the end)."""
-    return read_rhubarb_tsv_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_rhubarb_tsv_text)
 
 
 def read_rhubarb_json(path: PathLike) -> Alignment:
     """Read Rhubarb's JSON output ({"metadata": ..., "mouthCues": [...]})."""
-    return read_rhubarb_json_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_rhubarb_json_text)
 
 
 def read_rhubarb_xml(path: PathLike) -> Alignment:
     """Read Rhubarb's XML output (<rhubarbResult>), refusing any DTD."""
-    return read_rhubarb_xml_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_rhubarb_xml_text)
 
 
 def read_rhubarb(path: PathLike) -> Alignment:
     """Read any of Rhubarb's three outputs, told apart by their first character."""
-    text = decode(path, read_bytes(path))
+    return read_with(path, _read_any_rhubarb_text)
+
+
+def _read_any_rhubarb_text(path: PathLike, text: str) -> Alignment:
     head = text.lstrip()[:1]
     if head == "{":
         return read_rhubarb_json_text(path, text)

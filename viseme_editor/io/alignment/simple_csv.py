@@ -25,6 +25,7 @@ from ._common import (
     finish,
     parse_number,
     read_bytes,
+    read_with,
     resolve_labels,
 )
 
@@ -143,4 +144,4 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
 
 def read_csv(path: PathLike) -> Alignment:
     """Read a start,end,phoneme[,word] table (comma or tab, optional header)."""
-    return read_csv_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_csv_text)

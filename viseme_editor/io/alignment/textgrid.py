@@ -34,6 +34,7 @@ from ._common import (
     attach_words,
     finish,
     read_bytes,
+    read_with,
     decode,
     resolve_labels,
 )
@@ -252,4 +253,4 @@ def read_textgrid_text(path: PathLike, text: str) -> Alignment:
 
 def read_textgrid(path: PathLike) -> Alignment:
     """Read a Praat TextGrid (long or short text format; UTF-8 or UTF-16 with BOM)."""
-    return read_textgrid_text(path, decode(path, read_bytes(path)))
+    return read_with(path, read_textgrid_text)
