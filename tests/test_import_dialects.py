@@ -153,3 +153,198 @@ def test_cp1252_punctuation_is_read_as_windows_writes_it(tmp_path):
     path = tmp_path / "quotes.csv"
     path.write_bytes("start,end,phone,word\n0,0.1,M,\u201cma\u201d\n".encode("cp1252"))
     assert read_alignment(path).words[0].text == "\u201cma\u201d"
+
+
+# ---------------------------------------------------------------- type-lenient numbers, MFA CSV/JSON
+
+
+DATA = ROOT / "tests" / "data" / "alignments"
+
+
+def test_rhubarb_json_with_times_written_as_strings(tmp_path):
+    path = tmp_path / "blender.json"
+    path.write_text('{"mouthCues": [{"start": "0.00", "end": "0.25", "value": "X"}, '
+                    '{"start": "0.25", "end": " 0.5 ", "value": "B"}]}', encoding="utf-8")
+    a = read_alignment(path)
+    assert [(p.start, p.end, p.label) for p in a.phones] == [(0.0, 0.25, "X"), (0.25, 0.5, "B")]
+
+
+def test_a_number_string_that_is_not_a_number_is_still_refused(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text('{"mouthCues": [{"start": "0,5", "end": 1, "value": "X"}]}', encoding="utf-8")
+    with pytest.raises(InputError, match="should be a number"):
+        read_alignment(path)
+
+
+def _textgrid_phones():
+    from viseme_editor.io.alignment import read_textgrid
+
+    return read_textgrid(DATA / "mfa_my_name_is_not_baldy.TextGrid")
+
+
+def test_mfa_csv_reads_the_phone_rows_and_keeps_the_words():
+    a, tg = read_alignment(DATA / "mfa_my_name_is_not_baldy.csv"), _textgrid_phones()
+    speech = [(p.label, p.start, p.end, p.word) for p in tg.phones if p.label != "sil"]
+    assert [(p.label, p.start, p.end, p.word) for p in a.phones] == speech
+    assert a.words == tg.words and a.speaker == "anna" and a.speakers == ("anna",)
+
+
+def test_mfa_json_reads_like_the_textgrid_it_was_written_beside():
+    a, tg = read_alignment(DATA / "mfa_my_name_is_not_baldy.json"), _textgrid_phones()
+    assert [(p.label, p.start, p.end) for p in a.phones] == [(p.label, p.start, p.end) for p in tg.phones
+                                                              if p.label != "sil"]
+    assert a.words == tg.words and a.notes == ()
+
+
+# ---------------------------------------------------------------- Praat chronological and binary
+
+
+CHRONOLOGICAL = '''"Praat chronological TextGrid text file"
+0 0.6   ! Time domain.
+2   ! Number of tiers.
+"IntervalTier" "words" 0 0.6
+"IntervalTier" "phones" 0 0.6
+
+! words:
+1 0 0.1
+""
+
+! phones:
+2 0 0.1
+""
+
+! words:
+1 0.1 0.5
+"my"
+
+! phones:
+2 0.1 0.25
+"M"
+
+! phones:
+2 0.25 0.5
+"AY1"
+
+! words:
+1 0.5 0.6
+""
+
+! phones:
+2 0.5 0.6
+""
+'''
+
+
+def test_a_chronological_textgrid(tmp_path):
+    path = tmp_path / "chrono.TextGrid"
+    path.write_text(CHRONOLOGICAL, encoding="utf-8")
+    a = read_alignment(path)
+    assert [(p.label, p.start, p.end, p.word) for p in a.phones] == [
+        ("sil", 0, 0.1, ""), ("M", 0.1, 0.25, "my"), ("AY1", 0.25, 0.5, "my"), ("sil", 0.5, 0.6, "")]
+    assert [w.text for w in a.words] == ["my"]
+
+
+def _binary_text(text: str) -> bytes:
+    import struct
+
+    if all(ord(c) < 128 for c in text):
+        return struct.pack(">h", len(text)) + text.encode("ascii")
+    units = text.encode("utf-16-be")
+    return struct.pack(">hH", -1, len(units) // 2) + units
+
+
+def binary_textgrid(tiers: list[tuple[str, list[tuple[float, float, str]]]], xmax: float) -> bytes:
+    """A binary TextGrid as Praat lays one out (written here from the published structure)."""
+    import struct
+
+    out = b"ooBinaryFile" + bytes([8]) + b"TextGrid" + struct.pack(">dd", 0.0, xmax) + b"\x01"
+    out += struct.pack(">i", len(tiers))
+    for name, items in tiers:
+        out += bytes([12]) + b"IntervalTier" + _binary_text(name) + struct.pack(">ddi", 0.0, xmax, len(items))
+        for xmin, xmax_, text in items:
+            out += struct.pack(">dd", xmin, xmax_) + _binary_text(text)
+    return out
+
+
+def test_a_binary_textgrid_with_ipa_labels_in_utf16(tmp_path):
+    path = tmp_path / "binary.TextGrid"
+    path.write_bytes(binary_textgrid([
+        ("words", [(0, 0.1, ""), (0.1, 0.5, "my"), (0.5, 0.6, "")]),
+        ("phones", [(0, 0.1, ""), (0.1, 0.25, "m"), (0.25, 0.5, "aj"), (0.5, 0.6, "")]),
+    ], 0.6))
+    a = read_alignment(path)
+    assert [(p.label, p.start, p.end, p.word) for p in a.phones] == [
+        ("sil", 0, 0.1, ""), ("M", 0.1, 0.25, "my"), ("AY", 0.25, 0.5, "my"), ("sil", 0.5, 0.6, "")]
+    path.write_bytes(binary_textgrid([("phones", [(0, 0.1, "ɹ"), (0.1, 0.2, "ə")])], 0.2))
+    assert [p.label for p in read_alignment(path).phones] == ["R", "AH0"]
+
+
+def test_a_truncated_binary_textgrid_is_refused_in_one_line(tmp_path):
+    path = tmp_path / "cut.TextGrid"
+    path.write_bytes(binary_textgrid([("phones", [(0, 0.1, "M"), (0.1, 0.2, "AA1")])], 0.2)[:-5])
+    with pytest.raises(InputError, match="truncated") as e:
+        read_alignment(path)
+    assert "\n" not in str(e.value) and str(e.value).startswith(str(path))
+
+
+# ---------------------------------------------------------------- speakers and voices
+
+
+def test_the_speaker_is_chosen_by_name_or_index():
+    default = read_alignment(DATA / "mfa_two_speakers.TextGrid")
+    assert default.speakers == ("anna", "ben") and default.dropped_speakers == ("ben",)
+    ben = read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker="ben")
+    assert ben.speaker == "ben" and ben.dropped_speakers == ("anna",)
+    assert read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker="2").phones == ben.phones
+    assert read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker="BEN").phones == ben.phones
+    csv_ben = read_alignment(DATA / "mfa_two_speakers.csv", speaker="ben")
+    assert csv_ben.speaker == "ben" and [w.text for w in csv_ben.words] == ["my", "name"]
+
+
+@pytest.mark.parametrize("choice, problem", [("carl", "has no speaker 'carl'"), ("3", "has no speaker 3")])
+def test_a_speaker_that_is_not_there_lists_the_speakers(choice, problem):
+    with pytest.raises(InputError) as e:
+        read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker=choice)
+    assert problem in str(e.value) and "1: 'anna'" in str(e.value) and "2: 'ben'" in str(e.value)
+
+
+def test_an_ambiguous_speaker_prefix_lists_the_speakers(tmp_path):
+    path = tmp_path / "three.csv"
+    path.write_text("Begin,End,Label,Type,Speaker\n0,0.1,M,phones,anna\n0,0.1,B,phones,annabel\n"
+                    "0,0.1,P,phones,ben\n", encoding="utf-8")
+    with pytest.raises(InputError, match="ambiguous") as e:
+        read_alignment(path, speaker="ann")
+    assert "'annabel'" in str(e.value)
+    assert read_alignment(path, speaker="anna").phones[0].label == "M"
+    assert read_alignment(path, speaker="annab").phones[0].label == "B"
+
+
+def test_a_format_without_speakers_refuses_a_speaker_other_than_the_first():
+    read_alignment(DATA / "rhubarb_my_name_is_not_baldy.json", speaker="1")
+    with pytest.raises(InputError, match="names no speakers"):
+        read_alignment(DATA / "rhubarb_my_name_is_not_baldy.json", speaker="bob")
+
+
+TWO_VOICES = ("lipsync version 1\nsay.wav\n12\n20\n2\n\tAlice\n\tma\n\t1\n\t\tma\n\t\t0\n\t\t6\n\t\t1\n"
+              "\t\t\tma 0 6 2\n\t\t\t\t0 MBP\n\t\t\t\t3 AI\n\tBob\n\tfo\n\t1\n\t\tfo\n\t\t8\n\t\t14\n\t\t1\n"
+              "\t\t\tfo 8 14 2\n\t\t\t\t8 FV\n\t\t\t\t11 O\n")
+
+
+def test_papagayo_voices_frame_rate_and_the_recording_beside_it(tmp_path):
+    (tmp_path / "say.wav").write_bytes(b"RIFF")
+    path = tmp_path / "two.pgo"
+    path.write_text(TWO_VOICES, encoding="utf-8")
+    alice = read_alignment(path)
+    assert alice.speakers == ("Alice", "Bob") and alice.speaker == "Alice" and alice.fps == 12
+    assert alice.audio_path == str(tmp_path / "say.wav")
+    bob = read_alignment(path, speaker="Bob")
+    assert [p.label for p in bob.phones] == ["rest", "FV", "O"] and bob.phones[1].start == pytest.approx(8 / 12)
+
+
+def test_the_recording_is_found_beside_a_moved_project_by_its_name(tmp_path):
+    (tmp_path / "say.wav").write_bytes(b"RIFF")
+    path = tmp_path / "moved.pgo"
+    path.write_text(TWO_VOICES.replace("say.wav", "C:\\\\Users\\\\me\\\\Desktop\\\\say.wav"), encoding="utf-8")
+    assert read_alignment(path).audio_path == str(tmp_path / "say.wav")
+    path.write_text(TWO_VOICES.replace("say.wav", "elsewhere.wav"), encoding="utf-8")
+    assert read_alignment(path).audio_path == ""

@@ -9,6 +9,7 @@ import pytest
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import (
+    read_mfa_json,
     FORMATS,
     detect_format,
     read_alignment,
@@ -41,6 +42,8 @@ SAMPLES = {
     "papagayo_ng_my_name_is_not_baldy.pg2": ("pg2", read_pg2),
     "pocketsphinx_my_name_is_not_baldy.json": ("pocketsphinx", read_pocketsphinx_json),
     "simple_my_name_is_not_baldy.csv": ("csv", read_csv),
+    "mfa_my_name_is_not_baldy.csv": ("csv", read_csv),
+    "mfa_my_name_is_not_baldy.json": ("mfa_json", read_mfa_json),
 }
 
 
@@ -56,7 +59,8 @@ def test_every_sample_is_detected_and_read(name):
 def test_content_wins_over_a_misleading_extension(tmp_path, name):
     kind, reader = SAMPLES[name]
     wrong = {"textgrid": ".csv", "htk": ".xml", "rhubarb_tsv": ".pgo", "rhubarb_json": ".TextGrid",
-             "rhubarb_xml": ".tsv", "pgo": ".lab", "pg2": ".csv", "pocketsphinx": ".pg2", "csv": ".TextGrid"}[kind]
+             "rhubarb_xml": ".tsv", "pgo": ".lab", "pg2": ".csv", "pocketsphinx": ".pg2", "csv": ".TextGrid",
+             "mfa_json": ".lab"}[kind]
     copy = tmp_path / ("renamed" + wrong)
     shutil.copy(DATA / name, copy)
     expected = reader(DATA / name)

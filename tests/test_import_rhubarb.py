@@ -135,7 +135,7 @@ def test_json_overlap_and_reversed(tmp_path):
 
 
 def test_json_wrong_types(tmp_path):
-    _err(read_rhubarb_json, _write(tmp_path, "t.json", '{"mouthCues": [{"start": "0", "end": 1, "value": "X"}]}'),
+    _err(read_rhubarb_json, _write(tmp_path, "t.json", '{"mouthCues": [{"start": "zero", "end": 1, "value": "X"}]}'),
          "should be a number")
     _err(read_rhubarb_json, _write(tmp_path, "b.json", '{"mouthCues": [{"start": true, "end": 1, "value": "X"}]}'),
          "should be a number")

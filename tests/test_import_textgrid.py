@@ -159,7 +159,7 @@ def test_not_a_textgrid(tmp_path):
 
 
 def test_binary_praat_file(tmp_path):
-    _assert_error(_write(tmp_path, "bin.TextGrid", "ooBinaryFile TextGrid"), "binary Praat")
+    _assert_error(_write(tmp_path, "bin.TextGrid", "ooBinaryFile TextGrid"), "binary TextGrid", "truncated")
 
 
 def test_negative_time(tmp_path):

@@ -49,6 +49,15 @@ class Alignment:
     label_set: str = ARPABET
     source: str = ""
     notes: tuple[str, ...] = field(default=())  # what an importer or aligner had to do (for the user)
+    speaker: str = ""  # the speaker (tier pair, voice) read, when the file names speakers
+    speakers: tuple[str, ...] = ()  # every speaker of the file, in file order (empty: the file has none)
+    fps: float | None = None  # the frame rate the file was timed in (Papagayo), None when it has none
+    audio_path: str = ""  # the recording the file names, resolved beside it ("" when none was found)
+
+    @property
+    def dropped_speakers(self) -> tuple[str, ...]:
+        """The speakers of the file that were not read."""
+        return tuple(s for s in self.speakers if s != self.speaker)
 
     @property
     def duration(self) -> float:

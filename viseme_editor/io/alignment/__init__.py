@@ -8,13 +8,15 @@ One reader per format, each ``read_<format>(path) -> Alignment``:
 =====================  ==========================================  =====================
 format                 reader                                      label set
 =====================  ==========================================  =====================
-Praat TextGrid         :func:`read_textgrid` (long/short, MFA)     arpabet (or as found)
+Praat TextGrid         :func:`read_textgrid` (long/short/chrono/   arpabet (or as found)
+                       binary, MFA)
 HTK .lab / .mlf        :func:`read_htk`                            arpabet (or as found)
 Rhubarb TSV/JSON/XML   :func:`read_rhubarb_tsv`, ``_json``, ``_xml``  rhubarb
 Papagayo .pgo          :func:`read_pgo`                            preston_blair (or as found)
 Papagayo-NG .pg2       :func:`read_pg2`                            from "phoneme_set"
 pocketsphinx JSON      :func:`read_pocketsphinx_json`              arpabet
-CSV start,end,phoneme  :func:`read_csv`                            arpabet (or as found)
+MFA JSON               :func:`read_mfa_json`                       arpabet (or IPA, as found)
+CSV start,end,phoneme  :func:`read_csv` (also MFA's CSV)           arpabet (or as found)
 =====================  ==========================================  =====================
 
 Every bad input (missing, empty, binary, truncated, wrong encoding, negative or overlapping times,
@@ -30,7 +32,8 @@ What an Alignment from here guarantees (the note for whoever turns it into a tra
   (silence is a phone). HTK and CSV can leave gaps where the file has them; a track builder should
   treat a gap as silence (rest).
 - Labels are canonical in ``label_set`` (see :mod:`.labels`): ARPAbet upper case with stress
-  digits kept (``AY1``) and every silence marker as ``sil``; Rhubarb ``A``-``H``/``X``; Preston
+  digits kept (``AY1``) and every silence marker as ``sil`` (TIMIT/Buckeye forms and IPA phones
+  are read into it); Rhubarb ``A``-``H``/``X``; Preston
   Blair ``AI E O U etc FV L MBP WQ rest``; Oculus ``sil PP FF ... ou``. The viseme set's
   mapping for that label set gives the viseme; ``labels.SILENCE[label_set]`` is the rest label.
 - ``Phone.word`` is the text of the word the phone belongs to ("" for silence and where the file
@@ -52,7 +55,8 @@ from pathlib import Path
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment
 
-from ._common import _NUMBER_RE, PathLike, load_json, read_with
+from ._common import _NUMBER_RE, PathLike, Speaker, decode, load_json, read_bytes, single_speaker, with_notes
+from .mfa import is_mfa_json, read_mfa_json, read_mfa_json_text
 from .htk import read_htk, read_htk_text, read_lab
 from .papagayo import read_pg2, read_pg2_text, read_pgo, read_pgo_text
 from .pocketsphinx import read_pocketsphinx, read_pocketsphinx_json, read_pocketsphinx_text
@@ -66,7 +70,7 @@ from .rhubarb import (
     read_rhubarb_xml_text,
 )
 from .simple_csv import _NAMES, read_csv, read_csv_text
-from .textgrid import read_textgrid, read_textgrid_text
+from .textgrid import BINARY_MAGIC, read_textgrid, read_textgrid_binary, read_textgrid_text
 
 __all__ = [
     "FORMATS",
@@ -75,6 +79,7 @@ __all__ = [
     "read_csv",
     "read_htk",
     "read_lab",
+    "read_mfa_json",
     "read_pg2",
     "read_pgo",
     "read_pocketsphinx",
@@ -96,8 +101,11 @@ _TEXT_READERS = {
     "pg2": read_pg2_text,
     "pocketsphinx": read_pocketsphinx_text,
     "csv": read_csv_text,
+    "mfa_json": read_mfa_json_text,
 }
 FORMATS = tuple(_TEXT_READERS)
+# readers of formats that can hold several speakers take the one to read
+_SPEAKER_READERS = {k: _TEXT_READERS[k] for k in ("textgrid", "pgo", "pg2", "csv", "mfa_json")}
 
 _BY_EXTENSION = {
     ".textgrid": "textgrid",
@@ -128,6 +136,8 @@ def _json_kind(obj: object) -> str | None:
         return "rhubarb_json"
     if "voices" in obj and "fps" in obj:
         return "pg2"
+    if is_mfa_json(obj):
+        return "mfa_json"
     if "w" in obj and ("b" in obj or "t" in obj):
         return "pocketsphinx"
     return None
@@ -207,14 +217,23 @@ def _looks_like_csv_header(fields: list[str]) -> bool:
     return bool(names & set(_NAMES["start"])) and bool(names & set(_NAMES["end"]))
 
 
-def read_alignment(path: PathLike) -> Alignment:
-    """Read an alignment file of any supported format (content decides; the extension breaks ties)."""
-    return read_with(path, _read_alignment_text)
+def read_alignment(path: PathLike, speaker: Speaker = None) -> Alignment:
+    """Read an alignment file of any supported format (content decides; the extension breaks ties).
 
-
-def _read_alignment_text(path: PathLike, text: str) -> Alignment:
+    ``speaker`` picks one speaker (MFA tier pair or Papagayo voice) by name or 1-based index;
+    None reads the default one and names the others in the notes (and ``Alignment.speakers``)."""
+    data = read_bytes(path)
+    if data.startswith(BINARY_MAGIC):
+        return read_textgrid_binary(path, data, speaker)
+    notes: list[str] = []
+    text = decode(path, data, notes)
     kind = detect_format(path, text)
     if kind is None:
         raise InputError(path, "is not an alignment format this program reads (TextGrid, HTK .lab, "
-                               "Rhubarb TSV/JSON/XML, Papagayo .pgo/.pg2, pocketsphinx JSON, CSV)")
-    return _TEXT_READERS[kind](path, text)
+                               "Rhubarb TSV/JSON/XML, Papagayo .pgo/.pg2, pocketsphinx JSON, MFA CSV/JSON, CSV)")
+    if kind in _SPEAKER_READERS:
+        alignment = _SPEAKER_READERS[kind](path, text, speaker)
+    else:
+        single_speaker(path, speaker)
+        alignment = _TEXT_READERS[kind](path, text)
+    return with_notes(alignment, notes)

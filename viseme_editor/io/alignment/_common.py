@@ -153,7 +153,10 @@ def parse_number(path: PathLike, token: str, what: str, line: int | None = None)
 
 
 def json_number(path: PathLike, value: object, what: str) -> float:
-    """A finite number from parsed JSON (bools and strings are not numbers)."""
+    """A finite number from parsed JSON; a decimal number written as a string ("0.35", as some
+    exporters write times) is read too. Bools and other strings are not numbers."""
+    if isinstance(value, str) and _NUMBER_RE.match(value.strip()):
+        value = float(value.strip())
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(path, f"{what} should be a number, not {_json_repr(value)}")
     try:
@@ -357,3 +360,46 @@ def attach_words(raw: list[RawPhone], words: list[Word], silence: str) -> None:
             j += 1
         if j < len(words) and words[j].start <= centre < words[j].end:
             p.word = words[j].text
+
+
+# ----------------------------------------------------------------------------- speakers
+
+Speaker = str | int | None  # a name, a 1-based index (also as digits), or None for the default
+
+
+def choose_speaker(path: PathLike, names: list[str], speaker: Speaker, default: int,
+                   kind: str = "speaker") -> int:
+    """The index (0-based) into ``names`` that ``speaker`` asks for, or ``default`` for None.
+
+    A name matches exactly, then case-insensitively, then as the only name it begins; a number is
+    the 1-based position. No match, or a prefix of several names, is an InputError that lists them."""
+    if speaker is None:
+        return default
+    listed = "; ".join(f"{i}: {n!r}" for i, n in enumerate(names, 1)) or "none"
+    text = str(speaker).strip()
+    if text in names:
+        return names.index(text)
+    folded = [i for i, n in enumerate(names) if n.lower() == text.lower()]
+    if len(folded) == 1:
+        return folded[0]
+    if text.isdigit():
+        index = int(text)
+        if 1 <= index <= len(names):
+            return index - 1
+        raise InputError(path, f"has no {kind} {index}: its {kind}s are {listed}")
+    begins = [i for i, n in enumerate(names) if n.lower().startswith(text.lower())] if text else []
+    if len(begins) == 1:
+        return begins[0]
+    if len(begins) > 1 or len(folded) > 1:
+        raise InputError(path, f"the {kind} {text!r} is ambiguous: its {kind}s are {listed}")
+    raise InputError(path, f"has no {kind} {text!r}: its {kind}s are {listed}")
+
+
+def with_speakers(alignment: Alignment, speaker: str, speakers: list[str]) -> Alignment:
+    return replace(alignment, speaker=speaker, speakers=tuple(speakers))
+
+
+def single_speaker(path: PathLike, speaker: Speaker) -> None:
+    """Formats without speakers accept only None (or the first speaker, 1)."""
+    if speaker is not None and str(speaker).strip() not in ("1", ""):
+        raise InputError(path, f"names no speakers, so the speaker {str(speaker)!r} cannot be chosen")

@@ -25,12 +25,16 @@ these fields (``id``, ``tags``, ``num_children``, ``used_phonemes`` are ignored)
 Timing (Papagayo's model): a phoneme is a key at one frame and holds until the next phoneme; the
 last phoneme of a word holds through the word's end frame (inclusive) but never past the next
 word's first phoneme. Frames without a phoneme are "rest" (Papagayo shows rest there), so gaps
-between words become the set's rest/silence phone. Seconds = frame / fps.
+between words become the set's rest/silence phone. Seconds = frame / fps; the Alignment keeps the
+fps (a document made from it is timed at the project's frame rate) and the recording the project
+names when it is found beside the project (:func:`sound_beside`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import ntpath
+import os
+from dataclasses import dataclass, field, replace
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Word
@@ -48,6 +52,9 @@ from ._common import (
     load_json,
     read_bytes,
     read_with,
+    Speaker,
+    choose_speaker,
+    with_speakers,
 )
 
 MAX_FPS = 1000.0
@@ -98,10 +105,14 @@ def _fps(path: PathLike, value: float, line: int | None) -> float:
 
 
 def _to_alignment(path: PathLike, voices: list[_Voice], fps: float, label_set: str | None,
-                  notes: list[str]) -> Alignment:
-    voice = next((v for v in voices if any(w.phonemes for w in v.words)), None)
-    if voice is None:
+                  notes: list[str], speaker: Speaker = None, sound_path: str = "") -> Alignment:
+    default = next((i for i, v in enumerate(voices) if any(w.phonemes for w in v.words)), None)
+    if default is None:
         raise InputError(path, "has no phonemes in any voice")
+    names = [v.name for v in voices]
+    voice = voices[choose_speaker(path, names, speaker, default, kind="voice")]
+    if not any(w.phonemes for w in voice.words):
+        raise InputError(path, f"the voice {voice.name!r} has no phonemes")
     others = [v.name for v in voices if v is not voice]
     if others:
         notes.append(f"the file has {len(voices)} voices; read {voice.name!r} and skipped "
@@ -150,7 +161,25 @@ def _to_alignment(path: PathLike, voices: list[_Voice], fps: float, label_set: s
     # Papagayo lets a word end on the frame the next one starts; keep words from overlapping.
     words = [Word(w.start, min(w.end, words[i + 1].start) if i + 1 < len(words) else w.end, w.text)
              for i, w in enumerate(words)]
-    return finish(path, raw, label_set=label_set, words=words, notes=notes)
+    alignment = finish(path, raw, label_set=label_set, words=words, notes=notes)
+    alignment = with_speakers(alignment, voice.name, names)
+    return replace(alignment, fps=fps, audio_path=sound_beside(path, sound_path))
+
+
+def sound_beside(path: PathLike, sound_path: str) -> str:
+    """The recording a project names, where it is: as written (absolute, or relative to the
+    project's folder), else a file of that name in the project's folder (the project was moved,
+    or saved on another system); "" when neither exists."""
+    name = sound_path.strip()
+    if not name:
+        return ""
+    folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+    candidates = [name if os.path.isabs(name) else os.path.join(folder, name),
+                  os.path.join(folder, ntpath.basename(name))]
+    for candidate in candidates:
+        if os.path.isfile(candidate):
+            return os.path.normpath(candidate)
+    return ""
 
 
 def _papagayo_label(label: str, label_set: str) -> str | None:
@@ -196,13 +225,13 @@ def _split_int(path: PathLike, tok: str, what: str, line: int) -> int:
     return _frame(path, value, what, line)
 
 
-def read_pgo_text(path: PathLike, text: str) -> Alignment:
+def read_pgo_text(path: PathLike, text: str, speaker: Speaker = None) -> Alignment:
     r = _Lines(path, text)
     header, n = r.next("the header")
     if not header.lower().startswith("lipsync version"):
         raise InputError(path, f"is not a Papagayo file: the first line is {header[:40]!r}, "
                                "not 'lipsync version 1'", line=n)
-    r.next("the sound file path")
+    sound_path, _ = r.next("the sound file path")
     fps_value, n = r.int("the frame rate", 1, int(MAX_FPS))
     fps = _fps(path, fps_value, n)
     r.int("the sound duration in frames", 0, MAX_FRAME)
@@ -241,12 +270,13 @@ def read_pgo_text(path: PathLike, text: str) -> Alignment:
                                                   ln2, f"in the word {word.text!r}"))
                 voice.words.append(word)
         voices.append(voice)
-    return _to_alignment(path, voices, fps, None, [])
+    return _to_alignment(path, voices, fps, None, [], speaker, sound_path)
 
 
-def read_pgo(path: PathLike) -> Alignment:
-    """Read a Papagayo .pgo file ("lipsync version 1"); frames become seconds with its fps."""
-    return read_with(path, read_pgo_text)
+def read_pgo(path: PathLike, speaker: Speaker = None) -> Alignment:
+    """Read a Papagayo .pgo file ("lipsync version 1"); frames become seconds with its fps.
+    ``speaker`` picks a voice (a name or a 1-based index)."""
+    return read_with(path, lambda p, t: read_pgo_text(p, t, speaker))
 
 
 # ---------------------------------------------------------------- .pg2
@@ -270,7 +300,7 @@ def _obj(path: PathLike, value: object, what: str) -> dict:
     return value
 
 
-def read_pg2_text(path: PathLike, text: str) -> Alignment:
+def read_pg2_text(path: PathLike, text: str, speaker: Speaker = None) -> Alignment:
     data = _obj(path, load_json(path, text, "Papagayo-NG JSON"), "the file")
     if "voices" not in data or "fps" not in data:
         raise InputError(path, "is not a Papagayo-NG .pg2 file: \"voices\" or \"fps\" is missing")
@@ -314,9 +344,12 @@ def read_pg2_text(path: PathLike, text: str) -> Alignment:
         voices.append(voice)
     if not voices:
         raise InputError(path, "has no voices")
-    return _to_alignment(path, voices, fps, label_set, notes)
+    sound_path = data.get("sound_path", "")
+    return _to_alignment(path, voices, fps, label_set, notes, speaker,
+                         sound_path if isinstance(sound_path, str) else "")
 
 
-def read_pg2(path: PathLike) -> Alignment:
-    """Read a Papagayo-NG .pg2 project (JSON); the label set comes from its "phoneme_set"."""
-    return read_with(path, read_pg2_text)
+def read_pg2(path: PathLike, speaker: Speaker = None) -> Alignment:
+    """Read a Papagayo-NG .pg2 project (JSON); the label set comes from its "phoneme_set".
+    ``speaker`` picks a voice (a name or a 1-based index)."""
+    return read_with(path, lambda p, t: read_pg2_text(p, t, speaker))

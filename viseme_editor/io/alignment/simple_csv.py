@@ -6,6 +6,9 @@ columns may come in any order and are found by name (start/begin/xmin/tmin, end/
 phoneme/phone/label/viseme/shape/value, word/text). Lines starting with ``#`` are comments.
 The label set is the first of ARPAbet, Oculus, Preston Blair, Rhubarb that holds every label.
 Words are runs of consecutive phones with the same (non-empty) word cell.
+
+A header with a ``Type`` column is Montreal Forced Aligner's table (``Begin,End,Label,Type,Speaker``):
+see :mod:`.mfa`.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import Alignment, Word
 
 from . import labels as L
+from .mfa import PHONE_TYPES, WORD_TYPES, SpeakerTiers, alignment_from_speakers
 from ._common import (
     PathLike,
     RawPhone,
@@ -27,6 +31,8 @@ from ._common import (
     read_bytes,
     read_with,
     resolve_labels,
+    single_speaker,
+    Speaker,
 )
 
 _NAMES = {
@@ -34,6 +40,8 @@ _NAMES = {
     "end": ("end", "stop", "xmax", "tmax", "end_time", "offset", "to"),
     "label": ("phoneme", "phone", "label", "viseme", "shape", "value", "mark", "symbol"),
     "word": ("word", "text", "words"),
+    "type": ("type", "tier"),  # Montreal Forced Aligner: words and phones in one table
+    "speaker": ("speaker",),
 }
 
 
@@ -75,7 +83,7 @@ def _content_lines(text: str) -> Iterator[tuple[int, str]]:
             yield n, line
 
 
-def read_csv_text(path: PathLike, text: str) -> Alignment:
+def read_csv_text(path: PathLike, text: str, speaker: Speaker = None) -> Alignment:
     lines = _content_lines(text)
     n0, first = next(lines, (0, ""))
     if not first:
@@ -107,6 +115,9 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
         data_rows = itertools.chain([second], lines)
     else:
         data_rows = itertools.chain([(n0, first)], lines)
+    if "type" in cols:
+        return _read_typed_rows(path, data_rows, delim, cols, speaker)
+    single_speaker(path, speaker)
     raw: list[RawPhone] = []
     positional = cols == {"start": 0, "end": 1, "label": 2, "word": 3}
     need = max(cols.values()) + 1 if not positional else 3
@@ -142,6 +153,27 @@ def read_csv_text(path: PathLike, text: str) -> Alignment:
     return finish(path, raw, label_set=label_set, words=words, notes=notes)
 
 
-def read_csv(path: PathLike) -> Alignment:
-    """Read a start,end,phoneme[,word] table (comma or tab, optional header)."""
-    return read_with(path, read_csv_text)
+def read_csv(path: PathLike, speaker: Speaker = None) -> Alignment:
+    """Read a start,end,phoneme[,word] table (comma or tab, optional header), or MFA's
+    Begin,End,Label,Type,Speaker table (``speaker``: a name or 1-based index)."""
+    return read_with(path, lambda p, t: read_csv_text(p, t, speaker))
+
+
+def _read_typed_rows(path: PathLike, rows: Iterator[tuple[int, str]], delim: str, cols: dict[str, int],
+                     speaker: Speaker) -> Alignment:
+    """MFA's CSV: rows of Type "phones" are the track, "words" the words, grouped by Speaker."""
+    need = max(cols.values()) + 1
+    by_name: dict[str, SpeakerTiers] = {}
+    for n, line in rows:
+        row = _row(path, line, delim)
+        if len(row) < need:
+            raise InputError(path, f"expected {need} columns as the header says, found {len(row)}", line=n)
+        kind = row[cols["type"]].strip().lower()
+        if kind not in PHONE_TYPES + WORD_TYPES:
+            continue  # other annotation types MFA may add (e.g. speaker turns) hold no phones
+        who = row[cols["speaker"]].strip() if "speaker" in cols else ""
+        target = by_name.setdefault(who, SpeakerTiers(who))
+        entry = (parse_number(path, row[cols["start"]], "begin time", n),
+                 parse_number(path, row[cols["end"]], "end time", n), row[cols["label"]], n, "")
+        (target.phones if kind in PHONE_TYPES else target.words).append(entry)
+    return alignment_from_speakers(path, list(by_name.values()), speaker)
