@@ -103,7 +103,8 @@ def refuse_overwriting_inputs(output: str, inputs: Iterable[tuple[str, str | Non
 
 def add_solve_options(parser: argparse.ArgumentParser) -> None:
     """--fps, --visemes, --constraint, --distribute: how an input becomes curves."""
-    parser.add_argument("--fps", metavar="N", default="30", help="frame rate of the curves (default 30)")
+    parser.add_argument("--fps", metavar="N", default=None,
+                        help="frame rate of the curves (default 30; a Papagayo or editor project: its own)")
     parser.add_argument("--visemes", metavar="SET.json", help="viseme set file (default: the bundled set)")
     parser.add_argument("--constraint", metavar="X", default="1",
                         help="global physical-limit scale: 1 = the set's limits, larger = tighter (damped), 0 = none")
@@ -111,10 +112,23 @@ def add_solve_options(parser: argparse.ArgumentParser) -> None:
                         help="audio input: spread the transcript over the voiced regions instead of forced alignment")
 
 
+DEFAULT_FPS = "30"
+
+
 def fps_and_constraint(args: argparse.Namespace) -> tuple[float, float]:
-    fps = number("--fps", args.fps, low=0.0, low_open=True, high=MAX_FPS, what=" (frames per second)")
+    """The --fps (30 when not given: ``args.fps is None`` tells that it was not) and --constraint."""
+    fps = number("--fps", DEFAULT_FPS if args.fps is None else args.fps, low=0.0, low_open=True, high=MAX_FPS,
+                 what=" (frames per second)")
     constraint = number("--constraint", args.constraint, low=0.0, low_open=False)
     return fps, constraint
+
+
+def add_speaker_option(parser: argparse.ArgumentParser) -> None:
+    """--speaker: which speaker (MFA tier pair, Papagayo voice) of a multi-speaker INPUT to read."""
+    parser.add_argument("--speaker", metavar="NAME|INDEX",
+                        help="the speaker or voice to read from a file with several (a name, or its number "
+                             "from 1; default: the one with the most speech, MFA; the first, Papagayo). "
+                             "An unknown or ambiguous choice lists the file's speakers")
 
 
 def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str) -> None:

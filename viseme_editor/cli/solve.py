@@ -7,8 +7,12 @@
 ``--format`` is json, csv or an export of :mod:`viseme_editor.io.export` (arkit-csv, moho-dat,
 rhubarb-json, textgrid, keys-json).
 
-INPUT is an alignment file of any format ``read_alignment`` reads, or an audio file (told apart by
-content, then extension). Audio needs its transcript (``--text`` or ``--text-file``) and is aligned
+INPUT is an alignment file of any format ``read_alignment`` reads, an editor project (solved with its
+own keys, frame rate, constraint, viseme set and recording unless options say otherwise), or an
+audio file (told apart by content, then extension). ``--speaker NAME|INDEX`` picks one speaker of a
+file with several (an MFA tier pair, a Papagayo voice); without it the default one is read and stderr
+says which were dropped. A Papagayo project is solved at its own frame rate unless ``--fps`` is given,
+and its recording is found beside it. Audio needs its transcript (``--text`` or ``--text-file``) and is aligned
 with pocketsphinx; ``--distribute`` spreads the transcript over the voiced regions instead (no
 acoustic model). ``--audio`` gives an alignment file its recording (the clip then lasts as long as
 the audio). The output (stdout without ``-o``) is JSON::
@@ -39,8 +43,11 @@ from typing import Sequence, TextIO
 from viseme_editor.core.errors import InputError
 from viseme_editor.io.atomic import write_atomic
 from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
-                                       add_solve_options, add_version, export_options, fps_and_constraint,
-                                       refuse_overwriting_inputs)
+                                       add_solve_options, add_speaker_option, add_version, export_options,
+                                       fps_and_constraint, refuse_overwriting_inputs)
+from viseme_editor.io.project import is_project_file
+
+CONSTRAINT_DEFAULT = "1"  # the --constraint default: a project's own constraint is kept then
 from viseme_editor.cli.status import EXIT_OK, EXIT_SOLVER, CommandFailed, one_line, say
 
 USAGE = f"""%(prog)s INPUT [options]
@@ -55,12 +62,14 @@ def parser() -> argparse.ArgumentParser:
                       "2 usage, 3 solver failed, 4 internal error, 130 interrupted.")
     add_version(p, PROG)
     p.add_argument("input", metavar="INPUT", help="alignment file (TextGrid, HTK .lab/.mlf, Rhubarb TSV/JSON/XML, "
-                                                  "Papagayo .pgo/.pg2, pocketsphinx JSON, CSV) or audio file")
+                                                  "Papagayo .pgo/.pg2, pocketsphinx JSON, MFA CSV/JSON, CSV), "
+                                                  "an editor project (.vproj) or an audio file")
     p.add_argument("--audio", metavar="FILE", help="the recording of an alignment INPUT (sets the clip length)")
     text = p.add_mutually_exclusive_group()
     text.add_argument("--text", metavar="TEXT", help="transcript of an audio INPUT")
     text.add_argument("--text-file", metavar="FILE", help="file holding the transcript of an audio INPUT (UTF-8)")
     add_solve_options(p)
+    add_speaker_option(p)
     add_format_option(p, default=None, help="output format (default: csv if OUT ends in .csv, else json)")
     add_export_options(p)
     p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
@@ -173,13 +182,12 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
     if args.visemes is not None:
         progress("visemes", f"reading {args.visemes}")
         pipeline.refuse_special_file(args.visemes)
-    viseme_set = load_viseme_set(args.visemes)
+    viseme_set = load_viseme_set(args.visemes) if args.visemes is not None or not is_project_file(args.input) \
+        else None  # a project may carry its own set
     try:
         with warnings.catch_warnings(record=True) as caught:  # numeric warnings must not break the one-line stderr
             warnings.simplefilter("always", RuntimeWarning)
-            run = pipeline.run(args.input, audio=args.audio, text=text, text_source=text_source,
-                               timing=pipeline.DISTRIBUTE if args.distribute else pipeline.ALIGN,
-                               settings=settings, viseme_set=viseme_set, progress=progress)
+            run = _run(args, text, text_source, settings, viseme_set, progress)
     except pipeline.SolveFailed as e:
         raise CommandFailed(f"{args.input}: {e}", EXIT_SOLVER) from None
     numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
@@ -201,6 +209,72 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
         progress.close()
     _warn(run, args)
     return EXIT_OK
+
+
+def _run(args: argparse.Namespace, text: str | None, text_source: str | None, settings, viseme_set, progress):
+    """Read INPUT (an editor project, an alignment file, or audio with its transcript) and solve it."""
+    from viseme_editor import pipeline
+
+    if is_project_file(args.input):
+        if text is not None:
+            raise InputError(args.input, "is an editor project; --text/--text-file only apply to audio input")
+        return _run_project(args, settings, viseme_set, progress)
+    t0 = time.perf_counter()
+    alignment, recording = pipeline.read_input(
+        args.input, audio=args.audio, text=text, text_source=text_source, speaker=args.speaker,
+        timing=pipeline.DISTRIBUTE if args.distribute else pipeline.ALIGN, progress=progress)
+    if args.speaker is None and alignment.dropped_speakers:
+        say(f"{args.input}: read the speaker {alignment.speaker!r} and dropped "
+            + ", ".join(repr(s) for s in alignment.dropped_speakers) + " (choose another with --speaker NAME|INDEX)")
+    if args.fps is None and alignment.fps:  # a Papagayo project is solved at its own frame rate
+        settings = dataclasses.replace(settings, fps=float(alignment.fps))
+    duration = None if recording is None else float(recording.duration)
+    return pipeline.solve_alignment(alignment, viseme_set, settings, audio_duration=duration, progress=progress,
+                                    timings={"input": time.perf_counter() - t0})
+
+
+def _run_project(args: argparse.Namespace, settings, viseme_set, progress):
+    """An editor project: its own keys, and unless the options say otherwise its frame rate,
+    constraint, viseme set and recording."""
+    from viseme_editor import pipeline
+    from viseme_editor.core.track import alignment_from_track
+    from viseme_editor.io.project import load_project
+    from viseme_editor.pipeline.document import load_recording
+    from viseme_editor.visemes import parse_viseme_set
+
+    if args.speaker is not None:
+        raise UsageError("--speaker: an editor project holds one track, it has no speakers to choose")
+    progress("load", f"reading {args.input}")
+    data = load_project(args.input)
+    state = data.state
+    if viseme_set is None:
+        viseme_set = _project_viseme_set(state, parse_viseme_set)
+    changes = {}
+    if args.fps is None:
+        changes["fps"] = float(state.settings.fps)
+    if args.constraint == CONSTRAINT_DEFAULT:
+        changes["constraint"] = float(state.settings.constraint)
+    settings = dataclasses.replace(settings, **changes)
+    state = dataclasses.replace(state, settings=dataclasses.replace(
+        state.settings, fps=float(settings.fps), constraint=float(settings.constraint)))  # the document is solved
+    audio_path = args.audio or data.audio_path
+    duration = None
+    if audio_path:
+        if args.audio is None and not os.path.isfile(audio_path):
+            say(f"{args.input}: the project's recording {audio_path} is missing; solved without it")
+        else:
+            duration = float(load_recording(audio_path).duration)
+    keys = alignment_from_track(state.track, state.label_set, state.words, duration)
+    return pipeline.solve_document(state, viseme_set, settings, audio_duration=duration, progress=progress,
+                                   alignment=dataclasses.replace(keys, source=os.fspath(args.input)))
+
+
+def _project_viseme_set(state, parse_viseme_set):
+    from viseme_editor.visemes import load_viseme_set
+
+    if state.viseme_set_json is None:
+        return load_viseme_set()
+    return parse_viseme_set(json.loads(state.viseme_set_json), source="the project's viseme set")
 
 
 def _read_paths(args: argparse.Namespace) -> list[tuple[str, str | None]]:

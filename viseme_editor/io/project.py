@@ -34,6 +34,20 @@ SUFFIX = ".vproj"
 MAX_BYTES = 64 * 1024 * 1024
 
 
+def is_project_file(path: str | os.PathLike[str]) -> bool:
+    """True for the editor's project (and recovery) files: the .vproj suffix, or JSON whose head
+    names the project format (a project saved as .json)."""
+    p = os.fspath(path)
+    if p.lower().endswith(SUFFIX):
+        return True
+    try:
+        with open(p, "rb") as f:
+            head = f.read(4096)
+    except OSError:
+        return False
+    return head.lstrip()[:1] == b"{" and FORMAT.encode() in head
+
+
 @dataclass(frozen=True)
 class ProjectData:
     state: DocumentState

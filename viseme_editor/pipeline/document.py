@@ -58,7 +58,8 @@ def state_from_alignment(alignment: Alignment, *, audio_duration: float | None =
     shape_target_time, onset_offset), opens the silence keys (gap_rest), and its dominance_overrides
     (by phone index) become the keys' dominance; when given, it also sets the solve settings' fps
     and constraint (else they are base's).
-    base: the document whose settings, viseme set and transcript the new one keeps (a re-alignment).
+    base: the document whose settings, viseme set and transcript the new one keeps (a re-alignment);
+    without settings, an alignment timed at its own frame rate (Papagayo) sets the document's fps.
     viseme_set: the set that names the silence keys (default: base's, else the bundled one)."""
     from viseme_editor.visemes import BuildSettings, target_times
     from viseme_editor.visemes.builder import check_phone_times
@@ -78,6 +79,8 @@ def state_from_alignment(alignment: Alignment, *, audio_duration: float | None =
         track = _with_dominance(track, gaps, silence, settings.dominance_overrides, len(alignment.phones))
     solve = base.settings if given is None else \
         dataclasses.replace(base.settings, fps=float(settings.fps), constraint=float(settings.constraint))
+    if given is None and alignment.fps:  # a Papagayo project keeps the frame rate it was timed in
+        solve = dataclasses.replace(solve, fps=float(alignment.fps))
     text = " ".join(w.text for w in alignment.words)
     return DocumentState(track=track, words=alignment.words, label_set=alignment.label_set, settings=solve,
                          viseme_set_json=base.viseme_set_json, transcript=text or base.transcript)
@@ -127,12 +130,13 @@ def refuse_special_file(path: str | os.PathLike[str]) -> None:
         raise InputError(p, "is not a regular file (a device or a pipe?)")
 
 
-def read_alignment_file(path: str | os.PathLike[str]) -> Alignment:
-    """An alignment file of any format, its source set to the path when the reader left it empty."""
+def read_alignment_file(path: str | os.PathLike[str], speaker: str | int | None = None) -> Alignment:
+    """An alignment file of any format, its source set to the path when the reader left it empty.
+    ``speaker``: the speaker or voice to read (a name or 1-based index; None: the file's default)."""
     from viseme_editor.io.alignment import read_alignment
 
     p = os.fspath(path)
-    alignment = read_alignment(p)
+    alignment = read_alignment(p, speaker=speaker)
     return alignment if alignment.source else dataclasses.replace(alignment, source=p)
 
 
@@ -167,11 +171,13 @@ def time_transcript(recording: Audio, text: str, *, text_source: str | None = No
 
 def read_input(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[str] | None = None,
                text: str | None = None, text_source: str | None = None, timing: str = ALIGN,
-               progress: Progress | None = None) -> tuple[Alignment, Audio | None]:
+               progress: Progress | None = None, speaker: str | int | None = None,
+               ) -> tuple[Alignment, Audio | None]:
     """The timed phones of INPUT and its recording (None for an alignment file given without one).
 
     INPUT is audio when `io.audio.is_audio_file` says so (it then needs `text`), else an alignment
-    file (`audio`: its recording, optional)."""
+    file (`audio`: its recording, optional; without it, the recording the file names and that was
+    found beside it, as Papagayo projects name theirs). `speaker`: see read_alignment_file."""
     from viseme_editor.io.audio import is_audio_file
 
     if timing not in TIMINGS:
@@ -193,11 +199,18 @@ def read_input(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[s
     if text is not None:
         raise InputError(path, "is an alignment file; --text/--text-file only apply to audio input")
     say("load", f"reading {path}")
-    alignment = read_alignment_file(path)
+    alignment = read_alignment_file(path, speaker=speaker)
     recording = None
     if audio is not None:
         say("load", f"reading {os.fspath(audio)}")
         recording = load_recording(audio)
+    elif alignment.audio_path:
+        say("load", f"reading {alignment.audio_path}")
+        try:
+            recording = load_recording(alignment.audio_path)
+        except InputError as e:  # the file's own link is a convenience: solve without it
+            alignment = dataclasses.replace(alignment, notes=alignment.notes + (
+                f"the recording the file names could not be read ({e}); solved without it",))
     return alignment, recording
 
 
@@ -217,10 +230,10 @@ class LoadedInput:
 def load_document(input_path: str | os.PathLike[str], *, audio: str | os.PathLike[str] | None = None,
                   text: str | None = None, text_source: str | None = None, timing: str = ALIGN,
                   settings: Any = None, viseme_set: Any = None, base: DocumentState | None = None,
-                  progress: Progress | None = None) -> LoadedInput:
+                  progress: Progress | None = None, speaker: str | int | None = None) -> LoadedInput:
     """INPUT (see read_input) as the document the editor edits and the command line solves."""
     alignment, recording = read_input(input_path, audio=audio, text=text, text_source=text_source, timing=timing,
-                                      progress=progress)
+                                      progress=progress, speaker=speaker)
     duration = None if recording is None else float(recording.duration)
     state = state_from_alignment(alignment, audio_duration=duration, settings=settings, viseme_set=viseme_set,
                                  base=base)
