@@ -78,6 +78,7 @@ class RecordingPrompter:
         self.dialogs: list[tuple[str, str]] = []
         self.answers: dict[str, list] = {}
         self.recoveries: list[list] = []  # the entries offered by every recovery question
+        self.voices: list[list[str]] = []  # the voices offered by every voice question
 
     def answer(self, kind: str, *values) -> None:
         self.answers.setdefault(kind, []).extend(values)
@@ -121,6 +122,11 @@ class RecordingPrompter:
     def item(self, title: str, label: str, items: list[str], current: str = "") -> str | None:
         self.items.append((title, current))
         return self._next("item", None)
+
+    def choose_voice(self, title: str, voices: list[str], current: int = 0) -> int | None:
+        """Answers from the "choose_voice" queue; unanswered: the preset voice."""
+        self.voices.append(list(voices))
+        return self._next("choose_voice", current)
 
 
 @pytest.fixture

@@ -137,11 +137,22 @@ class Session(QObject):
         return True
 
     def open_alignment(self, path: str, audio_path: str | None = None, ask_audio: bool = True) -> bool:
-        """An alignment file; its audio is looked for beside it (same name), else asked for (optional)."""
+        """An alignment file; its audio is the one the file names (a Papagayo project's), else looked
+        for beside it (same name), else asked for (optional). A file with several speakers or voices
+        asks which one to open (`prompter.choose_voice`); cancelling opens nothing."""
         try:
             alignment = loader.read_alignment_file(path)
+            if len(alignment.speakers) > 1:
+                index = self.prompter.choose_voice(f"Open {os.path.basename(path)}", list(alignment.speakers),
+                                                   alignment.speakers.index(alignment.speaker))
+                if index is None:
+                    return False
+                if alignment.speakers[index] != alignment.speaker:
+                    alignment = loader.read_alignment_file(path, speaker=index + 1)
         except InputError as e:
             return self._fail("Cannot open alignment", e, path)
+        if audio_path is None and alignment.audio_path:
+            audio_path = alignment.audio_path
         if audio_path is None:
             stem = os.path.splitext(path)[0]
             for suffix in (".wav", ".flac", ".ogg", ".mp3"):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PySide6.QtCore import QTimer
 from PySide6.QtWidgets import (QAbstractItemView, QComboBox, QDialog, QDialogButtonBox, QFileDialog, QInputDialog,
-                               QLabel, QMessageBox, QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
+                               QLabel, QListWidget, QMessageBox, QTreeWidget, QTreeWidgetItem, QVBoxLayout, QWidget)
 
 
 class QtPrompter:
@@ -30,6 +30,11 @@ class QtPrompter:
         dialog = RecoveryDialog(title, entries, self.parent)
         dialog.exec()
         return dialog.answer
+
+    def choose_voice(self, title: str, voices: list[str], current: int = 0) -> int | None:
+        """Which speaker or voice of a file to open (see VoiceDialog); None: cancelled."""
+        dialog = VoiceDialog(title, voices, current, self.parent)
+        return dialog.choice if dialog.exec() else None
 
     def open_path(self, title: str, filters: str, *, start_dir: str = "") -> str | None:
         """start_dir: the folder the dialog opens in ("": Qt's default, the working directory)."""
@@ -111,4 +116,35 @@ class RecoveryDialog(QDialog):
         if row < 0:
             return
         self.answer = (row, discard)
+        self.accept()
+
+
+class VoiceDialog(QDialog):
+    """The speakers (MFA tier pairs) or voices (Papagayo) of a file, one a row; Open (or a double
+    click) opens the selected one. `choice`: its row, or None until one is chosen."""
+
+    def __init__(self, title: str, voices: list[str], current: int = 0, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle(title)
+        self.choice: int | None = None
+        label = QLabel(f"The file holds {len(voices)} speakers or voices. Which one should the track show?")
+        label.setWordWrap(True)
+        self.list = QListWidget()
+        self.list.addItems(voices)
+        self.list.setCurrentRow(max(0, min(current, len(voices) - 1)))
+        self.list.itemDoubleClicked.connect(lambda *_: self._open())
+        buttons = QDialogButtonBox()
+        self.open_button = buttons.addButton("&Open", QDialogButtonBox.ButtonRole.AcceptRole)
+        self.cancel_button = buttons.addButton(QDialogButtonBox.StandardButton.Cancel)
+        self.open_button.setDefault(True)
+        self.open_button.clicked.connect(self._open)
+        self.cancel_button.clicked.connect(self.reject)
+        layout = QVBoxLayout(self)
+        for widget in (label, self.list, buttons):
+            layout.addWidget(widget)
+
+    def _open(self) -> None:
+        if self.list.currentRow() < 0:
+            return
+        self.choice = self.list.currentRow()
         self.accept()
