@@ -50,6 +50,8 @@ ARPABET_PHONEMES = (
 ARPABET_VOWELS = ("AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW", "OY", "UH", "UW")
 
 _BUNDLED_MAPS = {RHUBARB: "rhubarb.json", PRESTON_BLAIR: "preston_blair.json", OCULUS: "oculus.json"}
+# the maps a label on an ARPAbet track that names no phoneme is looked up in, in this order
+MOUTH_SHAPE_ORDER = (PRESTON_BLAIR, OCULUS, RHUBARB)
 _STRESS_RE = re.compile(r"^(.*?)([012])$")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -187,7 +189,8 @@ class VisemeSet:
 
         ARPAbet labels match a viseme name or alias, exactly or case-insensitively; a trailing stress
         digit (AA1) is kept on the returned viseme and, on vowels, scales the set's stress parameters
-        (see the set's "stress" block). Other label sets go through their label map (exact, then
+        (see the set's "stress" block). A label that names no phoneme but a mouth shape (MBP, FV,
+        etc, WQ, rest, Rhubarb's X ...) goes through that shape set's map (MOUTH_SHAPE_ORDER). Other label sets go through their label map (exact, then
         case-insensitive, ignoring a "viseme_" prefix). Raises InputError naming the label.
         """
         key = (label, label_set)
@@ -239,6 +242,10 @@ class VisemeSet:
                 viseme = self._named(m.group(1))
                 stress = int(m.group(2))
         if viseme is None:
+            target = self._mouth_shape_target(text)
+            if target is not None:
+                return replace(self._resolve_arpabet(target), label=label)
+        if viseme is None:
             raise InputError(self.source or None,
                              f"no viseme for label {label!r} in label set '{ARPABET}' "
                              f"(the set has no viseme or alias of that name)")
@@ -253,6 +260,18 @@ class VisemeSet:
                 mean[p] = min(1.0, max(0.0, rest + (mean[p] - rest) * factor))
             viseme = replace(viseme, mean=mean)
         return replace(viseme, stress=stress, label=label)
+
+    def _mouth_shape_target(self, label: str) -> str | None:
+        """A mouth-shape name typed on a phoneme track (MBP, FV, etc, WQ, rest; Rhubarb's A C E H X;
+        Oculus's PP, kk ...) resolves through the set's map of that shape set. Phoneme names win:
+        B, D, F, G, L, E (Preston Blair and Oculus agree on E) are never read as Rhubarb shapes."""
+        for label_set in MOUTH_SHAPE_ORDER:
+            mapping = self.label_maps.get(label_set)
+            if mapping:
+                target = self._lookup_map(mapping, label)
+                if target is not None:
+                    return target
+        return None
 
     @staticmethod
     def _lookup_map(mapping: Mapping[str, str], label: str) -> str | None:
