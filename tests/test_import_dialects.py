@@ -183,14 +183,14 @@ def _textgrid_phones():
 
 
 def test_mfa_csv_reads_the_phone_rows_and_keeps_the_words():
-    a, tg = read_alignment(DATA / "mfa_my_name_is_not_baldy.csv"), _textgrid_phones()
+    a, tg = read_alignment(DATA / "mfa" / "mfa_my_name_is_not_baldy.csv"), _textgrid_phones()
     speech = [(p.label, p.start, p.end, p.word) for p in tg.phones if p.label != "sil"]
     assert [(p.label, p.start, p.end, p.word) for p in a.phones] == speech
     assert a.words == tg.words and a.speaker == "anna" and a.speakers == ("anna",)
 
 
 def test_mfa_json_reads_like_the_textgrid_it_was_written_beside():
-    a, tg = read_alignment(DATA / "mfa_my_name_is_not_baldy.json"), _textgrid_phones()
+    a, tg = read_alignment(DATA / "mfa" / "mfa_my_name_is_not_baldy.json"), _textgrid_phones()
     assert [(p.label, p.start, p.end) for p in a.phones] == [(p.label, p.start, p.end) for p in tg.phones
                                                               if p.label != "sil"]
     assert a.words == tg.words and a.notes == ()
@@ -297,7 +297,7 @@ def test_the_speaker_is_chosen_by_name_or_index():
     assert ben.speaker == "ben" and ben.dropped_speakers == ("anna",)
     assert read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker="2").phones == ben.phones
     assert read_alignment(DATA / "mfa_two_speakers.TextGrid", speaker="BEN").phones == ben.phones
-    csv_ben = read_alignment(DATA / "mfa_two_speakers.csv", speaker="ben")
+    csv_ben = read_alignment(DATA / "mfa" / "mfa_two_speakers.csv", speaker="ben")
     assert csv_ben.speaker == "ben" and [w.text for w in csv_ben.words] == ["my", "name"]
 
 

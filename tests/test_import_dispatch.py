@@ -42,8 +42,8 @@ SAMPLES = {
     "papagayo_ng_my_name_is_not_baldy.pg2": ("pg2", read_pg2),
     "pocketsphinx_my_name_is_not_baldy.json": ("pocketsphinx", read_pocketsphinx_json),
     "simple_my_name_is_not_baldy.csv": ("csv", read_csv),
-    "mfa_my_name_is_not_baldy.csv": ("csv", read_csv),
-    "mfa_my_name_is_not_baldy.json": ("mfa_json", read_mfa_json),
+    "mfa/mfa_my_name_is_not_baldy.csv": ("csv", read_csv),
+    "mfa/mfa_my_name_is_not_baldy.json": ("mfa_json", read_mfa_json),
 }
 
 
