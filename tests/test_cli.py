@@ -108,16 +108,21 @@ def test_every_sample_alignment_gives_curves_that_match_the_input(path, tmp_path
     check_json_structure(doc)
     # stderr is not a terminal: nothing but the relaxed warning, and that only when relaxed
     missed = {m["index"] for m in doc["missed"]}
-    if doc["status"] == "optimal":
-        assert proc.stderr == "" and not missed
-    else:
-        assert missed and proc.stderr.startswith("viseme-solve: warning: ") and proc.stderr.count("\n") == 1
     al = read_alignment(path)
-    assert doc["fps"] == 30.0 and doc["parameters"] == list(vs.parameter_names)
-    assert doc["n_frames"] == clip_frames(al, BuildSettings())
+    # a file with several speakers says on stderr which were dropped, in one line of its own
+    dropped = [line for line in proc.stderr.splitlines(True) if "(choose another with --speaker" in line]
+    assert len(dropped) == (1 if al.dropped_speakers else 0)
+    stderr = "".join(line for line in proc.stderr.splitlines(True) if line not in dropped)
+    if doc["status"] == "optimal":
+        assert stderr == "" and not missed
+    else:
+        assert missed and stderr.startswith("viseme-solve: warning: ") and stderr.count("\n") == 1
+    settings = BuildSettings(fps=al.fps or 30.0)  # a Papagayo project is solved at its own frame rate
+    assert doc["fps"] == (al.fps or 30.0) and doc["parameters"] == list(vs.parameter_names)
+    assert doc["n_frames"] == clip_frames(al, settings)
     # the track is the input's phones, with the viseme each resolved to and the instant targeted
     assert len(doc["track"]) == len(al.phones)
-    times = target_times(al, BuildSettings())
+    times = target_times(al, settings)
     for e, ph, t in zip(doc["track"], al.phones, times):
         assert (e["start"], e["end"], e["phoneme"], e["word"]) == (ph.start, ph.end, ph.label, ph.word)
         assert e["viseme"] == vs.viseme_for(ph.label, al.label_set).name
@@ -126,7 +131,7 @@ def test_every_sample_alignment_gives_curves_that_match_the_input(path, tmp_path
         assert e["time"] == pytest.approx(min(expected, (doc["n_frames"] - 1) / doc["fps"]), abs=1e-12)
     # values: the solver's own curves for this track; lips closed at every bilabial (that the solver
     # did not report as missed); rest at both ends
-    problem = build_problem(al, vs, BuildSettings())
+    problem = build_problem(al, vs, settings)
     reference = solver.solve(problem)
     for j, name in enumerate(doc["parameters"]):
         np.testing.assert_allclose(doc["curves"][name], reference.trajectory[:, j], atol=1e-9)

@@ -40,6 +40,8 @@ def is_project_file(path: str | os.PathLike[str]) -> bool:
     p = os.fspath(path)
     if p.lower().endswith(SUFFIX):
         return True
+    if not os.path.isfile(p):  # a pipe or a device would block the read below
+        return False
     try:
         with open(p, "rb") as f:
             head = f.read(4096)

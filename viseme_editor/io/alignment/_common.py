@@ -230,7 +230,8 @@ def label_set_for(
         return label_set
     first = next(p for p in raw if p.label == bad)
     meant = _labels.likely_set(in_file_order, order)
-    raise InputError(path, f"unknown phone label {bad!r} ({first.place()}): expected "
+    shown = bad if len(bad) <= 40 else bad[:37] + "..."
+    raise InputError(path, f"unknown phone label {shown!r} ({first.place()}): expected "
                            f"{_labels.DESCRIPTION[meant]}{hint}", line=first.line)
 
 
