@@ -348,3 +348,29 @@ def test_the_recording_is_found_beside_a_moved_project_by_its_name(tmp_path):
     assert read_alignment(path).audio_path == str(tmp_path / "say.wav")
     path.write_text(TWO_VOICES.replace("say.wav", "elsewhere.wav"), encoding="utf-8")
     assert read_alignment(path).audio_path == ""
+
+
+# ---------------------------------------------------------------- X-SAMPA
+
+
+@pytest.mark.parametrize("label, phoneme", [
+    ("@", "AH0"), ("{", "AE"), ("r\\", "R"), ("tS", "CH"), ("dZ", "JH"), ('"aI', "AY1"), ("e:", "EY"),
+    ("p_h", "P"), ("n=", "N"), ("4", "D"), ("@`", "ER0"), ("S", "SH"), ("T", "TH"), ("D", "DH"), ("N", "NG"),
+])
+def test_the_xsampa_table(label, phoneme):
+    from viseme_editor.io.alignment import xsampa
+
+    assert xsampa.read_xsampa(label) == (phoneme, False)
+
+
+def test_an_xsampa_file_loads_through_ipa(tmp_path):
+    a = read_alignment(_csv(tmp_path, "xs.csv", ["sil", "m", "aI", "n", "eI", "m", "I", "z", "r\\", "@", "tS", "D", "x"]))
+    assert [p.label for p in a.phones] == ["sil", "M", "AY", "N", "EY", "M", "IH", "Z", "R", "AH0", "CH", "DH", "K"]
+    assert len(a.notes) == 1 and "X-SAMPA" in a.notes[0] and "'x' as K" in a.notes[0]
+
+
+def test_an_arpabet_file_with_a_slip_is_not_read_as_xsampa(tmp_path):
+    # S, T, D, N mean other sounds in X-SAMPA: without one of its own marks the file stays ARPAbet
+    with pytest.raises(InputError) as e:
+        read_alignment(_csv(tmp_path, "slip.csv", ["S", "T", "AA1", "D", "N", "Tx"]))
+    assert "'Tx'" in str(e.value) and "ARPAbet" in str(e.value)

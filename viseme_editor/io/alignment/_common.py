@@ -18,6 +18,7 @@ from viseme_editor.core.alignment import Alignment, Phone, Word
 
 from . import ipa as _ipa
 from . import labels as _labels
+from . import xsampa as _xsampa
 
 MAX_BYTES = 64 * 1024 * 1024  # no alignment file is this large; refuse before reading it
 MAX_TIME = 24 * 3600.0  # seconds; a time beyond a day is a unit mistake or garbage
@@ -241,15 +242,17 @@ def resolve_labels(path: PathLike, raw: list[RawPhone], order: tuple[str, ...] =
     the set the Alignment carries with the notes on what was approximated (IPA read by features)."""
     label_set = label_set_for(path, raw, order, hint)
     notes: list[str] = []
-    if label_set == _labels.IPA:
+    if label_set in (_labels.IPA, _labels.XSAMPA):
+        reader = _ipa.read_ipa if label_set == _labels.IPA else _xsampa.read_xsampa
         approximated: dict[str, str] = {}
         for p in raw:
-            read = _ipa.read_ipa(p.label)
+            read = reader(p.label)
             if read is not None and read[1]:
                 approximated.setdefault(p.label.strip(), read[0])
         if approximated:
             shown = ", ".join(_ipa.approximation(k, v) for k, v in approximated.items())
-            notes.append(f"IPA phones outside the English table were read by their features: {shown}")
+            alphabet = "IPA" if label_set == _labels.IPA else "X-SAMPA"
+            notes.append(f"{alphabet} phones outside the English table were read by their features: {shown}")
     canonical_labels(path, raw, label_set)
     return _labels.label_set_of(label_set), notes
 

@@ -9,6 +9,8 @@ or :func:`classify` (when it does not). Both return canonical labels:
   they are read as, and MFA's ``spn`` (unknown speech) the neutral vowel ``AH0``.
 - ``ipa``: IPA phones (Montreal Forced Aligner's IPA models, praatio's examples); they become
   ARPAbet labels through the table in :mod:`.ipa`, so an Alignment never carries ``ipa``.
+- ``xsampa``: X-SAMPA phones, read through their IPA (:mod:`.xsampa`), only for files that hold
+  one of X-SAMPA's own marks.
 - ``rhubarb``: ``A``-``H`` and ``X`` (``X`` is the rest/silence shape).
 - ``preston_blair``: ``AI E O U etc FV L MBP WQ rest``.
 - ``oculus``: ``sil PP FF TH DD kk CH SS nn RR aa E ih oh ou`` (spelt as Oculus spells them).
@@ -23,6 +25,7 @@ from collections.abc import Iterable
 from viseme_editor.core.alignment import ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB
 
 from .ipa import read_ipa
+from .xsampa import looks_like_xsampa, read_xsampa
 
 ARPABET_VOWELS = ("AA", "AE", "AH", "AO", "AW", "AY", "EH", "ER", "EY", "IH", "IY", "OW", "OY", "UH", "UW")
 ARPABET_CONSONANTS = (
@@ -63,6 +66,7 @@ PRESTON_BLAIR_SHAPES = ("AI", "E", "O", "U", "etc", "FV", "L", "MBP", "WQ", "res
 OCULUS_VISEMES = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
 
 IPA = "ipa"  # read into ARPAbet labels (see .ipa); an Alignment never carries this set
+XSAMPA = "xsampa"  # likewise, through IPA (see .xsampa)
 
 SILENCE = {ARPABET: "sil", RHUBARB: "X", PRESTON_BLAIR: "rest", OCULUS: "sil"}
 
@@ -82,6 +86,7 @@ DESCRIPTION = {
     PRESTON_BLAIR: "a Preston Blair shape (AI E O U etc FV L MBP WQ rest)",
     OCULUS: "an Oculus viseme (sil PP FF TH DD kk CH SS nn RR aa E ih oh ou)",
     IPA: "an IPA phone such as ɹ, ə or tʃ",
+    XSAMPA: "an X-SAMPA phone such as r\\, @ or tS",
 }
 
 
@@ -101,6 +106,11 @@ def canonical(label: str, label_set: str) -> str | None:
         if low in ARPABET_SILENCE or low == SPOKEN_NOISE:
             return _arpabet(low)
         read = read_ipa(text)
+        return None if read is None else read[0]
+    if label_set == XSAMPA:
+        if low in ARPABET_SILENCE or low == SPOKEN_NOISE:
+            return _arpabet(low)
+        read = read_xsampa(text)
         return None if read is None else read[0]
     raise ValueError(f"unknown label set {label_set!r}")
 
@@ -128,12 +138,17 @@ def _arpabet(text: str) -> str | None:
 
 # Order in which classify() tries the sets when the file does not say: phonetic files first, IPA
 # last (its lower-case letters would also take in some files of the other sets).
-CLASSIFY_ORDER = (ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, IPA)
+CLASSIFY_ORDER = (ARPABET, OCULUS, PRESTON_BLAIR, RHUBARB, IPA, XSAMPA)
 
 
 def label_set_of(label_set: str) -> str:
     """The label set an Alignment carries for labels read as ``label_set`` (IPA becomes ARPAbet)."""
-    return ARPABET if label_set == IPA else label_set
+    return ARPABET if label_set in (IPA, XSAMPA) else label_set
+
+
+def _candidates(labels: list[str], order: tuple[str, ...]) -> tuple[str, ...]:
+    """X-SAMPA only for files that hold one of its own marks (its capitals overlap ARPAbet's)."""
+    return tuple(s for s in order if s != XSAMPA or looks_like_xsampa(labels))
 
 
 def classify(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> tuple[str | None, str | None]:
@@ -143,6 +158,7 @@ def classify(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> 
     the first one (in the order given) outside :func:`likely_set`, the set the user most likely meant.
     """
     labels = list(labels)
+    order = _candidates(labels, order)
     for label_set in order:
         if all(canonical(lab, label_set) is not None for lab in labels):
             return label_set, None
@@ -156,4 +172,5 @@ def classify(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> 
 def likely_set(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> str:
     """The set of ``order`` that holds the most of ``labels`` (the earlier one on a tie)."""
     labels = list(labels)
+    order = _candidates(labels, order)
     return max(order, key=lambda s: (sum(canonical(lab, s) is not None for lab in labels), -order.index(s)))
