@@ -24,10 +24,8 @@ from . import labels as L
 from ._common import (
     PathLike,
     RawPhone,
-    decode,
     finish,
     parse_number,
-    read_bytes,
     read_with,
     resolve_labels,
 )

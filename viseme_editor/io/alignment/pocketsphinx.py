@@ -22,12 +22,10 @@ from ._common import (
     PathLike,
     RawPhone,
     canonical_labels,
-    decode,
     finish,
     json_number,
     json_str,
     load_json,
-    read_bytes,
     read_with,
 )
 

@@ -26,13 +26,11 @@ from ._common import (
     PathLike,
     RawPhone,
     canonical_labels,
-    decode,
     finish,
     json_number,
     json_str,
     load_json,
     parse_number,
-    read_bytes,
     read_with,
 )
 

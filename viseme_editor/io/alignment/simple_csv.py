@@ -25,10 +25,8 @@ from .mfa import PHONE_TYPES, WORD_TYPES, SpeakerTiers, alignment_from_speakers
 from ._common import (
     PathLike,
     RawPhone,
-    decode,
     finish,
     parse_number,
-    read_bytes,
     read_with,
     resolve_labels,
     single_speaker,
