@@ -94,3 +94,11 @@ def test_the_voice_dialog_cancel_answers_none(qtbot):
 
     QTimer.singleShot(20, cancel)
     assert QtPrompter().choose_voice("Open", ["Alice", "Bob"], 1) is None
+
+
+def test_a_recording_the_project_names_that_does_not_load_is_asked_for_instead(session, prompter, tmp_path):
+    (tmp_path / "baldy.wav").write_bytes(b"RIFF not really a wave file")
+    shutil.copy(DATA / "papagayo_my_name_is_not_baldy.pgo", tmp_path / "p.pgo")
+    assert session.open_alignment(str(tmp_path / "p.pgo"))
+    assert [title for title, _ in prompter.dialogs] == ["Audio for p.pgo (optional)"]
+    assert session.document.audio is None and prompter.errors == []

@@ -151,8 +151,13 @@ class Session(QObject):
                     alignment = loader.read_alignment_file(path, speaker=index + 1)
         except InputError as e:
             return self._fail("Cannot open alignment", e, path)
+        named = None
         if audio_path is None and alignment.audio_path:
-            audio_path = alignment.audio_path
+            try:  # the recording the project names; one that does not load is looked for as usual
+                named = loader.load_recording(alignment.audio_path)
+                audio_path = alignment.audio_path
+            except InputError:
+                named = None
         if audio_path is None:
             stem = os.path.splitext(path)[0]
             for suffix in (".wav", ".flac", ".ogg", ".mp3"):
@@ -162,8 +167,8 @@ class Session(QObject):
         if audio_path is None and ask_audio:
             audio_path = self.prompter.open_path(f"Audio for {os.path.basename(path)} (optional)", AUDIO_FILTER,
                                                  start_dir=self.start_dir(path))
-        audio = None
-        if audio_path:
+        audio = named
+        if audio_path and audio is None:
             try:
                 audio = loader.load_recording(audio_path)
             except InputError as e:
