@@ -1,4 +1,4 @@
-"""Praat TextGrid (text formats), including Montreal Forced Aligner output.
+"""Praat TextGrid (long, short, chronological and binary), including Montreal Forced Aligner output.
 
 Structure relied on (Praat's "ooTextFile" text serialisation, the same for the long and the short
 format): after the two header strings ``"ooTextFile"`` and ``"TextGrid"`` come, in order, the
@@ -8,13 +8,16 @@ an IntervalTier item is ``xmin xmax "text"``, a TextTier item is ``time "mark"``
 adds labels (``xmin =``, ``intervals [3]:``, ``item []:``) that Praat itself skips; the short format
 leaves them out. Strings are in double quotes, a quote inside is doubled, and a string may span
 lines. ``!`` starts a comment. So one tokenizer (strings, numbers, flags; labels and ``[n]``
-indices skipped) reads both formats.
+indices skipped) reads both formats. The chronological text format and the binary format have
+their own readers (:func:`_parse_chronological`, :func:`parse_binary`) that give the same tiers.
 
 Montreal Forced Aligner (2.x, through praatio) writes the long format with one IntervalTier
 ``"words"`` and one ``"phones"`` per speaker; with several speakers the tiers are named
 ``"<speaker> - words"`` and ``"<speaker> - phones"``. Silence is an empty interval (older
 versions wrote ``sil``/``sp``), unknown speech is ``spn``; the ARPA models write stress digits
-(``AY1``), the IPA models write IPA symbols (read through :mod:`.ipa`).
+(``AY1``), the IPA models write IPA symbols (read through :mod:`.ipa`). The speaker read is
+the ``speaker`` argument (a name or 1-based index), else the one with the most speech; the
+Alignment lists every speaker and names the one read.
 """
 
 from __future__ import annotations
