@@ -110,16 +110,22 @@ def test_stress_digits_stay_on_the_track_and_scale_the_mean(vs):
     assert jaw[0].mean > jaw[2].mean > jaw[1].mean
 
 
-def test_clip_covers_the_track_the_audio_and_a_tail(vs, baldy):
-    p = build_problem(baldy, vs, BuildSettings(fps=24, tail=0.25))
-    assert p.n_frames == clip_frames(baldy, BuildSettings(fps=24, tail=0.25))
-    assert p.duration >= 1.80 + 0.25 - 1e-9 and p.duration < 1.80 + 0.25 + 1 / 24
+def test_clip_covers_the_recording_exactly(vs, baldy):
+    """floor(duration * fps) + 1 frames: the audio's duration, else the alignment's; no tail unless asked."""
+    p = build_problem(baldy, vs, BuildSettings(fps=24))
+    assert p.n_frames == clip_frames(baldy, BuildSettings(fps=24)) == math.floor(1.80 * 24) + 1
+    assert 1.80 - 1 / 24 < p.duration <= 1.80
+    tailed = build_problem(baldy, vs, BuildSettings(fps=24, tail=0.25))
+    assert tailed.n_frames == math.floor((1.80 + 0.25) * 24 + 1e-9) + 1
     longer = build_problem(baldy, vs, BuildSettings(fps=24), audio_duration=3.0)
-    assert longer.duration >= 3.25 - 1e-9
+    assert longer.n_frames == 3 * 24 + 1 and longer.duration == pytest.approx(3.0)
     shorter_audio = build_problem(baldy, vs, BuildSettings(fps=24), audio_duration=1.0)
-    assert shorter_audio.n_frames == p.n_frames
-    for par in p.parameters:
-        assert all(0.0 <= t.time <= p.duration for t in par.targets)
+    assert shorter_audio.n_frames == 24 + 1  # the recording sets the clip; later phones sit on its last frame
+    for problem in (p, tailed, longer, shorter_audio):
+        for par in problem.parameters:
+            assert all(0.0 <= t.time <= problem.duration for t in par.targets)
+    at_29_97 = build_problem(baldy, vs, BuildSettings(fps=29.97), audio_duration=2.0)
+    assert at_29_97.n_frames == math.floor(2.0 * 29.97) + 1
 
 
 def test_rest_pose_at_both_ends(vs, baldy):
@@ -311,7 +317,7 @@ def test_gaps_without_phones_get_rest_targets_after_the_phone_targets(vs):
 
 def test_empty_track_builds_a_rest_problem(vs):
     p = build_problem(Alignment(phones=()), vs, audio_duration=0.5)
-    assert p.duration >= 0.75 - 1e-9
+    assert p.duration == pytest.approx(0.5)  # the recording, no tail
     assert all(not par.targets for par in p.parameters)
     r = solver.solve(p)
     # with nothing pulling (no targets) the objective is flat, and the interior point leaves a curve

@@ -286,7 +286,7 @@ def test_audio_input_with_its_recording_sets_the_clip(tmp_path):
     ok(proc)
     doc = json.loads(proc.stdout)
     duration = sf.info(DEMO / "demo.wav").duration
-    assert (doc["n_frames"] - 1) / doc["fps"] >= duration + 0.25 - 1 / doc["fps"]
+    assert doc["n_frames"] == math.floor(duration * doc["fps"]) + 1  # the recording, no more
 
 
 # ----------------------------------------------------------------------------- audio + transcript
@@ -313,7 +313,7 @@ def test_demo_audio_with_transcript_is_force_aligned(tmp_path):
     words = [e["word"] for e in doc["track"] if e["word"]]
     assert list(dict.fromkeys(words)) == (DEMO / "demo.txt").read_text().split()
     duration = sf.info(DEMO / "demo.wav").duration
-    assert doc["n_frames"] == math.ceil((duration + 0.25) * 30 - 1e-9) + 1
+    assert doc["n_frames"] == math.floor(duration * 30 + 1e-9) + 1
     for e in doc["track"]:
         if e["viseme"] in BILABIAL_VISEMES:
             assert at(doc, "lip_aperture", e["time"]) <= 0.05

@@ -79,7 +79,7 @@ def test_demo_alignment_without_audio_keeps_the_alignments_end(session, prompter
     assert session.open_path(str(ALIGNMENT)), prompter.errors
     assert session.document.audio is None
     out = cli_json(ALIGNMENT)
-    assert out["n_frames"] == 63  # 1.786 s + 0.25 s tail at 30 fps: the last phone's real end
+    assert out["n_frames"] == 54  # floor(1.786 s x 30 fps) + 1: the last phone's real end, no tail
     assert_same_curves(session, out)
 
 

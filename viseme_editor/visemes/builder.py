@@ -30,7 +30,9 @@ What the builder produces, per mouth parameter of the set:
   look-ahead model; settings.rounding_window can bound it): see `_anticipated_rounding`. The targets
   keep their time, weight and label; only those two parameters' means and sigmas change.
 
-The clip runs from 0 to max(alignment end, audio duration) + tail, on the frame grid of settings.fps.
+The clip covers the recording, no more: floor(duration * fps) + 1 frames on the grid of settings.fps,
+where duration is the audio's (without audio, the alignment's end) plus settings.tail (0 by default;
+phones past the audio's end are targeted at the last frame).
 """
 
 from __future__ import annotations
@@ -94,7 +96,8 @@ class BuildSettings:
         closer than touching); without it an acceleration-limited curve can overshoot the range.
     gap_rest: stretches of at least this many seconds without a phone get a rest target (the
         set's silence viseme) at their centre; None: no gap targets.
-    tail: seconds of clip after the last phone (or the audio end) for the mouth to return to rest.
+    tail: extra seconds of clip after the audio's end (without audio, the last phone's); 0: the
+        clip ends with the recording, as an animator's scene does.
     bilabial_closure: lips closed at bilabials and parting at their release.
     closure_max: lip_aperture bound at a bilabial's target time.
     release_velocity: minimum opening speed of lip_aperture at a bilabial's release, units/s (> 0).
@@ -119,7 +122,7 @@ class BuildSettings:
     rest_pose: bool = True
     value_limits: bool = True
     gap_rest: float | None = 0.1
-    tail: float = 0.25
+    tail: float = 0.0
     bilabial_closure: bool = True
     closure_max: float = 0.02
     release_velocity: float = 0.5
@@ -235,8 +238,10 @@ def resolve_track(alignment: Alignment, viseme_set: VisemeSet) -> list[Viseme]:
 
 
 def clip_frames(alignment: Alignment, settings: BuildSettings, audio_duration: float | None = None) -> int:
-    end = max(alignment.duration, audio_duration or 0.0, 0.0) + settings.tail
-    return max(3, int(math.ceil(end * settings.fps - 1e-9)) + 1)
+    """floor(duration * fps) + 1 frames (at least 3, the solver's minimum): the last frame is the last
+    one inside the recording (duration: the audio's, else the alignment's end; plus settings.tail)."""
+    duration = audio_duration if audio_duration else max(alignment.duration, 0.0)
+    return max(3, int(math.floor((duration + settings.tail) * settings.fps + 1e-9)) + 1)
 
 
 def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSettings | None = None, *,
