@@ -635,10 +635,10 @@ def test_built_problems_keep_every_parameter_inside_0_1():
     assert files
     for path in files:
         problem = build_problem(read_alignment(path), vs, BuildSettings(fps=60))
-        assert all(p.value_min == -0.005 and p.value_max == 1.005 for p in problem.parameters)
+        assert all(p.value_min == 0.0 and p.value_max == 1.0 for p in problem.parameters)
         result = solver.solve(problem)
         assert result.success, (path, result.message)
-        assert result.trajectory.min() >= -0.005 - 1e-7 and result.trajectory.max() <= 1.005 + 1e-7, path
+        assert result.trajectory.min() >= 0.0 and result.trajectory.max() <= 1.0, path
     free = build_problem(read_alignment(files[0]), vs, BuildSettings(fps=60, value_limits=False))
     assert all(p.value_min is None and p.value_max is None for p in free.parameters)
 

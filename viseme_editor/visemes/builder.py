@@ -55,11 +55,11 @@ TARGET_TIMES = (CENTRE, ONSET)
 # settings.shape_target_time; phone label sets (ARPAbet, Oculus) use settings.target_time.
 SHAPE_LABEL_SETS = (RHUBARB, PRESTON_BLAIR)
 GAP_LABEL = "(gap)"
-# Every parameter of a space is normalised to 0..1 (resources/visemes/parameters.json); the hard value
-# limits sit a hair outside it, so that a rest value of exactly 0 or 1 is not on a bound: an interior
-# point leaves a curve that rests on a bound with nothing pulling it (no targets) floating up to a
-# few 1e-3 inside, where the lips must read as exactly closed.
-PARAMETER_RANGE = (-0.005, 1.005)
+# Every parameter of a space is normalised to 0..1 (resources/visemes/parameters.json), and the hard
+# value limits are exactly that range, so exported curves never leave it. (A hair outside, -0.005 ..
+# 1.005, used to keep a rest value of 0 or 1 off the bound; the solver now ends a curve that rests on a
+# bound within 1e-5 of it, and the curves used the hair: eight of ten columns reached -0.005 or 1.005.)
+PARAMETER_RANGE = (0.0, 1.0)
 LIP_APERTURE = "lip_aperture"
 # The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
 # phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
