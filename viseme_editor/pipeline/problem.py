@@ -16,7 +16,8 @@ that have them are computed again from the moved phones by the builder's own `sp
 (constraints="map"), or those parameters are built again by the builder alone on a viseme set
 restricted to them (constraints="rebuild", ~2 ms more at 60 s). Both are exact by construction. It
 returns None whenever it cannot be sure (anything but key times and spans changed, the clip length
-changed, a pause between phones opened or closed: the anticipated lip rounding follows the pauses):
+changed, a pause between phones opened or closed: the anticipated lip rounding follows the pauses; a
+key moved so near a clip edge, or away from it, that the rest pose there is freed or held again):
 build in full then. The editor uses it for drag previews only; the solve engine checks it against a
 full build at the end of every gesture.
 """
@@ -110,6 +111,23 @@ def document_target_times(state: DocumentState, audio_duration: float | None, al
             np.asarray(target_times(alignment, settings, audio_duration), float))
 
 
+def _same_rest_ends(problem: Problem, alignment, viseme_set: VisemeSet, times: np.ndarray, n_frames: int,
+                    fps: float) -> bool:
+    """Does every parameter keep its rest poses (held or free at each clip edge) with the speech
+    targets at `times`? The builder frees an edge that a speech target is too near to."""
+    from viseme_editor.visemes.builder import rest_ends, resolve_track
+
+    speech = [i for i, v in enumerate(resolve_track(alignment, viseme_set)) if not v.is_silence]
+    duration = (n_frames - 1) / fps
+    for par in problem.parameters:
+        rest = viseme_set.parameter(par.name).rest
+        held = rest_ends([(float(times[i]), par.targets[i].mean) for i in speech], rest, duration,
+                         par.accel_limit, par.rise_limit, par.fall_limit, fps)
+        if held != (par.rest_start is not None, par.rest_end is not None):
+            return False
+    return True
+
+
 def restricted_set(viseme_set: VisemeSet, names: Sequence[str]) -> VisemeSet:
     """The set with only the named parameters (same visemes, label maps, stress rule: each
     parameter of a viseme resolves on its own, so the kept ones resolve as in the whole set)."""
@@ -149,6 +167,9 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
     if old_times is None:
         old_times = np.asarray(document_target_times(old_state, audio_duration, old_alignment, settings)[1], float)
     changed = np.flatnonzero(times != old_times)
+    if (len(changed) and build_settings(new_state, base=settings).rest_pose
+            and not _same_rest_ends(old_problem, alignment, viseme_set, times, n_frames, float(new_state.settings.fps))):
+        return None
     constrained = [p.name for p in old_problem.parameters if p.velocity_constraints or p.value_bounds]
     rebuilt: dict[str, object] = {}
     if constraints == "map":

@@ -17,7 +17,10 @@ What the builder produces, per mouth parameter of the set:
   consistent: slowing every movement down by a time factor k divides accelerations by k^2 and
   velocities by k, so constraint = k^2;
 * rest_start / rest_end = the parameter's rest value (the solver holds it with zero velocity at the
-  first and last frame), when settings.rest_pose;
+  first and last frame), when settings.rest_pose and there is silence to rest in: when a speech
+  phone's target lies closer to the clip's start (end) than the parameter's limits need to move
+  between rest and its mean, speech is under way at that edge (clips are cut tight) and the
+  parameter starts (ends) in motion, free (see `rest_reach_time`);
 * speech constraints on lip_aperture, when settings.bilabial_closure: at each phone whose viseme is
   bilabial (P B M, Rhubarb A, Preston Blair MBP, Oculus PP), a ValueBound max = closure_max at its
   target time (lips closed), and where it is followed at once by a non-bilabial speech sound, a
@@ -73,6 +76,11 @@ ROUNDING_PARAMETERS = (PROTRUSION, "lip_width")  # rounding = protruded and narr
 ROUNDED_PROTRUSION = 0.5
 SPECIFIED_DOMINANCE = 0.5
 
+# A rest pose at a clip edge needs the fastest move from rest to a speech target's mean times this
+# (the curve also meets the targets on the way, so it rarely moves bang-bang) plus the two frames
+# it holds; closer targets leave that edge free (see rest_ends).
+REST_REACH_MARGIN = 1.0
+
 DominanceOverride = float | Mapping[str, float]
 
 
@@ -91,7 +99,8 @@ class BuildSettings:
     dominance_overrides: {track index: scale} multiplies that phone's dominance on every parameter;
         {track index: {parameter: value}} sets that phone's dominance on the named parameters
         (values in [0, 1]). Results are clipped to [0, 1]. For the editor's dominance sliders.
-    rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame.
+    rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame, where
+        there is time to reach it (else that end is free: speech under way at the clip's edge).
     value_limits: keep every parameter inside its normalised range 0..1 at every frame (lips cannot be
         closer than touching); without it an acceleration-limited curve can overshoot the range.
     gap_rest: stretches of at least this many seconds without a phone get a rest target (the
@@ -285,6 +294,11 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     for spec in viseme_set.parameters:
         p = spec.name
         mean_sigma = [anticipated.get((i, p)) or (v.mean[p], v.sigma[p]) for i, v in enumerate(visemes)]
+        accel = None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale
+        rise = None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale
+        fall = None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale
+        speech = [(times[i], mean_sigma[i][0]) for i, v in enumerate(visemes) if not v.is_silence]
+        rest_start, rest_end = rest_ends(speech, spec.rest, duration, accel, rise, fall, fps)
         targets = tuple(
             Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
@@ -301,12 +315,12 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         parameters.append(Parameter(
             name=p,
             targets=targets,
-            accel_limit=None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale,
+            accel_limit=accel,
             range_sigmas=settings.range_sigmas,
-            rise_limit=None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale,
-            fall_limit=None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale,
-            rest_start=spec.rest if settings.rest_pose else None,
-            rest_end=spec.rest if settings.rest_pose else None,
+            rise_limit=rise,
+            fall_limit=fall,
+            rest_start=spec.rest if settings.rest_pose and rest_start else None,
+            rest_end=spec.rest if settings.rest_pose and rest_end else None,
             velocity_constraints=velocities,
             value_bounds=bounds,
             value_min=PARAMETER_RANGE[0] if settings.value_limits else None,
@@ -314,6 +328,35 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         ))
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
                    smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
+
+
+def rest_reach_time(distance: float, accel: float | None, speed: float | None) -> float:
+    """Seconds the fastest movement (bang-bang, from rest to rest) over `distance` takes under an
+    acceleration bound and a speed bound (None: unbounded)."""
+    distance = abs(distance)
+    if distance == 0.0 or accel is None:
+        return 0.0 if speed is None or distance == 0.0 else distance / speed
+    if speed is None or math.sqrt(distance * accel) <= speed:
+        return 2.0 * math.sqrt(distance / accel)
+    return distance / speed + speed / accel
+
+
+def rest_ends(speech: Sequence[tuple[float, float]], rest: float, duration: float, accel: float | None,
+              rise: float | None, fall: float | None, fps: float) -> tuple[bool, bool]:
+    """(hold rest at the first frame, hold it at the last) for a parameter whose speech targets are
+    `speech` [(time, mean)]: False at an end that some target lies closer to than the limits need to
+    move between rest and its mean (leaving rest towards a higher mean is a rise, returning from it a
+    fall, and the other way round), with REST_REACH_MARGIN for the targets on the way and the two
+    frames a rest pose holds."""
+    start = end = True
+    held = 2.0 / fps
+    for t, mean in speech:
+        up = mean > rest
+        if start and t < held + REST_REACH_MARGIN * rest_reach_time(mean - rest, accel, rise if up else fall):
+            start = False
+        if end and duration - t < held + REST_REACH_MARGIN * rest_reach_time(mean - rest, accel, fall if up else rise):
+            end = False
+    return start, end
 
 
 def _silence_viseme(viseme_set: VisemeSet) -> Viseme:
@@ -419,6 +462,6 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+__all__ = ["BuildSettings", "CENTRE", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
            "clip_frames", "gap_times", "is_rounded", "pauses", "resolve_track", "speech_constraints", "target_time",
            "target_times"]
