@@ -107,9 +107,13 @@ def test_moved_keys_problem_equals_the_full_build(doc):
     scaled = replace(state, track=tr.replaced(state.track, [2], sigma_scale=3.0))
     assert moved_keys_problem(state, problem, scaled, vs, dur) is None
     assert moved_keys_problem(state, problem, replace(state, settings=replace(state.settings, constraint=2.0)), vs, dur) is None
-    last = len(state.track) - 1  # moving the last key past the audio's end lengthens the clip
+    last = len(state.track) - 1
     longer = replace(state, track=tr.replaced(state.track, [last], time=dur + 1.0))
-    assert moved_keys_problem(state, problem, longer, vs, dur) is None
+    # without audio, moving the last key past the clip's end lengthens the clip: refused
+    assert moved_keys_problem(state, build_document_problem(state, vs, None), longer, vs, None) is None
+    # with audio the recording sets the clip (a key past its end is targeted at its last frame)
+    derived = moved_keys_problem(state, problem, longer, vs, dur)
+    assert derived is not None and derived[0] == build_document_problem(longer, vs, dur)
 
 
 def test_engine_derives_drag_problems_and_solves_them_like_full_builds():
