@@ -295,6 +295,7 @@ def assemble(problem: Problem, *, params: list[int] | None = None, frame_lo: int
         add_second_difference_gram(q_diag, q_off1, q_off2, base, n, smooth)
         q_diag[base:base + n] += RIDGE
         const += _add_targets(par, j, base, frame_lo, n, n_total, fps, o, s, terms, rows, elastic_penalty)
+        const += _add_silences(par, base, frame_lo, n, fps, o, s, terms, q_diag, q_off1)
         _add_block_rows(par, j, base, frame_lo, n, fps, o, s, block_rows)
         _add_limits(par, j, base, frame_lo, n, n_total, fps, o, s, rows, elastic_penalty, not pin_rest)
         for (pp, frame), value in pins.items():
@@ -403,6 +404,33 @@ def _add_targets(par: Parameter, j: int, base: int, frame_lo: int, n: int, n_tot
                  rho=elastic_penalty * (TARGET_IMPORTANCE_FLOOR + weights[r]), kind=RANGE, param=j,
                  item=items[r], time=times[r])
     return float(weights @ (m * m))
+
+
+def _add_silences(par: Parameter, base: int, frame_lo: int, n: int, fps: float, o: float, s: float, terms: list,
+                  q_diag: np.ndarray, q_off1: np.ndarray) -> float:
+    """The silences' objective (see problem.Silence) on the frames of this window: the pull as one
+    weight / fps term per frame (appended to `terms` like a target on a frame), the damping as
+    damping * fps * (x_k+1 - x_k)^2 per pair of frames inside. Returns the constant."""
+    const = 0.0
+    frame_hi = frame_lo + n - 1
+    for q in par.silences:
+        first = max(int(np.ceil(q.start * fps - 1e-9)), frame_lo)
+        last = min(int(np.floor(q.end * fps + 1e-9)), frame_hi)
+        if last < first:
+            continue
+        frames = np.arange(first, last + 1)
+        lk = base + frames - frame_lo
+        m = (q.value - o) / s
+        if q.weight > 0:
+            w = q.weight / fps
+            terms.append((lk, np.full(len(lk), 2.0 * w), np.ones(len(lk)), np.zeros(len(lk)), np.full(len(lk), m)))
+            const += w * m * m * len(lk)
+        if q.damping > 0 and len(lk) > 1:
+            c = 2.0 * q.damping * fps
+            q_diag[lk[:-1]] += c
+            q_diag[lk[1:]] += c
+            q_off1[lk[:-1]] -= c
+    return const
 
 
 def _add_block_rows(par: Parameter, j: int, base: int, frame_lo: int, n: int, fps: float, o: float, s: float,

@@ -28,11 +28,12 @@ MAX_MAGNITUDE = 1e12
 _PROBLEM_KEYS = {"fps", "n_frames", "parameters", "smoothing"}
 _PARAMETER_KEYS = {
     "name", "targets", "accel_limit", "range_sigmas", "rise_limit", "fall_limit",
-    "rest_start", "rest_end", "velocity_constraints", "value_bounds", "value_min", "value_max",
+    "rest_start", "rest_end", "velocity_constraints", "value_bounds", "value_min", "value_max", "silences",
 }
 _TARGET_KEYS = {"time", "mean", "sigma", "weight", "label"}
 _VELOCITY_KEYS = {"time", "min", "max"}
 _BOUND_KEYS = {"time", "min", "max"}
+_SILENCE_KEYS = {"start", "end", "value", "weight", "damping"}
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,24 @@ class ValueBound:
 
 
 @dataclass(frozen=True)
+class Silence:
+    """A stretch start..end (s) in which the articulator relaxes to `value` and stays there.
+
+    It adds weight * integral (S - value)^2 dt + damping * integral S'^2 dt over the stretch to the
+    objective (sums over its frames / fps; S' from frame differences): a pull towards rest that
+    acts all through the silence, and a damping of motion there, so the curve settles onto rest
+    without the ringing of an interpolation between sparse rest targets, and holds it. weight is in
+    1/s (a stretch of T seconds pulls about like weight * T targets of weight 1), damping in s.
+    """
+
+    start: float
+    end: float
+    value: float
+    weight: float = 1.0
+    damping: float = 0.0
+
+
+@dataclass(frozen=True)
 class Parameter:
     """One mouth parameter's targets and limits.
 
@@ -76,6 +95,7 @@ class Parameter:
     rest_start / rest_end: value held with zero velocity at the first / last frame.
     value_min / value_max: hard bounds on the value at every frame (a 0..1 parameter cannot leave 0..1:
     lips cannot be closer than touching).
+    silences: stretches in which the value relaxes to rest and stays (see Silence).
     """
 
     name: str
@@ -90,11 +110,13 @@ class Parameter:
     value_bounds: tuple[ValueBound, ...] = ()
     value_min: float | None = None
     value_max: float | None = None
+    silences: tuple[Silence, ...] = ()
 
     @property
     def limits(self) -> tuple:
-        """The whole-clip limits (not the per-time ones), to tell whether two versions differ in them."""
-        return tuple(getattr(self, key) for key in LIMIT_FIELDS)
+        """The whole-clip limits (not the per-time ones), to tell whether two versions differ in them.
+        The silences count too: an edit of one is then solved in full, not in a window."""
+        return tuple(getattr(self, key) for key in LIMIT_FIELDS) + ((self.silences,) if self.silences else ())
 
 
 # the Parameter fields that hold whole-clip limits
@@ -115,7 +137,7 @@ class Problem:
         object.__setattr__(self, "parameters", tuple(self.parameters))
         _validate_problem(self)
         for par in self.parameters:  # lists given by hand become tuples (hashable, comparable)
-            for key in ("targets", "velocity_constraints", "value_bounds"):
+            for key in ("targets", "velocity_constraints", "value_bounds", "silences"):
                 if not isinstance(getattr(par, key), tuple):
                     object.__setattr__(par, key, tuple(getattr(par, key)))
 
@@ -221,11 +243,26 @@ def _parameter_from_dict(raw: Any, index: int) -> Parameter:
         _interval_from_dict(v, f"{where} value_bounds[{i}]", _BOUND_KEYS, ValueBound)
         for i, v in enumerate(_list(raw.get("value_bounds", []), f"{where} value_bounds"))
     )
+    silences = tuple(
+        _silence_from_dict(v, f"{where} silences[{i}]") for i, v in enumerate(_list(raw.get("silences", []), f"{where} silences"))
+    )
     opt = {k: _optional_number(raw.get(k), f"{where} {k}") for k in
            ("accel_limit", "rise_limit", "fall_limit", "rest_start", "rest_end", "value_min", "value_max")}
     range_sigmas = _optional_number(raw.get("range_sigmas", DEFAULT_RANGE_SIGMAS), f"{where} range_sigmas")
     return Parameter(name=name, targets=targets, range_sigmas=range_sigmas,
-                     velocity_constraints=velocities, value_bounds=bounds, **opt)
+                     velocity_constraints=velocities, value_bounds=bounds, silences=silences, **opt)
+
+
+def _silence_from_dict(raw: Any, where: str) -> Silence:
+    raw = _object(raw, where)
+    _reject_unknown(raw, _SILENCE_KEYS, where)
+    for key in ("start", "end", "value"):
+        if key not in raw:
+            raise ValueError(f"{where}: missing required field '{key}'")
+    return Silence(start=_number(raw["start"], f"{where} start"), end=_number(raw["end"], f"{where} end"),
+                   value=_number(raw["value"], f"{where} value"),
+                   weight=_number(raw.get("weight", 1.0), f"{where} weight"),
+                   damping=_number(raw.get("damping", 0.0), f"{where} damping"))
 
 
 def _target_from_dict(raw: Any, where: str) -> Target:
@@ -271,6 +308,9 @@ def _parameter_to_dict(p: Parameter) -> dict[str, Any]:
         out["velocity_constraints"] = [_interval_to_dict(v) for v in p.velocity_constraints]
     if p.value_bounds:
         out["value_bounds"] = [_interval_to_dict(v) for v in p.value_bounds]
+    if p.silences:
+        out["silences"] = [{"start": q.start, "end": q.end, "value": q.value, "weight": q.weight, "damping": q.damping}
+                           for q in p.silences]
     return out
 
 
@@ -396,3 +436,17 @@ def _validate_parameter(par: Parameter, where: str, duration: float) -> None:
         bw = f"{where} value_bounds[{i}]"
         _check_time(b.time, bw, duration)
         _check_interval(b.min, b.max, bw)
+    for i, q in enumerate(par.silences):
+        sw = f"{where} silences[{i}]"
+        if not isinstance(q, Silence):
+            raise ValueError(f"{sw}: expected a solver.problem.Silence, got {type(q).__name__}")
+        _check_time(q.start, f"{sw} start", duration)
+        _check_time(q.end, f"{sw} end", duration)
+        if q.end < q.start:
+            raise ValueError(f"{sw}: end {q.end:g} s is before start {q.start:g} s")
+        _check_finite(q.value, f"{sw} value")
+        for key in ("weight", "damping"):
+            value = getattr(q, key)
+            _check_finite(value, f"{sw} {key}")
+            if value < 0:
+                raise ValueError(f"{sw} {key}: must be >= 0, got {value:g}")
