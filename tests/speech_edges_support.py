@@ -7,8 +7,8 @@ A run is a `viseme_editor.pipeline.PipelineResult`. What is measured:
   last frame: what a rest pose pinned where speech is already under way costs;
 * `pause_reports`: every pause of at least MIN_PAUSE (an uncovered stretch or a silence phone between
   two speech phones, the silence before the first and after the last speech phone), per parameter:
-  the extrema of the curve from the last speech target before the pause to the first one after it,
-  the overshoot beyond the neighbouring targets (and rest), and for the stretch that should rest -
+  the extrema of the curve in the pause, its overshoot beyond the neighbouring targets' means, its
+  own values at the pause's edges and rest, and for the stretch that should rest -
   from REST_WITHIN after the pause starts to LEAVE_LEAD before it ends (to the clip end after the
   last phone) - the largest distance from rest and the largest speed;
 * `acceleration_excess`: frames whose |S''| exceeds the parameter's bound (beyond rounding);
@@ -106,20 +106,18 @@ def pause_reports(run) -> list[PauseReport]:
     rest = run.viseme_set.rest_pose
     out = []
     for start, end, before, after in pauses(run):
-        lo_t = run.track[before].time if before is not None else 0.0
-        hi_t = run.track[after].time if after is not None else clip_end(run)
-        window = (t >= lo_t - 1e-9) & (t <= hi_t + 1e-9)
+        window = (t >= start - 1e-9) & (t <= end + 1e-9)
         rest_lo = start + REST_WITHIN
         rest_hi = end if after is None else end - LEAVE_LEAD
         resting = (t >= rest_lo) & (t <= rest_hi)
         for j, name in enumerate(r.parameter_names):
             x = r.trajectory[:, j]
             par = run.problem.parameter(name)
-            bounds = [rest[name]]
-            for i in (before, after):
-                if i is not None:
-                    bounds += [par.targets[i].mean, float(np.interp(run.track[i].time, t, x))]
+            bounds = [rest[name], float(np.interp(start, t, x)), float(np.interp(end, t, x))]
+            bounds += [par.targets[i].mean for i in (before, after) if i is not None]
             seg = x[window]
+            if seg.size == 0:
+                continue
             overshoot = max(0.0, float(seg.max()) - max(bounds), min(bounds) - float(seg.min()))
             if resting.sum() >= 2:
                 rest_distance = float(np.abs(x[resting] - rest[name]).max())

@@ -111,6 +111,22 @@ def document_target_times(state: DocumentState, audio_duration: float | None, al
             np.asarray(target_times(alignment, settings, audio_duration), float))
 
 
+def _pause_silences(alignment, viseme_set: VisemeSet, n_frames: int, fps: float, build):
+    """parameter -> its Silence terms for the phones of `alignment`, as the builder sets them (the
+    pauses follow the phones' spans; the time to leave rest follows the next speech target's mean,
+    which a move does not change)."""
+    from viseme_editor.visemes.builder import pause_silences, pauses_between, resolve_track
+
+    visemes = resolve_track(alignment, viseme_set)
+    spans = pauses_between(alignment.phones, visemes, (n_frames - 1) / fps, build.pause_min)
+    speech = [i for i, v in enumerate(visemes) if not v.is_silence]
+
+    def silences(par):
+        return pause_silences(spans, [par.targets[i].mean for i in speech], viseme_set.parameter(par.name).rest,
+                              par.accel_limit, par.rise_limit, par.fall_limit, build)
+    return silences
+
+
 def _same_rest_ends(problem: Problem, alignment, viseme_set: VisemeSet, times: np.ndarray, n_frames: int,
                     fps: float) -> bool:
     """Does every parameter keep its rest poses (held or free at each clip edge) with the speech
@@ -202,12 +218,17 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
         if part.n_frames != old_problem.n_frames or part.parameter_names != constrained:
             return None
         rebuilt = dict(zip(constrained, part.parameters))
+    silences_of = _pause_silences(alignment, viseme_set, n_frames, float(new_state.settings.fps),
+                                  build_settings(new_state, base=settings))
     params, moved = [], {}
     for j, par in enumerate(old_problem.parameters):
         if par.name in rebuilt and par.name in constrained:
             params.append(rebuilt[par.name])
             continue
         par = rebuilt.get(par.name, par)
+        silences = silences_of(par)
+        if silences != par.silences:
+            par = replace(par, silences=silences)
         if not len(changed):
             params.append(par)
             moved[j] = changed

@@ -45,7 +45,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
 
-from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
+from solver.problem import (DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Silence, Target, ValueBound,
+                            VelocityConstraint)
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone, uncovered
 
@@ -111,6 +112,12 @@ class BuildSettings:
     closure_max: lip_aperture bound at a bilabial's target time.
     release_velocity: minimum opening speed of lip_aperture at a bilabial's release, units/s (> 0).
     smoothing: the solver's tie-break weight (None: solver.DEFAULT_SMOOTHING).
+    pause_min: every stretch of at least this many seconds without a speech phone (silence phones and
+        uncovered gaps, before the first and after the last speech phone too) is a pause in which
+        each parameter relaxes to rest and stays (solver Silence terms, see `pause_silences`); None:
+        no such terms.
+    silence_weight, silence_damping: the Silence terms' pull towards rest (1/s) and damping of motion
+        (s); sqrt(damping / weight) is the relaxation's time constant.
     anticipatory_rounding: consonants before a rounded sound take its lip rounding (lip_protrusion,
         lip_width; see the module docstring); False: every phone keeps its own viseme's means.
     rounding_window: when set (>= 0), only consonants whose target time lies at most this many
@@ -136,6 +143,9 @@ class BuildSettings:
     closure_max: float = 0.02
     release_velocity: float = 0.5
     smoothing: float | None = None
+    pause_min: float | None = 0.15
+    silence_weight: float = 20.0
+    silence_damping: float = 0.1
     anticipatory_rounding: bool = True
     rounding_window: float | None = None
 
@@ -162,6 +172,9 @@ class BuildSettings:
         num("closure_max", 0.0)
         num("release_velocity", 0.0, lo_open=True)
         num("smoothing", 0.0, lo_open=True, allow_none=True)
+        num("pause_min", 0.0, lo_open=True, allow_none=True)
+        num("silence_weight", 0.0)
+        num("silence_damping", 0.0)
         num("rounding_window", 0.0, allow_none=True)
         if not isinstance(self.anticipatory_rounding, bool):
             raise bad("anticipatory_rounding", f"expected true or false, got {self.anticipatory_rounding!r}")
@@ -285,6 +298,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     vel_scale = None if c == 0 else 1.0 / math.sqrt(c)
 
     closure_bounds, release_velocities = speech_constraints(phones, visemes, times, duration, settings)
+    speech_index = [i for i, v in enumerate(visemes) if not v.is_silence]
+    pause_spans = pauses_between(phones, visemes, duration, settings.pause_min)
 
     # (rounded sounds are found from the visemes' own lip_protrusion, so a set restricted to some
     # parameters, e.g. lip_width alone, still anticipates on those)
@@ -299,6 +314,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         fall = None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale
         speech = [(times[i], mean_sigma[i][0]) for i, v in enumerate(visemes) if not v.is_silence]
         rest_start, rest_end = rest_ends(speech, spec.rest, duration, accel, rise, fall, fps)
+        silences = pause_silences(pause_spans, [mean_sigma[i][0] for i in speech_index], spec.rest, accel, rise, fall,
+                                  settings)
         targets = tuple(
             Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
@@ -325,9 +342,49 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
             value_bounds=bounds,
             value_min=PARAMETER_RANGE[0] if settings.value_limits else None,
             value_max=PARAMETER_RANGE[1] if settings.value_limits else None,
+            silences=silences,
         ))
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
                    smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
+
+
+def pauses_between(phones: Sequence[Phone], visemes: Sequence[Viseme], duration: float,
+                   pause_min: float | None) -> list[tuple[float, float, int | None]]:
+    """(start, end, index among the speech phones of the one after it, None after the last) of every
+    stretch of at least pause_min seconds of the clip (0..duration) that no speech phone covers."""
+    if pause_min is None:
+        return []
+    speech = [(min(ph.start, duration), min(ph.end, duration)) for ph, v in zip(phones, visemes) if not v.is_silence]
+    out: list[tuple[float, float, int | None]] = []
+    covered = 0.0
+    for k, (a, b) in enumerate(speech):
+        if a - covered >= pause_min:
+            out.append((covered, a, k))
+        covered = max(covered, b)
+    if duration - covered >= pause_min:
+        out.append((covered, duration, None))
+    return out
+
+
+def pause_silences(pauses: Sequence[tuple[float, float, int | None]], speech_means: Sequence[float], rest: float,
+                   accel: float | None, rise: float | None, fall: float | None,
+                   settings: BuildSettings) -> tuple[Silence, ...]:
+    """The Silence terms of one parameter: in each pause, from its start to the time the parameter
+    must leave rest to reach the next speech phone's mean (rest_reach_time; to the clip's end after
+    the last phone). A pause too short for that gets none: the mouth does not rest there."""
+    if settings.silence_weight == 0 and settings.silence_damping == 0:
+        return ()
+    out = []
+    for start, end, after in pauses:
+        leave = end  # from then on the parameter is free to anticipate the next phone (a damping there
+        # measured 522 instead of 517 of 530 good pause curves but held back anticipatory rounding)
+        if after is not None:
+            mean = speech_means[after]
+            leave = end - rest_reach_time(mean - rest, accel, rise if mean > rest else fall)
+        if leave > start:
+            out.append(Silence(start=start, end=leave, value=rest, weight=settings.silence_weight,
+                               damping=settings.silence_damping))
+    return tuple(out)
 
 
 def rest_reach_time(distance: float, accel: float | None, speed: float | None) -> float:
@@ -462,6 +519,6 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+__all__ = ["BuildSettings", "CENTRE", "pause_silences", "pauses_between", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
            "clip_frames", "gap_times", "is_rounded", "pauses", "resolve_track", "speech_constraints", "target_time",
            "target_times"]
