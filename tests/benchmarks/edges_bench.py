@@ -107,7 +107,9 @@ def main() -> None:
         bad = [p for p in reports if not p.ok]
         accel_frames, accel_worst = acceleration_excess(run)
         real = realism(run)
-        rows.append(dict(name=name, status=run.status, missed=run.missed, boundary=boundary_misses(run),
+        traj = run.result.trajectory
+        rows.append(dict(outside=int(np.count_nonzero((traj < 0.0) | (traj > 1.0))), lo=float(traj.min()),
+                         hi=float(traj.max()), name=name, status=run.status, missed=run.missed, boundary=boundary_misses(run),
                          pauses=len({(p.start, p.end) for p in reports}), bad_pauses=bad, reports=reports,
                          accel_frames=accel_frames, accel_worst=accel_worst, realism=real))
     n = len(rows)
@@ -129,6 +131,8 @@ def main() -> None:
     print(f"  pause curves passing all four:  {sum(p.ok for p in reports)}/{len(reports)}")
     print(f"acceleration over the bound:    {sum(r['accel_frames'] for r in rows)} frames "
           f"(worst ratio {max(r['accel_worst'] for r in rows):.4f})")
+    print(f"values outside 0..1:            {sum(r['outside'] for r in rows)} "
+          f"(range {min(r['lo'] for r in rows):.4f} .. {max(r['hi'] for r in rows):.4f})")
     for key in ("bilabial", "labiodental", "rounding"):
         total = sum(r["realism"]["counts"][0][key] for r in rows)
         fails = sum(len(r["realism"][key]) for r in rows)

@@ -115,15 +115,18 @@ def _pause_silences(alignment, viseme_set: VisemeSet, n_frames: int, fps: float,
     """parameter -> its Silence terms for the phones of `alignment`, as the builder sets them (the
     pauses follow the phones' spans; the time to leave rest follows the next speech target's mean,
     which a move does not change)."""
-    from viseme_editor.visemes.builder import pause_silences, pauses_between, resolve_track
+    from viseme_editor.visemes.builder import edge_damping, pause_silences, pauses_between, resolve_track
 
     visemes = resolve_track(alignment, viseme_set)
-    spans = pauses_between(alignment.phones, visemes, (n_frames - 1) / fps, build.pause_min)
+    duration = (n_frames - 1) / fps
+    spans = pauses_between(alignment.phones, visemes, duration, build.pause_min)
     speech = [i for i, v in enumerate(visemes) if not v.is_silence]
 
     def silences(par):
         return pause_silences(spans, [par.targets[i].mean for i in speech], viseme_set.parameter(par.name).rest,
-                              par.accel_limit, par.rise_limit, par.fall_limit, build)
+                              par.accel_limit, par.rise_limit, par.fall_limit, build) + \
+            edge_damping([par.targets[i].time for i in speech], duration, par.rest_start is not None,
+                         par.rest_end is not None, build)
     return silences
 
 
@@ -226,17 +229,13 @@ def moved_keys_problem(old_state: DocumentState, old_problem: Problem, new_state
             params.append(rebuilt[par.name])
             continue
         par = rebuilt.get(par.name, par)
+        if len(changed):
+            targets = list(par.targets)
+            for i in changed:
+                targets[i] = replace(targets[i], time=float(times[i]))
+            par = replace(par, targets=tuple(targets))
         silences = silences_of(par)
-        if silences != par.silences:
-            par = replace(par, silences=silences)
-        if not len(changed):
-            params.append(par)
-            moved[j] = changed
-            continue
-        targets = list(par.targets)
-        for i in changed:
-            targets[i] = replace(targets[i], time=float(times[i]))
-        params.append(replace(par, targets=tuple(targets)))
+        params.append(par if silences == par.silences else replace(par, silences=silences))
         moved[j] = changed
     problem = Problem(fps=old_problem.fps, n_frames=old_problem.n_frames, parameters=tuple(params),
                       smoothing=old_problem.smoothing)

@@ -315,7 +315,9 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         speech = [(times[i], mean_sigma[i][0]) for i, v in enumerate(visemes) if not v.is_silence]
         rest_start, rest_end = rest_ends(speech, spec.rest, duration, accel, rise, fall, fps)
         silences = pause_silences(pause_spans, [mean_sigma[i][0] for i in speech_index], spec.rest, accel, rise, fall,
-                                  settings)
+                                  settings) + edge_damping([times[i] for i in speech_index], duration,
+                                                           settings.rest_pose and rest_start,
+                                                           settings.rest_pose and rest_end, settings)
         targets = tuple(
             Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
@@ -384,6 +386,22 @@ def pause_silences(pauses: Sequence[tuple[float, float, int | None]], speech_mea
         if leave > start:
             out.append(Silence(start=start, end=leave, value=rest, weight=settings.silence_weight,
                                damping=settings.silence_damping))
+    return tuple(out)
+
+
+def edge_damping(speech_times: Sequence[float], duration: float, rest_start: bool, rest_end: bool,
+                 settings: BuildSettings) -> tuple[Silence, ...]:
+    """Damping (no pull) before the first and after the last speech target at a clip edge without a
+    rest pose: nothing else acts there, and the tie-break alone carried the last movement on in a
+    straight line (the jaw ran to 1.0 in the last 0.17 s of a Papagayo phrase)."""
+    if not speech_times or settings.silence_damping == 0 or settings.pause_min is None:
+        return ()
+    out = []
+    first, last = min(speech_times), max(speech_times)
+    if not rest_start and first > 0:
+        out.append(Silence(start=0.0, end=first, value=0.0, weight=0.0, damping=settings.silence_damping))
+    if not rest_end and last < duration:
+        out.append(Silence(start=last, end=duration, value=0.0, weight=0.0, damping=settings.silence_damping))
     return tuple(out)
 
 
@@ -519,6 +537,6 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "pause_silences", "pauses_between", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+__all__ = ["BuildSettings", "CENTRE", "edge_damping", "pause_silences", "pauses_between", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
            "clip_frames", "gap_times", "is_rounded", "pauses", "resolve_track", "speech_constraints", "target_time",
            "target_times"]
