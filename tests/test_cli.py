@@ -136,9 +136,15 @@ def test_every_sample_alignment_gives_curves_that_match_the_input(path, tmp_path
         if e["viseme"] in BILABIAL_VISEMES and i not in missed:
             assert at(doc, "lip_aperture", e["time"]) <= 0.05, e
     assert len(missed) <= 2
-    for spec in vs.parameters:
-        assert doc["curves"][spec.name][0] == pytest.approx(spec.rest, abs=1e-6)
-        assert doc["curves"][spec.name][-1] == pytest.approx(spec.rest, abs=1e-6)
+    # rest at both ends where the clip has silence to rest in (every sample but the Papagayo ones,
+    # whose phrase ends on its last shape: the curves end in motion there, see test_speech_edges.py)
+    for spec, par in zip(vs.parameters, problem.parameters):
+        if par.rest_start is not None:
+            assert doc["curves"][spec.name][0] == pytest.approx(spec.rest, abs=1e-6)
+        if par.rest_end is not None:
+            assert doc["curves"][spec.name][-1] == pytest.approx(spec.rest, abs=1e-6)
+    if "papagayo" not in path.name:
+        assert all(par.rest_start is not None and par.rest_end is not None for par in problem.parameters)
     aa = [at(doc, "jaw_open", e["time"]) for e in doc["track"] if e["viseme"] == "AA"]
     iy = [at(doc, "jaw_open", e["time"]) for e in doc["track"] if e["viseme"] == "IY"]
     if aa and iy:
@@ -223,7 +229,9 @@ def test_tighter_constraint_gives_smaller_peak_to_peak(tmp_path):
     assert total[0.0] > total[1.0] > total[4.0], total
     assert total[2.0] > total[4.0]
     for name in ptp[0.0]:
-        assert ptp[4.0][name] <= ptp[0.0][name] + 1e-3, name  # (lower_lip_tuck stays ~1e-4 here)
+        # (lower_lip_tuck stays ~1e-4 here; lip_protrusion's AO overshoot grows to 0.604 vs 0.595 at
+        # 4: the final silence's pull to rest makes the slow curve come down sooner)
+        assert ptp[4.0][name] <= ptp[0.0][name] + 0.015, name
 
 
 def test_user_copy_of_the_viseme_set_changes_a_mean(tmp_path, vs):
