@@ -77,9 +77,9 @@ ROUNDING_PARAMETERS = (PROTRUSION, "lip_width")  # rounding = protruded and narr
 ROUNDED_PROTRUSION = 0.5
 SPECIFIED_DOMINANCE = 0.5
 
-# A rest pose at a clip edge needs the fastest move from rest to a speech target's mean times this
-# (the curve also meets the targets on the way, so it rarely moves bang-bang) plus the two frames
-# it holds; closer targets leave that edge free (see rest_ends).
+# A rest pose at a clip edge needs the fastest move from rest to a speech target's mean times this,
+# plus the two frames it holds; closer targets leave that edge free (see rest_ends). 1.5 also freed
+# the jaw where speech starts after 0.12 s of silence (the "baldy" track of tests/test_builder.py).
 REST_REACH_MARGIN = 1.0
 
 DominanceOverride = float | Mapping[str, float]
@@ -312,12 +312,13 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         accel = None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale
         rise = None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale
         fall = None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale
-        speech = [(times[i], mean_sigma[i][0]) for i, v in enumerate(visemes) if not v.is_silence]
-        rest_start, rest_end = rest_ends(speech, spec.rest, duration, accel, rise, fall, fps)
-        silences = pause_silences(pause_spans, [mean_sigma[i][0] for i in speech_index], spec.rest, accel, rise, fall,
-                                  settings) + edge_damping([times[i] for i in speech_index], duration,
-                                                           settings.rest_pose and rest_start,
-                                                           settings.rest_pose and rest_end, settings)
+        speech_means = [mean_sigma[i][0] for i in speech_index]
+        speech_times = [times[i] for i in speech_index]
+        rest_start, rest_end = rest_ends(list(zip(speech_times, speech_means)), spec.rest, duration, accel, rise, fall,
+                                         fps)
+        rest_start, rest_end = settings.rest_pose and rest_start, settings.rest_pose and rest_end
+        silences = (pause_silences(pause_spans, speech_means, spec.rest, accel, rise, fall, settings)
+                    + edge_damping(speech_times, duration, rest_start, rest_end, settings))
         targets = tuple(
             Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
@@ -338,8 +339,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
             range_sigmas=settings.range_sigmas,
             rise_limit=rise,
             fall_limit=fall,
-            rest_start=spec.rest if settings.rest_pose and rest_start else None,
-            rest_end=spec.rest if settings.rest_pose and rest_end else None,
+            rest_start=spec.rest if rest_start else None,
+            rest_end=spec.rest if rest_end else None,
             velocity_constraints=velocities,
             value_bounds=bounds,
             value_min=PARAMETER_RANGE[0] if settings.value_limits else None,
@@ -373,13 +374,14 @@ def pause_silences(pauses: Sequence[tuple[float, float, int | None]], speech_mea
                    settings: BuildSettings) -> tuple[Silence, ...]:
     """The Silence terms of one parameter: in each pause, from its start to the time the parameter
     must leave rest to reach the next speech phone's mean (rest_reach_time; to the clip's end after
-    the last phone). A pause too short for that gets none: the mouth does not rest there."""
+    the last phone). A pause too short for that gets none: the mouth does not rest there. After the
+    leave time the parameter is free to anticipate the next phone (damping it there too held back
+    anticipatory rounding after a pause)."""
     if settings.silence_weight == 0 and settings.silence_damping == 0:
         return ()
     out = []
     for start, end, after in pauses:
-        leave = end  # from then on the parameter is free to anticipate the next phone (a damping there
-        # measured 522 instead of 517 of 530 good pause curves but held back anticipatory rounding)
+        leave = end
         if after is not None:
             mean = speech_means[after]
             leave = end - rest_reach_time(mean - rest, accel, rise if mean > rest else fall)
