@@ -174,7 +174,9 @@ def test_textgrid_reads_back_as_the_same_track(run, data, tmp_path):
     export(data, "textgrid", out)
     back = read_textgrid(out)
     end = run.alignment.phones[-1].end
-    assert back.phones[-1].end == pytest.approx(data.duration, abs=1e-6)  # the grid spans the whole clip
+    # the grid spans the whole clip and the whole track (without audio the clip's last frame can lie
+    # up to a frame before the last phone's end: floor(duration x fps) + 1 frames)
+    assert back.phones[-1].end == pytest.approx(max(data.duration, end), abs=1e-6)
     extra = [p for p in back.phones if p.start >= end - 1e-9]  # the clip's padding after the last phone
     assert all(p.label == "sil" for p in extra)
     phones = [p for p in back.phones if p.start < end - 1e-9]
