@@ -17,7 +17,10 @@ What the builder produces, per mouth parameter of the set:
   consistent: slowing every movement down by a time factor k divides accelerations by k^2 and
   velocities by k, so constraint = k^2;
 * rest_start / rest_end = the parameter's rest value (the solver holds it with zero velocity at the
-  first and last frame), when settings.rest_pose;
+  first and last frame), when settings.rest_pose and there is silence to rest in: when a speech
+  phone's target lies closer to the clip's start (end) than the parameter's limits need to move
+  between rest and its mean, speech is under way at that edge (clips are cut tight) and the
+  parameter starts (ends) in motion, free (see `rest_reach_time`);
 * speech constraints on lip_aperture, when settings.bilabial_closure: at each phone whose viseme is
   bilabial (P B M, Rhubarb A, Preston Blair MBP, Oculus PP), a ValueBound max = closure_max at its
   target time (lips closed), and where it is followed at once by a non-bilabial speech sound, a
@@ -30,7 +33,9 @@ What the builder produces, per mouth parameter of the set:
   look-ahead model; settings.rounding_window can bound it): see `_anticipated_rounding`. The targets
   keep their time, weight and label; only those two parameters' means and sigmas change.
 
-The clip runs from 0 to max(alignment end, audio duration) + tail, on the frame grid of settings.fps.
+The clip covers the recording, no more: floor(duration * fps) + 1 frames on the grid of settings.fps,
+where duration is the audio's (without audio, the alignment's end) plus settings.tail (0 by default;
+phones past the audio's end are targeted at the last frame).
 """
 
 from __future__ import annotations
@@ -40,7 +45,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
 
-from solver.problem import DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Target, ValueBound, VelocityConstraint
+from solver.problem import (DEFAULT_RANGE_SIGMAS, DEFAULT_SMOOTHING, Parameter, Problem, Silence, Target, ValueBound,
+                            VelocityConstraint)
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.alignment import ARPABET, PRESTON_BLAIR, RHUBARB, Alignment, Phone, uncovered
 
@@ -53,11 +59,11 @@ TARGET_TIMES = (CENTRE, ONSET)
 # settings.shape_target_time; phone label sets (ARPAbet, Oculus) use settings.target_time.
 SHAPE_LABEL_SETS = (RHUBARB, PRESTON_BLAIR)
 GAP_LABEL = "(gap)"
-# Every parameter of a space is normalised to 0..1 (resources/visemes/parameters.json); the hard value
-# limits sit a hair outside it, so that a rest value of exactly 0 or 1 is not on a bound: an interior
-# point leaves a curve that rests on a bound with nothing pulling it (no targets) floating up to a
-# few 1e-3 inside, where the lips must read as exactly closed.
-PARAMETER_RANGE = (-0.005, 1.005)
+# Every parameter of a space is normalised to 0..1 (resources/visemes/parameters.json), and the hard
+# value limits are exactly that range, so exported curves never leave it. (A hair outside, -0.005 ..
+# 1.005, used to keep a rest value of 0 or 1 off the bound; the solver now ends a curve that rests on a
+# bound within 1e-5 of it, and the curves used the hair: eight of ten columns reached -0.005 or 1.005.)
+PARAMETER_RANGE = (0.0, 1.0)
 LIP_APERTURE = "lip_aperture"
 # The gap between the bilabial's end and the next phone's start, in seconds, up to which the next
 # phone counts as "following at once" (a release); a longer gap is a pause with the lips at rest.
@@ -70,6 +76,11 @@ PROTRUSION = "lip_protrusion"
 ROUNDING_PARAMETERS = (PROTRUSION, "lip_width")  # rounding = protruded and narrowed lips
 ROUNDED_PROTRUSION = 0.5
 SPECIFIED_DOMINANCE = 0.5
+
+# A rest pose at a clip edge needs the fastest move from rest to a speech target's mean times this,
+# plus the two frames it holds; closer targets leave that edge free (see rest_ends). 1.5 also freed
+# the jaw where speech starts after 0.12 s of silence (the "baldy" track of tests/test_builder.py).
+REST_REACH_MARGIN = 1.0
 
 DominanceOverride = float | Mapping[str, float]
 
@@ -89,16 +100,24 @@ class BuildSettings:
     dominance_overrides: {track index: scale} multiplies that phone's dominance on every parameter;
         {track index: {parameter: value}} sets that phone's dominance on the named parameters
         (values in [0, 1]). Results are clipped to [0, 1]. For the editor's dominance sliders.
-    rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame.
+    rest_pose: hold each parameter's rest value (zero velocity) at the first and last frame, where
+        there is time to reach it (else that end is free: speech under way at the clip's edge).
     value_limits: keep every parameter inside its normalised range 0..1 at every frame (lips cannot be
         closer than touching); without it an acceleration-limited curve can overshoot the range.
     gap_rest: stretches of at least this many seconds without a phone get a rest target (the
         set's silence viseme) at their centre; None: no gap targets.
-    tail: seconds of clip after the last phone (or the audio end) for the mouth to return to rest.
+    tail: extra seconds of clip after the audio's end (without audio, the last phone's); 0: the
+        clip ends with the recording, as an animator's scene does.
     bilabial_closure: lips closed at bilabials and parting at their release.
     closure_max: lip_aperture bound at a bilabial's target time.
     release_velocity: minimum opening speed of lip_aperture at a bilabial's release, units/s (> 0).
     smoothing: the solver's tie-break weight (None: solver.DEFAULT_SMOOTHING).
+    pause_min: every stretch of at least this many seconds without a speech phone (silence phones and
+        uncovered gaps, before the first and after the last speech phone too) is a pause in which
+        each parameter relaxes to rest and stays (solver Silence terms, see `pause_silences`); None:
+        no such terms.
+    silence_weight, silence_damping: the Silence terms' pull towards rest (1/s) and damping of motion
+        (s); sqrt(damping / weight) is the relaxation's time constant.
     anticipatory_rounding: consonants before a rounded sound take its lip rounding (lip_protrusion,
         lip_width; see the module docstring); False: every phone keeps its own viseme's means.
     rounding_window: when set (>= 0), only consonants whose target time lies at most this many
@@ -119,11 +138,14 @@ class BuildSettings:
     rest_pose: bool = True
     value_limits: bool = True
     gap_rest: float | None = 0.1
-    tail: float = 0.25
+    tail: float = 0.0
     bilabial_closure: bool = True
     closure_max: float = 0.02
     release_velocity: float = 0.5
     smoothing: float | None = None
+    pause_min: float | None = 0.15
+    silence_weight: float = 20.0
+    silence_damping: float = 0.1
     anticipatory_rounding: bool = True
     rounding_window: float | None = None
 
@@ -150,6 +172,9 @@ class BuildSettings:
         num("closure_max", 0.0)
         num("release_velocity", 0.0, lo_open=True)
         num("smoothing", 0.0, lo_open=True, allow_none=True)
+        num("pause_min", 0.0, lo_open=True, allow_none=True)
+        num("silence_weight", 0.0)
+        num("silence_damping", 0.0)
         num("rounding_window", 0.0, allow_none=True)
         if not isinstance(self.anticipatory_rounding, bool):
             raise bad("anticipatory_rounding", f"expected true or false, got {self.anticipatory_rounding!r}")
@@ -235,8 +260,10 @@ def resolve_track(alignment: Alignment, viseme_set: VisemeSet) -> list[Viseme]:
 
 
 def clip_frames(alignment: Alignment, settings: BuildSettings, audio_duration: float | None = None) -> int:
-    end = max(alignment.duration, audio_duration or 0.0, 0.0) + settings.tail
-    return max(3, int(math.ceil(end * settings.fps - 1e-9)) + 1)
+    """floor(duration * fps) + 1 frames (at least 3, the solver's minimum): the last frame is the last
+    one inside the recording (duration: the audio's, else the alignment's end; plus settings.tail)."""
+    duration = audio_duration if audio_duration else max(alignment.duration, 0.0)
+    return max(3, int(math.floor((duration + settings.tail) * settings.fps + 1e-9)) + 1)
 
 
 def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSettings | None = None, *,
@@ -271,6 +298,8 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     vel_scale = None if c == 0 else 1.0 / math.sqrt(c)
 
     closure_bounds, release_velocities = speech_constraints(phones, visemes, times, duration, settings)
+    speech_index = [i for i, v in enumerate(visemes) if not v.is_silence]
+    pause_spans = pauses_between(phones, visemes, duration, settings.pause_min)
 
     # (rounded sounds are found from the visemes' own lip_protrusion, so a set restricted to some
     # parameters, e.g. lip_width alone, still anticipates on those)
@@ -280,6 +309,16 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
     for spec in viseme_set.parameters:
         p = spec.name
         mean_sigma = [anticipated.get((i, p)) or (v.mean[p], v.sigma[p]) for i, v in enumerate(visemes)]
+        accel = None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale
+        rise = None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale
+        fall = None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale
+        speech_means = [mean_sigma[i][0] for i in speech_index]
+        speech_times = [times[i] for i in speech_index]
+        rest_start, rest_end = rest_ends(list(zip(speech_times, speech_means)), spec.rest, duration, accel, rise, fall,
+                                         fps)
+        rest_start, rest_end = settings.rest_pose and rest_start, settings.rest_pose and rest_end
+        silences = (pause_silences(pause_spans, speech_means, spec.rest, accel, rise, fall, settings)
+                    + edge_damping(speech_times, duration, rest_start, rest_end, settings))
         targets = tuple(
             Target(time=times[i], mean=mean_sigma[i][0], sigma=mean_sigma[i][1] * settings.sigma_scale,
                    weight=_dominance(v, p, settings.dominance_overrides.get(i)), label=phones[i].label)
@@ -296,19 +335,105 @@ def build_problem(alignment: Alignment, viseme_set: VisemeSet, settings: BuildSe
         parameters.append(Parameter(
             name=p,
             targets=targets,
-            accel_limit=None if accel_scale is None or spec.accel_limit is None else spec.accel_limit * accel_scale,
+            accel_limit=accel,
             range_sigmas=settings.range_sigmas,
-            rise_limit=None if vel_scale is None or spec.rise_limit is None else spec.rise_limit * vel_scale,
-            fall_limit=None if vel_scale is None or spec.fall_limit is None else spec.fall_limit * vel_scale,
-            rest_start=spec.rest if settings.rest_pose else None,
-            rest_end=spec.rest if settings.rest_pose else None,
+            rise_limit=rise,
+            fall_limit=fall,
+            rest_start=spec.rest if rest_start else None,
+            rest_end=spec.rest if rest_end else None,
             velocity_constraints=velocities,
             value_bounds=bounds,
             value_min=PARAMETER_RANGE[0] if settings.value_limits else None,
             value_max=PARAMETER_RANGE[1] if settings.value_limits else None,
+            silences=silences,
         ))
     return Problem(fps=fps, n_frames=n_frames, parameters=tuple(parameters),
                    smoothing=DEFAULT_SMOOTHING if settings.smoothing is None else settings.smoothing)
+
+
+def pauses_between(phones: Sequence[Phone], visemes: Sequence[Viseme], duration: float,
+                   pause_min: float | None) -> list[tuple[float, float, int | None]]:
+    """(start, end, index among the speech phones of the one after it, None after the last) of every
+    stretch of at least pause_min seconds of the clip (0..duration) that no speech phone covers."""
+    if pause_min is None:
+        return []
+    speech = [(min(ph.start, duration), min(ph.end, duration)) for ph, v in zip(phones, visemes) if not v.is_silence]
+    out: list[tuple[float, float, int | None]] = []
+    covered = 0.0
+    for k, (a, b) in enumerate(speech):
+        if a - covered >= pause_min:
+            out.append((covered, a, k))
+        covered = max(covered, b)
+    if duration - covered >= pause_min:
+        out.append((covered, duration, None))
+    return out
+
+
+def pause_silences(pauses: Sequence[tuple[float, float, int | None]], speech_means: Sequence[float], rest: float,
+                   accel: float | None, rise: float | None, fall: float | None,
+                   settings: BuildSettings) -> tuple[Silence, ...]:
+    """The Silence terms of one parameter: in each pause, from its start to the time the parameter
+    must leave rest to reach the next speech phone's mean (rest_reach_time; to the clip's end after
+    the last phone). A pause too short for that gets none: the mouth does not rest there. After the
+    leave time the parameter is free to anticipate the next phone (damping it there too held back
+    anticipatory rounding after a pause)."""
+    if settings.silence_weight == 0 and settings.silence_damping == 0:
+        return ()
+    out = []
+    for start, end, after in pauses:
+        leave = end
+        if after is not None:
+            mean = speech_means[after]
+            leave = end - rest_reach_time(mean - rest, accel, rise if mean > rest else fall)
+        if leave > start:
+            out.append(Silence(start=start, end=leave, value=rest, weight=settings.silence_weight,
+                               damping=settings.silence_damping))
+    return tuple(out)
+
+
+def edge_damping(speech_times: Sequence[float], duration: float, rest_start: bool, rest_end: bool,
+                 settings: BuildSettings) -> tuple[Silence, ...]:
+    """Damping (no pull) before the first and after the last speech target at a clip edge without a
+    rest pose: nothing else acts there, and the tie-break alone carried the last movement on in a
+    straight line (the jaw ran to 1.0 in the last 0.17 s of a Papagayo phrase)."""
+    if not speech_times or settings.silence_damping == 0 or settings.pause_min is None:
+        return ()
+    out = []
+    first, last = min(speech_times), max(speech_times)
+    if not rest_start and first > 0:
+        out.append(Silence(start=0.0, end=first, value=0.0, weight=0.0, damping=settings.silence_damping))
+    if not rest_end and last < duration:
+        out.append(Silence(start=last, end=duration, value=0.0, weight=0.0, damping=settings.silence_damping))
+    return tuple(out)
+
+
+def rest_reach_time(distance: float, accel: float | None, speed: float | None) -> float:
+    """Seconds the fastest movement (bang-bang, from rest to rest) over `distance` takes under an
+    acceleration bound and a speed bound (None: unbounded)."""
+    distance = abs(distance)
+    if distance == 0.0 or accel is None:
+        return 0.0 if speed is None or distance == 0.0 else distance / speed
+    if speed is None or math.sqrt(distance * accel) <= speed:
+        return 2.0 * math.sqrt(distance / accel)
+    return distance / speed + speed / accel
+
+
+def rest_ends(speech: Sequence[tuple[float, float]], rest: float, duration: float, accel: float | None,
+              rise: float | None, fall: float | None, fps: float) -> tuple[bool, bool]:
+    """(hold rest at the first frame, hold it at the last) for a parameter whose speech targets are
+    `speech` [(time, mean)]: False at an end that some target lies closer to than the limits need to
+    move between rest and its mean (leaving rest towards a higher mean is a rise, returning from it a
+    fall, and the other way round), with REST_REACH_MARGIN for the targets on the way and the two
+    frames a rest pose holds."""
+    start = end = True
+    held = 2.0 / fps
+    for t, mean in speech:
+        up = mean > rest
+        if start and t < held + REST_REACH_MARGIN * rest_reach_time(mean - rest, accel, rise if up else fall):
+            start = False
+        if end and duration - t < held + REST_REACH_MARGIN * rest_reach_time(mean - rest, accel, fall if up else rise):
+            end = False
+    return start, end
 
 
 def _silence_viseme(viseme_set: VisemeSet) -> Viseme:
@@ -414,6 +539,6 @@ def _bilabial_events(phones: Sequence[Phone], visemes: Sequence[Viseme], times: 
     return closures, releases
 
 
-__all__ = ["BuildSettings", "CENTRE", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
+__all__ = ["BuildSettings", "CENTRE", "edge_damping", "pause_silences", "pauses_between", "rest_ends", "rest_reach_time", "check_phone_times", "GAP_LABEL", "ONSET", "ROUNDING_PARAMETERS", "SHAPE_LABEL_SETS", "build_problem",
            "clip_frames", "gap_times", "is_rounded", "pauses", "resolve_track", "speech_constraints", "target_time",
            "target_times"]
