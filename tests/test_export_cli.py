@@ -38,8 +38,9 @@ def test_fps_and_export_options_reach_the_exporter(tmp_path):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert lines[0] == "MohoSwitch1"
-    frames = [int(line.split()[0]) for line in lines[1:]]
-    assert all(f % 2 == 1 for f in frames)
+    cues = [(int(f), s) for f, s in (line.split() for line in lines[1:])]
+    # on twos: changes on odd (1-based) frames, except where the lips close or open between two frames
+    assert all(cues[i - 1][1] in "AX" or s in "AX" for i, (f, s) in enumerate(cues) if f % 2 == 0)
     assert {line.split()[1] for line in lines[1:]} <= set("ABCDEFGHX")
     r = solve(str(SRC), "--format", "keys-json", "--fps", "24")
     assert json.loads(r.stdout)["fps"] == 24.0
@@ -77,9 +78,12 @@ def test_editor_file_export_writes_the_chosen_format(assembled_editor, prompter,
     assert export_curves(ed) == str(out)
     lines = out.read_text().splitlines()
     assert lines[0] == "MohoSwitch1" and lines[1].startswith("1 ")
-    frames = [int(line.split()[0]) for line in lines[1:]]
-    assert all(f % 2 == 1 for f in frames), frames  # on twos: drawings change on odd (1-based) frames
-    assert all(b - a >= 2 for a, b in zip(frames, frames[1:])), frames  # held at least 2 frames
+    cues = [(int(f), s) for f, s in (line.split() for line in lines[1:])]
+    # on twos, held at least 2 frames: except where the lips close or open (A, X) between two frames
+    edge = [i for i in range(1, len(cues)) if cues[i - 1][1] in "AX" or cues[i][1] in "AX"]
+    assert all(i in edge for i in range(1, len(cues)) if cues[i][0] % 2 == 0), cues
+    assert all(i in edge or i + 1 in edge for i in range(1, len(cues) - 1)
+               if cues[i + 1][0] - cues[i][0] < 2), cues
     # a tolerance typed in the prompt reaches the keyframe fit; nonsense is refused with a message
     loose, tight = tmp_path / "loose.json", tmp_path / "tight.json"
     prompter.answer("text", "0.2")

@@ -18,6 +18,7 @@ from viseme_editor.io.alignment import read_alignment
 from viseme_editor.io.alignment.textgrid import read_textgrid
 from viseme_editor.io.export import EXPORTERS, ExportData, export, nearest_shapes, render
 from viseme_editor.io.export import arkit_csv
+from viseme_editor.io.export.shapes import frame_allowed
 from viseme_editor.visemes import load_viseme_set
 
 DATA = Path(__file__).parent / "data" / "alignments"
@@ -128,17 +129,43 @@ def test_shape_follows_the_pose_not_the_label(vs):
     assert [c.shape for c in nearest_shapes(d, "preston_blair")] != ["MBP"]
 
 
+def forced_breaks(d, shapes, cues, hold, on_twos):
+    """The cues that break the hold or the twos rule although the frames' allowed drawings leave a way.
+
+    A change between frames k-1 and k may break the rules only where no drawing is allowed on both
+    (a closure edge); a run shorter than the hold only where its drawing is the only one allowed on
+    one of its frames and its neighbours cannot take that frame either."""
+    names, allowed = frame_allowed(d, shapes)
+    bad = []
+    for c in cues[1:]:
+        k = c.first
+        if on_twos and k % 2 == 1 and (allowed[k - 1] & allowed[k]).any():
+            bad.append(("twos", c))
+    for i, c in enumerate(cues):
+        if c.frames >= hold or len(cues) == 1:
+            continue
+        s = names.index(c.shape)
+        neighbours = [names.index(cues[j].shape) for j in (i - 1, i + 1) if 0 <= j < len(cues)]
+        pinned = any(not allowed[f, n] for f in range(c.first, c.last + 1) for n in neighbours)
+        if not pinned:
+            bad.append(("hold", c))
+    return bad
+
+
 def test_min_hold_and_on_twos(vs):
     d = posed(vs, ["sil"] * 5 + ["AA"] * 1 + ["sil"] * 2 + ["M"] * 6 + ["UW"] * 7)
     one = nearest_shapes(d, "preston_blair")
     assert [c.shape for c in one] == ["rest", "AI", "rest", "MBP", "U"]
     held = nearest_shapes(d, "preston_blair", min_hold=3)
-    assert "AI" not in [c.shape for c in held]
-    assert all(c.frames >= 3 for c in held)
+    # the one wide-open AA frame keeps an open drawing (a closed one must never cover it): it is the
+    # only run shorter than the hold
+    assert [c.shape for c in held if c.frames < 3] == ["AI"]
+    assert forced_breaks(d, "preston_blair", held, 3, False) == []
     assert held[0].first == 0 and held[-1].last == d.n_frames - 1
     assert all(a.last + 1 == b.first for a, b in zip(held, held[1:]))
     twos = moho_cues(render(d, "moho-dat", on_twos=True))
-    assert all(f % 2 == 1 for f, _ in twos)  # 1-based frames 1, 3, 5 ...
+    # 1-based frames 1, 3, 5 ... except where the lips open or close between a pair's frames
+    assert [f for f, _ in twos if f % 2 == 0] == [6]
     with pytest.raises(ValueError, match="min_hold"):
         nearest_shapes(d, "rhubarb", min_hold=0)
     with pytest.raises(ValueError, match="shapes"):
@@ -146,10 +173,15 @@ def test_min_hold_and_on_twos(vs):
 
 
 def test_moho_on_real_curves_with_hold_and_twos(data):
-    cues = moho_cues(render(data, "moho-dat", shapes="rhubarb", min_hold=3, on_twos=True))
-    frames = [f for f, _ in cues] + [data.n_frames + 1]
-    assert frames[0] == 1 and all(f % 2 == 1 for f in frames[:-1])
-    assert all(b - a >= 4 for a, b in zip(frames[:-2], frames[1:-1]))  # 3 rounded up to a pair
+    text = render(data, "moho-dat", shapes="rhubarb", min_hold=3, on_twos=True)
+    cues = moho_cues(text)
+    assert cues[0][0] == 1
+    held = nearest_shapes(data, "rhubarb", min_hold=3, on_twos=True)
+    assert [(c.first + 1, c.shape) for c in held] == cues
+    assert forced_breaks(data, "rhubarb", held, 4, True) == []  # 3 rounded up to a pair
+    # a drawing changes on an even (1-based) frame only where the lips close or open
+    closed = {"A", "X"}
+    assert all(cues[i - 1][1] in closed or s in closed for i, (f, s) in enumerate(cues) if f % 2 == 0)
     assert {s for _, s in cues} <= set("ABCDEFGHX") and "A" in {s for _, s in cues}  # M of "my", "name"
 
 
