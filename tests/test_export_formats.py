@@ -48,7 +48,7 @@ def posed(vs, visemes_per_frame, fps=30.0):
 
 
 def test_registry_has_every_format():
-    assert set(EXPORTERS) == {"csv", "json", "arkit-csv", "moho-dat", "rhubarb-json", "textgrid", "keys-json"}
+    assert set(EXPORTERS) == {"csv", "json", "arkit-csv", "moho-dat", "rhubarb-json", "textgrid", "keys-json", "pgo"}
 
 
 # ----------------------------------------------------------------------------- arkit-csv

@@ -7,10 +7,11 @@
 | name | module | what |
 |---|---|---|
 | ``arkit-csv`` | :mod:`.arkit_csv` | ARKit weights, Live Link Face CSV columns (option ``arkit_mapping``) |
-| ``moho-dat`` | :mod:`.moho` | MohoSwitch1, nearest drawing per frame (``shapes``, ``min_hold``, ``on_twos``) |
+| ``moho-dat`` | :mod:`.moho` | MohoSwitch1, the drawing per frame (:mod:`.shapes`) (``shapes``, ``min_hold``, ``on_twos``) |
 | ``rhubarb-json`` | :mod:`.rhubarb_json` | Rhubarb mouthCues, nearest drawing (same options) |
 | ``textgrid`` | :mod:`.textgrid` | Praat TextGrid (long format), words and phones tiers |
 | ``keys-json`` | :mod:`.keys_json` | sparse keys per parameter within ``tolerance`` |
+| ``pgo`` | :mod:`.pgo` | Papagayo project: words and Preston Blair phonemes (Papagayo-NG opens it) |
 
 Every export is written atomically (:func:`write_atomic`); a path that cannot be written is an
 InputError naming it. Exporters ignore options they do not use.
@@ -22,7 +23,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from . import arkit_csv, curves, keys_json, moho, rhubarb_json, textgrid
+from . import arkit_csv, curves, keys_json, moho, pgo, rhubarb_json, textgrid
 from viseme_editor.io.atomic import write_atomic
 
 from ._common import ExportData, Interval
@@ -39,7 +40,7 @@ class Exporter:
 
 EXPORTERS: dict[str, Exporter] = {
     m.NAME: Exporter(m.NAME, m.EXTENSION, m.DESCRIPTION, m.render)
-    for m in (curves.CSV, curves.JSON, arkit_csv, moho, rhubarb_json, textgrid, keys_json)
+    for m in (curves.CSV, curves.JSON, arkit_csv, moho, rhubarb_json, textgrid, keys_json, pgo)
 }
 
 
