@@ -1,10 +1,15 @@
 """``keys-json``: sparse keyframes per parameter, fitted to the solved curve within a tolerance.
 
-Per parameter the keys are chosen greedily: start with the first and last frame, interpolate between
-keys with cubic Hermite segments whose tangents are the curve's own slope at the keys (central
-differences; one-sided at the ends), and add a key at the frame of largest error until every frame is
-within ``tolerance`` (parameter units). A key on every frame reproduces the curve exactly, so this
-always ends.
+A curve-fitting decimation: per parameter the curve is cut into cubic Hermite segments, each as long
+as it can be. Keys sit on the curve (value = the solved value at the key frame); each segment fits
+its two end slopes by least squares to the frames in between, so a key has a slope on each side
+(``slope_left``, ``slope_right``: Blender's "FREE" handles; they differ by little where the curve is
+smooth, and break where the solver's curve turns sharply, at a closure). Walking from the first
+frame, the next key is the farthest frame whose segment stays within ``tolerance`` (parameter units)
+of every frame in between (a few frames past the first failure are tried, as a longer segment can fit
+where a shorter one did not). A key on every frame reproduces the curve exactly, so the walk always
+ends; a flat stretch is one segment whatever its length. Typically there is about one key per phone
+per parameter or fewer (the README's export section has the counts).
 
 Document::
 
@@ -12,7 +17,8 @@ Document::
      "parameters": {"jaw_open": [{"frame": 0, "time": 0.0, "value": 0.08, "slope": 0.0,
                                   "handle_left": [-1.2, 0.08], "handle_right": [1.2, 0.08]}, ...]}}
 
-``frame`` is 0-based (frame k is at k / fps); ``slope`` is in units per second. The handles are the
+``frame`` is 0-based (frame k is at k / fps); the slopes are in units per second (``slope`` is the
+right-hand one, as before ``slope_left`` was written). The handles are the
 Bezier control points, in (frame, value), a third of the way to the neighbouring key: a cubic Bezier
 with these handles (Blender's F-curve "FREE" handles) is exactly the Hermite segment the fit checked.
 """
@@ -48,28 +54,62 @@ def hermite(y0: float, y1: float, m0: float, m1: float, h: int, s: np.ndarray) -
             + (s3 - s2) * h * m1)
 
 
-def fit_keys(y: np.ndarray, tolerance: float) -> list[int]:
-    """The key frames (sorted) of a curve within ``tolerance``."""
+def _fit_segment(y: np.ndarray, a: int, b: int, m_a: float | None) -> tuple[float, float, float]:
+    """Least-squares slopes of the Hermite segment [a, b] through y[a], y[b]: (m_a, m_b, max error).
+
+    ``m_a`` given: only the end slope is fitted (the curve stays C1 through a)."""
+    h = b - a
+    if h < 2:
+        m = float(y[b] - y[a]) / max(h, 1)
+        return (m if m_a is None else m_a), m, 0.0
+    s = np.arange(1, h) / h
+    s2, s3 = s * s, s * s * s
+    target = y[a + 1:b] - ((2 * s3 - 3 * s2 + 1) * y[a] + (-2 * s3 + 3 * s2) * y[b])
+    col_a, col_b = (s3 - 2 * s2 + s) * h, (s3 - s2) * h
+    if m_a is None:
+        basis = np.column_stack([col_a, col_b])
+        (fa, fb), *_ = np.linalg.lstsq(basis, target, rcond=None)
+    else:
+        fa = m_a
+        rest = target - col_a * m_a
+        fb = float(col_b @ rest / (col_b @ col_b))
+    err = float(np.abs(target - col_a * fa - col_b * fb).max())
+    return float(fa), float(fb), err
+
+
+LOOK_PAST = 3  # frames tried past a failing segment end
+
+
+def fit_curve(y: np.ndarray, tolerance: float) -> tuple[list[int], list[tuple[float, float]]]:
+    """The key frames of a curve within ``tolerance`` and their (left, right) slopes, per frame."""
     y = np.asarray(y, dtype=float)
     n = len(y)
-    if n <= 2:
-        return list(range(n))
-    m = slopes(y)
-    keys = {0, n - 1}
-    stack = [(0, n - 1)]
-    while stack:
-        a, b = stack.pop()
-        if b - a < 2:
-            continue
-        h = b - a
-        s = np.arange(1, h) / h
-        err = np.abs(hermite(y[a], y[b], m[a], m[b], h, s) - y[a + 1:b])
-        i = int(np.argmax(err))
-        if err[i] > tolerance:
-            k = a + 1 + i
-            keys.add(k)
-            stack += [(a, k), (k, b)]
-    return sorted(keys)
+    if n == 0:
+        return [], []
+    if n == 1:
+        return [0], [(0.0, 0.0)]
+    frames, left, right = [0], [0.0], []
+    a = 0
+    while a < n - 1:
+        good, fit = a + 1, _fit_segment(y, a, a + 1, None)
+        b = a + 2
+        while b < n and b - good <= LOOK_PAST:
+            trial = _fit_segment(y, a, b, None)
+            if trial[2] <= tolerance:
+                good, fit = b, trial
+            b += 1
+        right.append(fit[0])
+        left.append(fit[1])
+        frames.append(good)
+        a = good
+    right.append(left[-1])
+    left[0] = right[0]
+    return frames, list(zip(left, right))
+
+
+def fit_keys(y: np.ndarray, tolerance: float) -> list[int]:
+    """The key frames (sorted) of a curve within ``tolerance``."""
+    return fit_curve(y, tolerance)[0]
 
 
 def _check_tolerance(tolerance) -> float:
@@ -87,16 +127,16 @@ def keys_document(data: ExportData, tolerance: float = DEFAULT_TOLERANCE) -> dic
     params = {}
     for j, name in enumerate(data.parameter_names):
         y = data.trajectory[:, j]
-        m = slopes(y)
-        frames = fit_keys(y, tol)
+        frames, key_slopes = fit_curve(y, tol)
         out = []
-        for i, f in enumerate(frames):
+        for i, (f, (ml, mr)) in enumerate(zip(frames, key_slopes)):
             hl = (f - frames[i - 1]) if i > 0 else (frames[i + 1] - f if len(frames) > 1 else 1)
             hr = (frames[i + 1] - f) if i + 1 < len(frames) else hl
-            v, mf = float(y[f]), float(m[f])
-            out.append({"frame": int(f), "time": f / data.fps, "value": v, "slope": mf * data.fps,
-                        "handle_left": [f - hl / 3.0, v - mf * hl / 3.0],
-                        "handle_right": [f + hr / 3.0, v + mf * hr / 3.0]})
+            v = float(y[f])
+            out.append({"frame": int(f), "time": f / data.fps, "value": v, "slope": mr * data.fps,
+                        "slope_left": ml * data.fps,
+                        "handle_left": [f - hl / 3.0, v - ml * hl / 3.0],
+                        "handle_right": [f + hr / 3.0, v + mr * hr / 3.0]})
         params[name] = out
     return {"format": FORMAT_ID, "version": 1, "fps": data.fps, "n_frames": data.n_frames, "tolerance": tol,
             "source": data.source, "parameters": params}
