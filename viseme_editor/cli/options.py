@@ -15,6 +15,8 @@ DISTRIBUTION = "viseme-editor"
 MAX_FPS = 1000.0
 BASE_FORMATS = ("json", "csv")
 BASE_EXTENSIONS = {"json": ".json", "csv": ".csv"}
+# Outputs that are a folder of images rather than one text file (the single solve only).
+IMAGE_FORMATS = ("png",)
 
 
 class UsageError(Exception):
@@ -117,8 +119,40 @@ def fps_and_constraint(args: argparse.Namespace) -> tuple[float, float]:
     return fps, constraint
 
 
-def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str) -> None:
-    parser.add_argument("--format", choices=formats(), default=default, help=help)
+def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str,
+                      images: bool = False) -> None:
+    """--format: the text formats, and with ``images`` the image sequences (png: -o is a folder)."""
+    parser.add_argument("--format", choices=formats() + (IMAGE_FORMATS if images else ()), default=default, help=help)
+
+
+def add_image_options(parser: argparse.ArgumentParser) -> None:
+    """Options of ``--format png`` (one image per frame into the folder -o)."""
+    g = parser.add_argument_group("image options (--format png)")
+    g.add_argument("--mouths", metavar="DIR", help="a folder of mouth drawings named by shape (Preston Blair "
+                                                    "AI E O U etc L WQ MBP FV rest, or Rhubarb A-H X; PNG or SVG); "
+                                                    "default: the parametric mouth")
+    g.add_argument("--size", metavar="WxH", help="image size in pixels (default: 320x240, or the drawings' size)")
+    g.add_argument("--background", metavar="COLOUR", default="transparent",
+                   help="transparent (default), skin, or a colour (#rrggbb or a name)")
+
+
+def image_options(args: argparse.Namespace) -> dict:
+    """mouths, size (None: the default) and background from parsed arguments (usage errors)."""
+    size = None
+    if args.size is not None:
+        from viseme_editor.mouth.png_sequence import parse_size
+
+        try:
+            size = parse_size(args.size)
+        except ValueError as e:
+            raise UsageError(f"--size: {e}".replace("size: ", "", 1)) from None
+    background = (args.background or "transparent").strip()
+    if background.lower() not in ("transparent", "skin"):
+        from PySide6.QtGui import QColor
+
+        if not QColor.isValidColorName(background):
+            raise UsageError(f"--background: expected transparent, skin or a colour, got {args.background!r}")
+    return {"mouths": args.mouths, "size": size, "background": background}
 
 
 def add_export_options(parser: argparse.ArgumentParser) -> None:

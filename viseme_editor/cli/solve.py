@@ -39,8 +39,8 @@ from typing import Sequence, TextIO
 from viseme_editor.core.errors import InputError
 from viseme_editor.io.atomic import write_atomic
 from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
-                                       add_solve_options, add_version, export_options, fps_and_constraint,
-                                       refuse_overwriting_inputs)
+                                       add_image_options, add_solve_options, add_version, export_options,
+                                       fps_and_constraint, image_options, refuse_overwriting_inputs)
 from viseme_editor.cli.status import EXIT_OK, EXIT_SOLVER, CommandFailed, one_line, say
 
 USAGE = f"""%(prog)s INPUT [options]
@@ -61,8 +61,10 @@ def parser() -> argparse.ArgumentParser:
     text.add_argument("--text", metavar="TEXT", help="transcript of an audio INPUT")
     text.add_argument("--text-file", metavar="FILE", help="file holding the transcript of an audio INPUT (UTF-8)")
     add_solve_options(p)
-    add_format_option(p, default=None, help="output format (default: csv if OUT ends in .csv, else json)")
+    add_format_option(p, default=None, help="output format (default: csv if OUT ends in .csv, else json; "
+                                            "png: one image per frame into the folder OUT)", images=True)
     add_export_options(p)
+    add_image_options(p)
     p.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
     p.add_argument("-v", "--verbose", action="store_true", help="print the importer's and aligner's notes on stderr")
     return p
@@ -154,8 +156,11 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
     fps, constraint = fps_and_constraint(args)
     fmt = args.format or ("csv" if (args.output or "").lower().endswith(".csv") else "json")
     options = export_options(args)
+    images = image_options(args) if fmt == "png" else None
     if args.output == "":
         raise UsageError("-o: empty output file name")
+    if images is not None and args.output is None:
+        raise UsageError("--format png needs -o OUTDIR (the folder for the images)")
     if args.output is not None:
         refuse_overwriting_inputs(args.output, _read_paths(args))
 
@@ -187,6 +192,13 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
         run = dataclasses.replace(run, notes=run.notes + (
             f"{len(numeric)} numeric warning(s) during the solve, first: {one_line(str(numeric[0].message))}",))
     progress("write", f"writing {args.output or 'stdout'}")
+    if images is not None:
+        from viseme_editor.cli.png import write_png_sequence
+
+        write_png_sequence(run, args.output, options, images)
+        progress.close()
+        _warn(run, args)
+        return EXIT_OK
     data = render(run, fmt, options)
     if args.output is None:
         progress.close()
@@ -206,7 +218,8 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
 def _read_paths(args: argparse.Namespace) -> list[tuple[str, str | None]]:
     """(option, path) of every file the command reads, which -o must never replace."""
     return [("INPUT", args.input), ("--audio", args.audio), ("--text-file", args.text_file),
-            ("--visemes", args.visemes), ("--arkit-mapping", args.arkit_mapping)]
+            ("--visemes", args.visemes), ("--arkit-mapping", args.arkit_mapping),
+            ("--mouths", getattr(args, "mouths", None))]
 
 
 def _warn(run, args) -> None:

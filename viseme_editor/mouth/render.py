@@ -153,23 +153,58 @@ def paint_mouth(painter: QPainter, paths: MouthPaths | MouthPose, rect: QRectF, 
     painter.restore()
 
     if label:
-        painter.save()
-        painter.setPen(c["label"])
-        font = QFont(painter.font())
-        font.setPixelSize(max(10, int(rect.height() * 0.09)))
-        font.setBold(True)
-        painter.setFont(font)
-        painter.drawText(rect.adjusted(8, 6, -8, -6), int(Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignTop), label)
-        painter.restore()
+        _paint_label(painter, rect, label)
 
 
-def render_image(pose: MouthPose | MouthPaths, width: int = 320, height: int = 240, label: str | None = None) -> QImage:
-    """A new ARGB32 image of the pose (a QGuiApplication must exist when a label is drawn)."""
+def _paint_label(painter: QPainter, rect: QRectF, label: str) -> None:
+    painter.save()
+    painter.setPen(COLOURS["label"])
+    font = QFont(painter.font())
+    font.setPixelSize(max(10, int(rect.height() * 0.09)))
+    font.setBold(True)
+    painter.setFont(font)
+    painter.drawText(rect.adjusted(8, 6, -8, -6), int(Qt.AlignmentFlag.AlignLeft | Qt.AlignmentFlag.AlignTop), label)
+    painter.restore()
+
+
+def render_image(pose: MouthPose | MouthPaths, width: int = 320, height: int = 240, label: str | None = None,
+                 transparent: bool = False) -> QImage:
+    """A new ARGB32 image of the pose (a QGuiApplication must exist when a label is drawn).
+
+    ``transparent``: only the mouth is drawn (the lips and what shows between them) on a transparent
+    background, for compositing over a character; otherwise the mouth sits on skin."""
     image = QImage(int(width), int(height), QImage.Format.Format_ARGB32_Premultiplied)
     image.fill(COLOURS["skin"])
     painter = QPainter(image)
     try:
-        paint_mouth(painter, pose, QRectF(0, 0, width, height), label=label)
+        rect = QRectF(0, 0, width, height)
+        paint_mouth(painter, pose, rect, label=None if transparent else label)
+        if transparent:
+            _clear_outside_lips(painter, pose if isinstance(pose, MouthPaths) else MouthPaths(pose), rect)
+            if label:
+                _paint_label(painter, rect, label)
     finally:
         painter.end()
     return image
+
+
+def _clear_outside_lips(painter: QPainter, paths: MouthPaths, rect: QRectF) -> None:
+    """Make everything outside the outer lip contour transparent, then redraw the contour's line."""
+    t = _transform(rect)
+    inverse, _ = t.inverted()
+    outside = QPainterPath()
+    outside.setFillRule(Qt.FillRule.OddEvenFill)
+    outside.addRect(inverse.mapRect(rect.adjusted(-2, -2, 2, 2)))
+    outside.addPath(paths.outer)
+    painter.save()
+    painter.setRenderHint(QPainter.RenderHint.Antialiasing, True)
+    painter.setTransform(t)
+    painter.setCompositionMode(QPainter.CompositionMode.CompositionMode_Clear)
+    painter.setPen(Qt.PenStyle.NoPen)
+    painter.setBrush(QColor(0, 0, 0, 255))
+    painter.drawPath(outside)
+    painter.setCompositionMode(QPainter.CompositionMode.CompositionMode_SourceOver)
+    painter.setBrush(Qt.BrushStyle.NoBrush)
+    painter.setPen(QPen(COLOURS["lip_line"], 1.2 / t.m11()))
+    painter.drawPath(paths.outer)
+    painter.restore()
