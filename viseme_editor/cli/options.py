@@ -137,7 +137,8 @@ def add_image_options(parser: argparse.ArgumentParser) -> None:
 
 
 def image_options(args: argparse.Namespace) -> dict:
-    """mouths, size (None: the default) and background from parsed arguments (usage errors)."""
+    """mouths (a MouthFolder or None), size (None: the default) and background from parsed arguments
+    (usage errors)."""
     size = None
     if args.size is not None:
         from viseme_editor.mouth.png_sequence import parse_size
@@ -152,7 +153,15 @@ def image_options(args: argparse.Namespace) -> dict:
 
         if not QColor.isValidColorName(background):
             raise UsageError(f"--background: expected transparent, skin or a colour, got {args.background!r}")
-    return {"mouths": args.mouths, "size": size, "background": background}
+    mouths = None
+    if args.mouths is not None:  # read before the solve: a bad folder costs no solve
+        from viseme_editor.mouth.folder import MouthFolder
+
+        try:
+            mouths = MouthFolder.load(args.mouths)
+        except ValueError as e:
+            raise UsageError(f"--mouths: {e}") from None
+    return {"mouths": mouths, "size": size, "background": background}
 
 
 def add_export_options(parser: argparse.ArgumentParser) -> None:

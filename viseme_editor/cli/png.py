@@ -16,32 +16,34 @@ from viseme_editor.cli.options import UsageError
 DEFAULT_SIZE = (320, 240)
 
 
+def check_output_folder(output: str) -> None:
+    """UsageError when ``output`` is an existing file (the images need a folder)."""
+    if os.path.exists(output) and not os.path.isdir(output):
+        raise UsageError(f"-o {output}: --format png writes a folder of images, and this is a file")
+
+
 def write_png_sequence(run, output: str, options: dict, images: dict) -> list[Path]:
     """Write the images of a pipeline run into the folder ``output``; their paths."""
+    check_output_folder(output)
     from PySide6.QtGui import QColor
 
-    from viseme_editor.io.export import ExportData, nearest_shapes
-    from viseme_editor.io.export.shapes import cues_to_frames
+    from viseme_editor.io.export import ExportData
+    from viseme_editor.io.export.shapes import frame_shapes
     from viseme_editor.mouth import MouthTrack
-    from viseme_editor.mouth.folder import FolderFrames, MouthFolder
+    from viseme_editor.mouth.folder import FolderFrames
     from viseme_editor.mouth.png_sequence import export_folder_sequence, export_png_sequence
     from viseme_editor.mouth.render import COLOURS
 
-    if os.path.exists(output) and not os.path.isdir(output):
-        raise UsageError(f"-o {output}: --format png writes a folder of images, and this is a file")
     background = images["background"].lower()
     colour = None if background == "transparent" else COLOURS["skin"] if background == "skin" else QColor(
         images["background"])
     data = ExportData.from_pipeline(run)
-    if images["mouths"]:
-        try:
-            folder = MouthFolder.load(images["mouths"])
-        except ValueError as e:
-            raise UsageError(f"--mouths: {e}") from None
-        cues = nearest_shapes(data, folder.shape_set, min_hold=options.get("min_hold", 1),
+    folder = images["mouths"]
+    if folder is not None:
+        shapes = frame_shapes(data, folder.shape_set, min_hold=options.get("min_hold", 1),
                               on_twos=options.get("on_twos", False))
         size = images["size"] or _drawing_size(folder)
-        frames = FolderFrames(folder, cues_to_frames(cues), data.fps)
+        frames = FolderFrames(folder, shapes, data.fps)
         return export_folder_sequence(frames, output, size, background=colour)
     track = MouthTrack.from_result(run.result, phones=[(p.start, p.end, p.text) for p in data.phones])
     size = images["size"] or DEFAULT_SIZE

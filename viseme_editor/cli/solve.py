@@ -159,8 +159,12 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
     images = image_options(args) if fmt == "png" else None
     if args.output == "":
         raise UsageError("-o: empty output file name")
-    if images is not None and args.output is None:
-        raise UsageError("--format png needs -o OUTDIR (the folder for the images)")
+    if images is not None:
+        from viseme_editor.cli.png import check_output_folder
+
+        if args.output is None:
+            raise UsageError("--format png needs -o OUTDIR (the folder for the images)")
+        check_output_folder(args.output)
     if args.output is not None:
         refuse_overwriting_inputs(args.output, _read_paths(args))
 
@@ -219,7 +223,7 @@ def _read_paths(args: argparse.Namespace) -> list[tuple[str, str | None]]:
     """(option, path) of every file the command reads, which -o must never replace."""
     return [("INPUT", args.input), ("--audio", args.audio), ("--text-file", args.text_file),
             ("--visemes", args.visemes), ("--arkit-mapping", args.arkit_mapping),
-            ("--mouths", getattr(args, "mouths", None))]
+            ("--mouths", args.mouths)]
 
 
 def _warn(run, args) -> None:

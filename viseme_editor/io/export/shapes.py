@@ -19,7 +19,7 @@ from viseme_editor.mouth.shapes import VISIBILITY, Cue, ShapeSet, allowed_shapes
 
 from ._common import ExportData, Interval, positive_int
 
-__all__ = ["REST", "SHAPE_SETS", "VISIBILITY", "Cue", "cues_to_frames", "frame_allowed", "nearest_shapes",
+__all__ = ["REST", "SHAPE_SETS", "VISIBILITY", "Cue", "cues_to_frames", "frame_allowed", "frame_shapes", "nearest_shapes",
            "shape_poses", "shape_set", "speech_frames"]
 
 SHAPE_SETS = ("rhubarb", "preston_blair")
@@ -105,3 +105,12 @@ def nearest_shapes(data: ExportData, shape_set_name: str = "rhubarb", *, min_hol
     if data.n_frames == 0:
         return []
     return choose_shapes(data.trajectory, shapes, speech=speech, min_hold=min_hold, on_twos=on_twos)
+
+
+def frame_shapes(data: ExportData, shape_set_name: str = "rhubarb", *, min_hold: int = 1,
+                 on_twos: bool = False) -> list[str]:
+    """The drawing of every frame (what a preview of a mouth folder shows), from :func:`nearest_shapes`.
+
+        frames = FolderFrames(folder, frame_shapes(ExportData.from_document(doc, result), folder.shape_set), fps)
+    """
+    return cues_to_frames(nearest_shapes(data, shape_set_name, min_hold=min_hold, on_twos=on_twos))
