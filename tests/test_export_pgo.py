@@ -13,8 +13,10 @@ import pytest
 from viseme_editor import pipeline
 from viseme_editor.io.alignment import read_alignment
 from viseme_editor.io.alignment.papagayo import read_pgo
-from viseme_editor.io.export import ExportData, Interval, export, render
+from viseme_editor.io.export import EXPORTERS, ExportData, Interval, export, render
 from viseme_editor.visemes import BuildSettings, load_viseme_set
+
+from qt_conftest import *  # noqa: F401,F403 - fixtures (assembled_editor, prompter)
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "alignments"
@@ -106,3 +108,19 @@ def test_the_command_line_writes_pgo(tmp_path):
                         "-o", str(out)], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert read_pgo(out).words[0].text == "my"
+
+
+def test_the_editors_export_offers_pgo_and_writes_the_demo_track(assembled_editor, prompter, tmp_path):
+    from viseme_editor.app import export_curves
+
+    out = tmp_path / "demo.pgo"
+    prompter.answer("item", "pgo: " + EXPORTERS["pgo"].description)
+    prompter.answer("save_path", str(out))
+    assert export_curves(assembled_editor) == str(out)
+    back = read_pgo(out)
+    doc = assembled_editor.document
+    fps = round(doc.settings.fps)
+    assert papagayo_ng_open(out.read_text())["fps"] == fps
+    assert [w.text for w in back.words] == [w.text for w in doc.words]
+    spoken = [k for k in doc.track if load_viseme_set().viseme_for(k.label).name != "sil"]
+    assert len([p for p in back.phones if p.label != "rest"]) == len(spoken)

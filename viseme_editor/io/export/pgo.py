@@ -11,8 +11,8 @@ Papagayo's model: a phoneme is a key at one frame, one phoneme per frame, held t
 last phoneme of a word holds to the word's end frame (inclusive); frames outside words are rest.
 So the phones of the track become keys at their first frame (round(start * fps)), pushed one frame
 on where two would share a frame; silence inside a word is written ``rest``, silence between words
-is left out. Words are the track's words (frame-rounded); a spoken phone outside every word gets a
-word ``_`` of its own. One voice, one phrase.
+is left out. Words are the track's words (frame-rounded); a phone belongs to the word it overlaps
+most, and a spoken phone that overlaps none gets a word ``_`` of its own. One voice, one phrase.
 
 Labels are Papagayo's Preston Blair set (what its mouths and Moho's switch layers show): a label
 that already is one is kept; any other goes through the viseme set to the drawing of its viseme, or
@@ -103,10 +103,10 @@ def _words(data: ExportData, fps: int, convert: _Converter) -> list[_Word]:
              for w in sorted(data.words, key=lambda w: w.start)]
     out: list[_Word] = []
     last_frame = -1
+    first_word = 0  # phones go to words in order: never to a word before the previous phone's
     for phone in sorted(data.phones, key=lambda p: p.start):
         label = convert(phone.text)
-        middle = 0.5 * (phone.start + phone.end)
-        word = next((w for w in words if w.start / fps - 1e-9 <= middle < (w.end + 1) / fps + 1e-9), None)
+        word, first_word = _word_of(phone, words, first_word, fps)
         if word is None:
             if label is None:
                 continue
@@ -129,6 +129,20 @@ def _words(data: ExportData, fps: int, convert: _Converter) -> list[_Word]:
         b.start = max(b.start, a.phonemes[-1][0] + 1)
         b.start = min(b.start, b.phonemes[0][0])
     return out
+
+
+def _word_of(phone: Interval, words: list[_Word], first: int, fps: int) -> tuple[_Word | None, int]:
+    """The word (from index ``first`` on) the phone overlaps most, or None; and the next ``first``."""
+    best, best_overlap = None, 1e-9
+    for i in range(first, len(words)):
+        w = words[i]
+        lo, hi = w.start / fps, (w.end + 1) / fps
+        if lo >= phone.end:
+            break
+        overlap = min(hi, phone.end) - max(lo, phone.start)
+        if overlap > best_overlap:
+            best, best_overlap = i, overlap
+    return (None, first) if best is None else (words[best], best)
 
 
 def _orphan(out: list[_Word], phone: Interval, fps: int) -> _Word:
