@@ -24,7 +24,7 @@ from PySide6.QtWidgets import QSizePolicy, QWidget
 import numpy as np
 
 from viseme_editor.mouth.pose import MouthPose, as_vector, mouth_pose
-from viseme_editor.mouth.render import MouthPaths, paint_mouth
+from viseme_editor.mouth.render import COLOURS, MouthPaths, paint_mouth
 from viseme_editor.mouth.track import MouthTrack
 
 __all__ = ["MouthPreview"]
@@ -53,6 +53,8 @@ class MouthPreview(QWidget):
         self._pose_time = float("nan")
         self._label = ""
         self._show_label = bool(show_label)
+        self._drawings: Any = None  # viseme_editor.mouth.folder.FolderFrames, or None: the parametric mouth
+        self._drawn = ""
         self.update_requests = 0
         self.paint_count = 0
         self.last_paint_seconds = 0.0
@@ -106,6 +108,8 @@ class MouthPreview(QWidget):
             return
         track = self._track
         self._set(as_vector(track.params_at(t), track.parameter_names), track.label_at(t), t)
+        if self._drawings is not None and self._drawings.shape_at(t) != self._drawn:
+            self._request_update()
 
     def set_values(self, values: Mapping[str, float] | Sequence[float], names: Sequence[str] | None = None,
                    label: str | None = None) -> None:
@@ -114,6 +118,12 @@ class MouthPreview(QWidget):
 
     def set_pose(self, pose: MouthPose, label: str | None = None) -> None:
         self._set(pose.values, self._label if label is None else label, float("nan"), pose)
+
+    def set_drawings(self, frames: Any) -> None:
+        """Show the animator's drawings (a ``viseme_editor.mouth.folder.FolderFrames``: a mouth folder
+        and the drawing of each frame) at the track's times; None: the parametric mouth again."""
+        self._drawings = frames
+        self._request_update()
 
     def set_label(self, label: str) -> None:
         if label != self._label:
@@ -148,7 +158,12 @@ class MouthPreview(QWidget):
             self._paths = MouthPaths(self.pose)
         painter = QPainter(self)
         try:
-            paint_mouth(painter, self._paths, QRectF(self.rect()), self._label if self._show_label else None)
+            if self._drawings is not None:  # drawing logic: viseme_editor.mouth.folder
+                self._drawn = self._drawings.shape_at(0.0 if self._pose_time != self._pose_time else self._pose_time)
+                painter.fillRect(self.rect(), COLOURS["skin"])
+                self._drawings.folder.paint(painter, QRectF(self.rect()), self._drawn)
+            else:
+                paint_mouth(painter, self._paths, QRectF(self.rect()), self._label if self._show_label else None)
         finally:
             painter.end()
         self.paint_count += 1
