@@ -67,8 +67,15 @@ def _fit_segment(y: np.ndarray, a: int, b: int, m_a: float | None) -> tuple[floa
     target = y[a + 1:b] - ((2 * s3 - 3 * s2 + 1) * y[a] + (-2 * s3 + 3 * s2) * y[b])
     col_a, col_b = (s3 - 2 * s2 + s) * h, (s3 - s2) * h
     if m_a is None:
-        basis = np.column_stack([col_a, col_b])
-        (fa, fb), *_ = np.linalg.lstsq(basis, target, rcond=None)
+        # the 2 x 2 normal equations (one interior frame: the minimum-norm solution)
+        aa, ab, bb = float(col_a @ col_a), float(col_a @ col_b), float(col_b @ col_b)
+        ta, tb = float(col_a @ target), float(col_b @ target)
+        det = aa * bb - ab * ab
+        if det > 1e-12 * max(aa * bb, 1e-300):
+            fa, fb = (bb * ta - ab * tb) / det, (aa * tb - ab * ta) / det
+        else:  # one interior frame: the slopes along (col_a, col_b) that meet it exactly
+            norm = max(aa + bb, 1e-300)
+            fa, fb = ta / norm, tb / norm
     else:
         fa = m_a
         rest = target - col_a * m_a
@@ -78,6 +85,48 @@ def _fit_segment(y: np.ndarray, a: int, b: int, m_a: float | None) -> tuple[floa
 
 
 LOOK_PAST = 3  # frames tried past a failing segment end
+WINDOW = 8  # segment ends tried at once (doubled while the walk goes on)
+
+
+def _segment_errors(y: np.ndarray, a: int, ends: np.ndarray) -> np.ndarray:
+    """Max error of the least-squares Hermite segment [a, b] for every b of ``ends`` (each > a + 1), at once."""
+    h = (ends - a).astype(float)[:, None]  # one row per candidate end
+    i = np.arange(1, int(h.max()))[None, :]
+    inside = i < h
+    s = np.where(inside, i / h, 0.0)
+    s2, s3 = s * s, s * s * s
+    frames = np.minimum(a + i, len(y) - 1)
+    y_end = y[ends][:, None]
+    target = np.where(inside, y[frames] - ((2 * s3 - 3 * s2 + 1) * y[a] + (-2 * s3 + 3 * s2) * y_end), 0.0)
+    col_a, col_b = (s3 - 2 * s2 + s) * h, (s3 - s2) * h
+    aa, ab, bb = (col_a * col_a).sum(1), (col_a * col_b).sum(1), (col_b * col_b).sum(1)
+    ta, tb = (col_a * target).sum(1), (col_b * target).sum(1)
+    det = aa * bb - ab * ab
+    ok = det > 1e-12 * np.maximum(aa * bb, 1e-300)
+    safe = np.where(ok, det, 1.0)
+    fa = np.where(ok, (bb * ta - ab * tb) / safe, 0.0)
+    fb = np.where(ok, (aa * tb - ab * ta) / safe, 0.0)
+    err = np.where(inside, np.abs(target - col_a * fa[:, None] - col_b * fb[:, None]), 0.0).max(1)
+    return np.where(ok, err, 0.0)  # one interior frame (the only degenerate case) is met exactly
+
+
+def _farthest_end(y: np.ndarray, a: int, tolerance: float) -> int:
+    """The farthest segment end from ``a`` within tolerance, trying ends until LOOK_PAST fail in a row."""
+    n = len(y)
+    good = a + 1
+    window = WINDOW
+    start = a + 2
+    while start < n:
+        ends = np.arange(start, min(n, a + window + 1))
+        errors = _segment_errors(y, a, ends)
+        for b, e in zip(ends.tolist(), errors.tolist()):
+            if b - good > LOOK_PAST:
+                return good
+            if e <= tolerance:
+                good = b
+        start = int(ends[-1]) + 1
+        window *= 2
+    return good
 
 
 def fit_curve(y: np.ndarray, tolerance: float) -> tuple[list[int], list[tuple[float, float]]]:
@@ -91,13 +140,8 @@ def fit_curve(y: np.ndarray, tolerance: float) -> tuple[list[int], list[tuple[fl
     frames, left, right = [0], [0.0], []
     a = 0
     while a < n - 1:
-        good, fit = a + 1, _fit_segment(y, a, a + 1, None)
-        b = a + 2
-        while b < n and b - good <= LOOK_PAST:
-            trial = _fit_segment(y, a, b, None)
-            if trial[2] <= tolerance:
-                good, fit = b, trial
-            b += 1
+        good = _farthest_end(y, a, tolerance)
+        fit = _fit_segment(y, a, good, None)
         right.append(fit[0])
         left.append(fit[1])
         frames.append(good)
