@@ -170,8 +170,9 @@ def add_export_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--shapes", choices=("rhubarb", "preston_blair"),
                    help="moho-dat / rhubarb-json: the mouth drawings (default: preston_blair for moho-dat, "
                         "rhubarb for rhubarb-json)")
-    g.add_argument("--hold", metavar="FRAMES", default="1", help="moho-dat / rhubarb-json: minimum hold of a drawing")
-    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json: animate on twos")
+    g.add_argument("--hold", metavar="FRAMES", default="1",
+                   help="moho-dat / rhubarb-json / png --mouths: minimum hold of a drawing")
+    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json / png --mouths: animate on twos")
     g.add_argument("--tolerance", metavar="X", default="0.01", help="keys-json: largest error of the keys (default 0.01)")
     g.add_argument("--arkit-mapping", metavar="FILE", help="arkit-csv: parameter to blendshape mapping "
                                                           "(default: resources/export/arkit_mapping.json)")

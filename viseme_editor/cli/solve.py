@@ -3,9 +3,11 @@
     viseme-solve INPUT [--audio FILE] [--text TEXT | --text-file FILE] [--distribute]
                  [--fps N] [--visemes SET.json] [--constraint X] [--format F] [-o OUT] [-v]
                  [--shapes rhubarb|preston_blair] [--hold FRAMES] [--twos] [--tolerance X] [--arkit-mapping FILE]
+                 [--mouths DIR] [--size WxH] [--background COLOUR]
 
-``--format`` is json, csv or an export of :mod:`viseme_editor.io.export` (arkit-csv, moho-dat,
-rhubarb-json, textgrid, keys-json).
+``--format`` is json, csv, an export of :mod:`viseme_editor.io.export` (arkit-csv, moho-dat,
+rhubarb-json, textgrid, keys-json, pgo) or png: one image per frame into the folder OUT
+(:mod:`viseme_editor.cli.png`).
 
 INPUT is an alignment file of any format ``read_alignment`` reads, or an audio file (told apart by
 content, then extension). Audio needs its transcript (``--text`` or ``--text-file``) and is aligned

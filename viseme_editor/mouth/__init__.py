@@ -1,6 +1,7 @@
 """The 2D mouth: a pure pose function (``pose``, numpy only), sampling of solved curves at a time
-(``track``, numpy only), and with Qt, imported on demand: QPainter drawing (``render``) and the
-image-per-frame export (``png_sequence``).
+(``track``, numpy only), the drawing of a mouth set each frame shows (``shapes``, numpy only), and
+with Qt, imported on demand: QPainter drawing (``render``), the animator's mouth folders (``folder``)
+and the image-per-frame export (``png_sequence``).
 
     from viseme_editor.mouth import mouth_pose, MouthTrack
     track = MouthTrack.from_result(result, phones=alignment.phones)
