@@ -15,6 +15,8 @@ DISTRIBUTION = "viseme-editor"
 MAX_FPS = 1000.0
 BASE_FORMATS = ("json", "csv")
 BASE_EXTENSIONS = {"json": ".json", "csv": ".csv"}
+# Outputs that are a folder of images rather than one text file (the single solve only).
+IMAGE_FORMATS = ("png",)
 
 
 class UsageError(Exception):
@@ -131,8 +133,49 @@ def add_speaker_option(parser: argparse.ArgumentParser) -> None:
                              "An unknown or ambiguous choice lists the file's speakers")
 
 
-def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str) -> None:
-    parser.add_argument("--format", choices=formats(), default=default, help=help)
+def add_format_option(parser: argparse.ArgumentParser, *, default: str | None, help: str,
+                      images: bool = False) -> None:
+    """--format: the text formats, and with ``images`` the image sequences (png: -o is a folder)."""
+    parser.add_argument("--format", choices=formats() + (IMAGE_FORMATS if images else ()), default=default, help=help)
+
+
+def add_image_options(parser: argparse.ArgumentParser) -> None:
+    """Options of ``--format png`` (one image per frame into the folder -o)."""
+    g = parser.add_argument_group("image options (--format png)")
+    g.add_argument("--mouths", metavar="DIR", help="a folder of mouth drawings named by shape (Preston Blair "
+                                                    "AI E O U etc L WQ MBP FV rest, or Rhubarb A-H X; PNG or SVG); "
+                                                    "default: the parametric mouth")
+    g.add_argument("--size", metavar="WxH", help="image size in pixels (default: 320x240, or the drawings' size)")
+    g.add_argument("--background", metavar="COLOUR", default="transparent",
+                   help="transparent (default), skin, or a colour (#rrggbb or a name)")
+
+
+def image_options(args: argparse.Namespace) -> dict:
+    """mouths (a MouthFolder or None), size (None: the default) and background from parsed arguments
+    (usage errors)."""
+    size = None
+    if args.size is not None:
+        from viseme_editor.mouth.png_sequence import parse_size
+
+        try:
+            size = parse_size(args.size)
+        except ValueError as e:
+            raise UsageError(f"--size: {e}".replace("size: ", "", 1)) from None
+    background = (args.background or "transparent").strip()
+    if background.lower() not in ("transparent", "skin"):
+        from PySide6.QtGui import QColor
+
+        if not QColor.isValidColorName(background):
+            raise UsageError(f"--background: expected transparent, skin or a colour, got {args.background!r}")
+    mouths = None
+    if args.mouths is not None:  # read before the solve: a bad folder costs no solve
+        from viseme_editor.mouth.folder import MouthFolder
+
+        try:
+            mouths = MouthFolder.load(args.mouths)
+        except ValueError as e:
+            raise UsageError(f"--mouths: {e}") from None
+    return {"mouths": mouths, "size": size, "background": background}
 
 
 def add_export_options(parser: argparse.ArgumentParser) -> None:
@@ -141,8 +184,9 @@ def add_export_options(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--shapes", choices=("rhubarb", "preston_blair"),
                    help="moho-dat / rhubarb-json: the mouth drawings (default: preston_blair for moho-dat, "
                         "rhubarb for rhubarb-json)")
-    g.add_argument("--hold", metavar="FRAMES", default="1", help="moho-dat / rhubarb-json: minimum hold of a drawing")
-    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json: animate on twos")
+    g.add_argument("--hold", metavar="FRAMES", default="1",
+                   help="moho-dat / rhubarb-json / png --mouths: minimum hold of a drawing")
+    g.add_argument("--twos", action="store_true", help="moho-dat / rhubarb-json / png --mouths: animate on twos")
     g.add_argument("--tolerance", metavar="X", default="0.01", help="keys-json: largest error of the keys (default 0.01)")
     g.add_argument("--arkit-mapping", metavar="FILE", help="arkit-csv: parameter to blendshape mapping "
                                                           "(default: resources/export/arkit_mapping.json)")
