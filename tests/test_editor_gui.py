@@ -26,6 +26,11 @@ def editor(qtbot, isolated_settings, prompter, tmp_path):
     with qtbot.waitSignal(ed.runner.applied, timeout=15000):
         assert ed.open(None)
     qtbot.wait(150)  # let the views apply their new range
+    # these tests measure drags and inserts to the pixel: snap to frames (on by default, see
+    # test_animator_workflow.py) off, and the undo history as the open left it
+    with qtbot.waitSignal(ed.runner.applied, timeout=15000):  # the edit's solve, before the test's own
+        ed.view_state.set_snap_to_frames(False)
+    ed.document.undo_stack.clear()
     yield ed
     ed.document.undo_stack.setClean()
     ed.close()
@@ -215,7 +220,8 @@ def test_click_select_nudge_delete_and_insert(qtbot, editor):
     assert doc.track[5].time == pytest.approx(t + 1 / doc.settings.fps)
     qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Delete)
     assert len(doc.track) == 15
-    # double-click on an empty spot inserts a viseme there
+    # double-click on an empty spot inserts a viseme there (its label asked for: answered here)
+    ed.prompter.answer("item", "AA")
     empty = 0.5 * (doc.track[0].time + doc.track[1].time)
     double_click(qtbot, viewport, track_pos(ed, empty))
     assert len(doc.track) == 16 and sel.indices == (1,)
@@ -243,6 +249,7 @@ def test_selection_follows_its_keys_through_delete_insert_and_undo(qtbot, editor
     assert len(doc.track) == len(labels) - 1
     doc.undo_stack.undo()
     # insert early in the track, select a later key, undo the insert: the same key stays selected
+    ed.prompter.answer("item", "AA")  # the new viseme's label, asked for
     empty = 0.5 * (doc.track[0].time + doc.track[1].time)
     double_click(qtbot, viewport, track_pos(ed, empty))
     assert len(doc.track) == len(labels) + 1
@@ -667,6 +674,8 @@ def test_snap_to_frames_covers_insert_at_playhead_and_arrow_nudges(qtbot, editor
     ed = editor
     doc, sel = ed.document, ed.selection
     fps = doc.settings.fps
+    ed.view_state.set_snap_to_frames(False)  # on by default: start from off
+    ed.prompter.answer("item", "AA", "AA")  # the two inserts' labels, asked for
     ed.window.snap_action.trigger()
     assert ed.view_state.snap_to_frames
     ed.playhead.set_time(1.75 + 0.4 / fps)  # between frames, in the empty tail

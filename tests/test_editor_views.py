@@ -218,6 +218,7 @@ def test_the_track_item_emits_intents_and_the_controller_edits(qtbot, editor):
     assert rec.calls[-2][1][0] == pytest.approx(doc.track[8].time - t0, abs=1e-9)
     assert sel.indices == (8,) and doc.undo_stack.count() == 1 and not doc.gesture_active
     rec.calls.clear()
+    ed.prompter.answer("item", "AA")  # the new viseme's label, asked for
     empty = 0.5 * (doc.track[0].time + doc.track[1].time)
     double_click(qtbot, vp, track_pos(ed, empty))
     assert rec.names() == ["empty_clicked", "insert_requested"]
@@ -279,6 +280,7 @@ def test_view_settings_live_in_the_view_state_and_are_remembered(qtbot, isolated
         with qtbot.waitSignal(first.runner.applied, timeout=15000):
             first.open(None)
         view, tl = first.view_state, first.window.timeline
+        view.set_snap_to_frames(False)  # on by default (and kept in the project, not in QSettings)
         first.window.snap_action.trigger()
         spectrogram = next(a for a in first.window.findChildren(type(first.window.snap_action))
                            if a.text() == "&Spectrogram")

@@ -6,8 +6,9 @@ Who owns what
 - `Document` (model/document.py): the truth (track, words, settings, viseme set) and the QUndoStack.
 - `Selection`, `Playhead` (model/): view state shared by the views; the playhead is the one time,
   its duration the document's.
-- `ViewState` (model/view_state.py): snap to frames, the visible range, the rows shown, the
-  spectrogram; the user's preferences among them kept in QSettings.
+- `ViewState` (model/view_state.py): the visible range, the rows shown, the spectrogram, the time
+  format, the follow mode (the user's preferences among them kept in QSettings), and snap to
+  frames, which mirrors the document's (it is saved with the project).
 - `TrackController` (widgets/track_controller.py): the track item's mouse intents and the menu's
   nudge and insert, turned into document edits and selection changes.
 - `Solution` (model/solution.py): the targets and the result of the latest applied solve.
@@ -87,6 +88,7 @@ class Editor:
         self.window = MainWindow(self.document, self.selection, self.solution, self.playhead, self.session,
                                  self.prompter, view_state=self.view_state, controller=self.track_controller)
         self.runner.set_focus(lambda: self.view_state.visible_range)
+        self._link_snap()
         self.autosaver.failed.connect(self.window.show_autosave_problem)
         self.autosaver.resumed.connect(lambda text: (self.window.show_autosave_problem(None),
                                                      self.window.statusBar().showMessage(text, 10_000)))
@@ -98,6 +100,14 @@ class Editor:
         if show:
             self.window.show()
 
+    def _link_snap(self) -> None:
+        """Snap to frames belongs to the project (the document); the view state mirrors it for the views."""
+        doc, view = self.document, self.view_state
+        view.set_snap_to_frames(doc.snap_to_frames)
+        doc.reset.connect(lambda: view.set_snap_to_frames(doc.snap_to_frames))
+        doc.changed.connect(lambda parts: "snap" in parts and view.set_snap_to_frames(doc.snap_to_frames))
+        view.snap_changed.connect(lambda on: on != doc.snap_to_frames and doc.set_snap_to_frames(on))
+
     def install_player(self, player) -> None:
         """player: is_playing, play() (from the playhead), pause(), set_audio(audio); optional
         status_message(str) and stop(). Space toggles it; it drives self.playhead itself."""
@@ -108,6 +118,18 @@ class Editor:
         self.document.reset.connect(lambda: player.set_audio(self.document.audio))
         if hasattr(player, "status_message"):
             player.status_message.connect(lambda text: self.window.statusBar().showMessage(text, 5000))
+        timeline, window = self.window.timeline, self.window
+        if hasattr(player, "begin_scrub"):  # dragging the playhead plays grains of the audio
+            timeline.scrub_started.connect(player.begin_scrub)
+            timeline.scrub_finished.connect(player.end_scrub)
+        if hasattr(player, "state_changed"):  # the view follows the playhead while it plays
+            player.state_changed.connect(lambda state: timeline.set_playing(state == "playing"))
+        if hasattr(player, "play_range"):
+            window.play_range_requested.connect(player.play_range)
+        if hasattr(player, "set_loop"):
+            window.loop_toggled.connect(player.set_loop)
+        if hasattr(player, "set_speed"):
+            window.half_speed_toggled.connect(lambda on: player.set_speed(0.5 if on else 1.0))
 
     def _toggle_play(self) -> None:
         if self.player is None:

@@ -22,7 +22,8 @@ MIN_SPACING = 0.005
 EDGE = 0.05
 MODELS = ("spacetime", "cohen_massaro", "spline")
 MODEL_TITLES = {"spacetime": "Spacetime constraints", "cohen_massaro": "Cohen-Massaro", "spline": "Cubic spline"}
-FPS_CHOICES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0)
+# NTSC rates are the exact ratios (24000/1001 ...): every frame time is k / fps of this one float
+FPS_CHOICES = (12.0, 15.0, 24000 / 1001, 24.0, 25.0, 30000 / 1001, 30.0, 48.0, 50.0, 60000 / 1001, 60.0)
 
 
 @dataclass(frozen=True)
@@ -96,7 +97,7 @@ class SolveSettings:
 
 @dataclass(frozen=True)
 class DocumentState:
-    """Everything undo restores: the track, the words, the settings and the viseme set.
+    """Everything undo restores: the track, the words, the settings, the viseme set and snap to frames.
 
     viseme_set_doc is None for the bundled default set, else the custom set's JSON object (kept as a
     canonical JSON string so the state stays hashable).
@@ -108,6 +109,7 @@ class DocumentState:
     settings: SolveSettings = field(default_factory=SolveSettings)
     viseme_set_json: str | None = None
     transcript: str = ""
+    snap_to_frames: bool = True  # dragged, nudged and inserted visemes land on frames (saved with the project)
 
 
 # ----------------------------------------------------------------------------- pure track edits

@@ -7,7 +7,8 @@
                 "sigma_scale": 1.0, "word": "my", "span": [0.27, 0.32]}, ...],  # span: optional
      "words": [{"start": 0.27, "end": 0.38, "text": "my"}, ...],
      "settings": {"fps": 30, "constraint": 1.0, "model": "spacetime", "overlay": null},
-     "viseme_set": null | {...a custom viseme set object...}}
+     "viseme_set": null | {...a custom viseme set object...},
+     "snap_to_frames": true}                 # optional (true when missing)
 
 Recovery files are the same document plus "recovery_of" (the project path, or null) and "saved_at".
 Saves go through io.atomic.write_atomic (a temporary file beside the project, renamed into place:
@@ -61,6 +62,7 @@ def to_json(state: DocumentState, project_path: str, audio_path: str | None, *, 
         "words": [{"start": w.start, "end": w.end, "text": w.text} for w in state.words],
         "settings": {"fps": s.fps, "constraint": s.constraint, "model": s.model, "overlay": s.overlay},
         "viseme_set": None if state.viseme_set_json is None else json.loads(state.viseme_set_json),
+        "snap_to_frames": state.snap_to_frames,
     }
     if recovery:
         doc["recovery_of"] = recovery_of
@@ -233,7 +235,11 @@ def parse_project(doc: Any, label: str) -> ProjectData:
     if recovery_of is not None:
         recovery_of = string(recovery_of, "recovery_of")
     saved_at = doc.get("saved_at")
+    snap = doc.get("snap_to_frames", True)
+    if not isinstance(snap, bool):
+        raise bad("snap_to_frames", f"expected true or false, got {snap!r}")
     state = DocumentState(track=tuple(keys), words=tuple(words), label_set=label_set, settings=settings,
-                          viseme_set_json=vs_json, transcript=string(doc.get("transcript", ""), "transcript"))
+                          viseme_set_json=vs_json, transcript=string(doc.get("transcript", ""), "transcript"),
+                          snap_to_frames=snap)
     return ProjectData(state=state, audio_path=audio_path, path=label, recovery_of=recovery_of,
                        saved_at=saved_at if isinstance(saved_at, (int, float)) else None)

@@ -6,7 +6,7 @@ the QUndoStack. Views subscribe to its signals; edits go through its methods, wh
 
 Signals do not overlap: one change is announced once.
 - `changed(parts)`: an edit, undo or redo replaced these parts of the state (a frozenset of
-  "track", "words", "settings", "viseme_set", "label_set").
+  "track", "words", "settings", "viseme_set", "label_set", "snap").
 - `audio_changed`: the recording was swapped (Set Audio and its undo).
 - `reset`: `load` replaced the whole document (state, audio, path, history): views re-read all of it.
   No `changed` or `audio_changed` comes with it.
@@ -31,6 +31,7 @@ from PySide6.QtGui import QUndoStack
 from viseme_editor.core.errors import InputError, article
 from viseme_editor.core.audio import Audio
 from viseme_editor.core import track as tr
+from viseme_editor.model import word_edits
 from viseme_editor.model.commands import StateCommand
 from viseme_editor.core.track import DocumentState, SolveSettings, VisemeKey
 from viseme_editor.visemes import VisemeSet, load_viseme_set, parse_viseme_set
@@ -51,7 +52,7 @@ def new_gesture() -> int:
     return next(_gesture_ids)
 
 
-PARTS = frozenset({"track", "words", "settings", "viseme_set", "label_set"})
+PARTS = frozenset({"track", "words", "settings", "viseme_set", "label_set", "snap"})
 
 
 class Document(QObject):
@@ -251,6 +252,29 @@ class Document(QObject):
     def set_settings(self, merge_key: Hashable | None = None, text: str = "Settings", **changes) -> None:
         self.push(replace(self._state, settings=replace(self.settings, **changes)), text, merge_key)
 
+    @property
+    def snap_to_frames(self) -> bool:
+        """Dragged, nudged and inserted visemes land on frames (saved with the project)."""
+        return self._state.snap_to_frames
+
+    def set_snap_to_frames(self, on: bool) -> None:
+        self.push(replace(self._state, snap_to_frames=bool(on)), "Snap to frames" if on else "No snap to frames")
+
+    def snap_all_keys(self) -> None:
+        """Every key on its nearest frame: one undo step."""
+        self.set_track(word_edits.snapped_to_frames(self.track, self.settings.fps), "Snap all keys to frames")
+
+    def set_track_and_words(self, track: tr.Track, words, text: str, merge_key: Hashable | None = None) -> None:
+        """A word edit: the words and the track in one step (its phonemes move with it)."""
+        self.push(replace(self._state, track=tuple(track), words=tuple(words)), text, merge_key)
+
+    def retype_word(self, index: int, text: str, phones, weights) -> None:
+        """Word `index` retyped as `text` with these phones (labels checked first): one undo step."""
+        for p in phones:
+            self._check_label(p)
+        track, words = word_edits.word_retyped(self.track, self.words, index, text, phones, weights)
+        self.set_track_and_words(track, words, f"Retype {text}")
+
     def set_viseme_set_json(self, doc: dict | None, text: str = "Viseme set") -> None:
         """A custom set (its JSON object) or None for the bundled default; InputError when it is bad or
         cannot resolve a label of the track (nothing changes then)."""
@@ -274,14 +298,15 @@ class Document(QObject):
     def _apply(self, state: DocumentState) -> None:
         """Only undo commands call this."""
         old = self._state
-        what = {name for name in ("track", "words", "settings", "viseme_set_json", "label_set")
+        what = {name for name in ("track", "words", "settings", "viseme_set_json", "label_set", "snap_to_frames")
                 if getattr(old, name) != getattr(state, name)}
         if "viseme_set_json" in what:
             self._viseme_set = self._parse_set(state.viseme_set_json)
         self._state = state
         if not what:
             return
-        self.changed.emit(frozenset("viseme_set" if w == "viseme_set_json" else w for w in what))
+        names = {"viseme_set_json": "viseme_set", "snap_to_frames": "snap"}
+        self.changed.emit(frozenset(names.get(w, w) for w in what))
         if "track" in what:
             self._check_duration()
 

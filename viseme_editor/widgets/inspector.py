@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFormLayout, QGridLayout, Q
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
+from viseme_editor.widgets.timecode import fps_text, parse_fps
 
 
 class GestureSlider(QSlider):
@@ -133,9 +134,11 @@ class Inspector(QWidget):
         gf.addRow("Constraint", row)
         self.fps = QComboBox()
         for f in FPS_CHOICES:
-            self.fps.addItem(f"{f:g} fps", f)
-        self.fps.setToolTip("Frame rate of the solved curves")
-        self.fps.activated.connect(lambda i: self._doc.set_settings(fps=self.fps.itemData(i), text="Frame rate"))
+            self.fps.addItem(f"{fps_text(f)} fps", f)
+        self.fps.addItem("Custom...", "custom")
+        self.fps.setToolTip("Frame rate of the solved curves, the frame grid and the exports "
+                            "(23.976 and 29.97 are the exact NTSC rates 24000/1001 and 30000/1001)")
+        self.fps.activated.connect(self._fps_chosen)
         gf.addRow("Frame rate", self.fps)
         self.viseme_set = QComboBox()
         self.viseme_set.addItem("default (bundled)", None)
@@ -174,6 +177,25 @@ class Inspector(QWidget):
             self._doc.relabel(self._sel.indices, label)
         except InputError as e:
             self._prompter.error("Cannot relabel", str(e))
+            self.refresh()
+
+    def _fps_chosen(self, i: int) -> None:
+        fps = self.fps.itemData(i)
+        if fps == "custom":
+            text = self._prompter.text("Frame rate", "Frames per second (e.g. 20, 23.976 or 30000/1001):",
+                                       fps_text(self._doc.settings.fps))
+            if text is None:
+                self.refresh()
+                return
+            try:
+                fps = parse_fps(text)
+            except ValueError as e:
+                self._prompter.error("Cannot use frame rate", str(e))
+                self.refresh()
+                return
+        if fps != self._doc.settings.fps:
+            self._doc.set_settings(fps=fps, text="Frame rate")
+        else:
             self.refresh()
 
     def _set_dominance(self, v: int, key) -> None:
@@ -257,6 +279,8 @@ class Inspector(QWidget):
         s = doc.settings
         self.constraint.set_quietly(constraint_to_slider(s.constraint))
         self.constraint_value.setText("none" if s.constraint == 0 else f"x{s.constraint:.2f}")
+        if self.fps.findData(s.fps) < 0:  # a custom rate: listed before "Custom..."
+            self.fps.insertItem(self.fps.count() - 1, f"{fps_text(s.fps)} fps", s.fps)
         _set_combo(self.fps, s.fps)
         _set_combo(self.model, s.model)
         _set_combo(self.overlay, s.overlay)

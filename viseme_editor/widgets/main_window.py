@@ -8,19 +8,34 @@ import os
 
 from PySide6.QtCore import QEvent, QObject, Qt, Signal
 from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QWidget
+from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QToolBar, QWidget
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.model.view_state import ViewState
 from viseme_editor.widgets.inspector import Inspector
+from viseme_editor.widgets.timecode import frame_of, time_text
 from viseme_editor.widgets.timeline import TimelineWidget
 from viseme_editor.widgets.track_controller import TrackController
 
 APP_TITLE = "Viseme Editor"
+LAYOUT_KEY = "window/layout"
+GEOMETRY_KEY = "window/geometry"
+
+
+def _menu_actions(menu, prefix: str = ""):
+    """(title, action) of a menu's actions, submenus included ("Time Display > Frames")."""
+    for a in menu.actions():
+        if a.menu() is not None:
+            yield from _menu_actions(a.menu(), f"{prefix}{a.text().replace('&', '')} > ")
+        elif not a.isSeparator():
+            yield f"{prefix}{a.text().replace('&', '')}", a
 
 
 class MainWindow(QMainWindow):
     play_toggled = Signal()  # Space: the player (if one is installed) listens
+    play_range_requested = Signal(float, float)  # Shift+Space: the selection's span (s)
+    loop_toggled = Signal(bool)
+    half_speed_toggled = Signal(bool)
 
     def __init__(self, document, selection, solution, playhead, session, prompter, parent: QWidget | None = None,
                  *, view_state: ViewState | None = None, controller: TrackController | None = None):
@@ -36,6 +51,14 @@ class MainWindow(QMainWindow):
         scroll.setWidgetResizable(True)
         scroll.setWidget(self.timeline)
         self.setCentralWidget(scroll)
+        # the clip's scroll bar right under the rows, however far they are scrolled up or down
+        bar = QToolBar("Time scroll bar", self)
+        bar.setObjectName("time_bar")
+        bar.setMovable(False)
+        bar.setFloatable(False)
+        bar.toggleViewAction().setVisible(False)
+        bar.addWidget(self.timeline.time_bar)
+        self.addToolBar(Qt.ToolBarArea.BottomToolBarArea, bar)
 
         self.inspector = Inspector(document, selection, prompter, start_dir=session.start_dir)
         dock = QDockWidget("Inspector", self)
@@ -54,8 +77,11 @@ class MainWindow(QMainWindow):
         self.splitDockWidget(self.preview_dock, self.inspector_dock, Qt.Orientation.Vertical)
 
         self.solve_label = QLabel("")
+        self.selection_label = QLabel("")
         self.time_label = QLabel("0.000 s")
+        self.time_label.setToolTip("The playhead: its time and frame (View > Time Display: seconds, frames, timecode)")
         self.statusBar().addPermanentWidget(self.solve_label)
+        self.statusBar().addPermanentWidget(self.selection_label)
         self.statusBar().addPermanentWidget(self.time_label)
         # stays until a write works again (a passing status message would be gone before it is read)
         self.autosave_label = QLabel("")
@@ -65,14 +91,38 @@ class MainWindow(QMainWindow):
         self.statusBar().insertPermanentWidget(0, self.autosave_label)
 
         self._build_actions()
+        self.controller.ask_label = self.ask_insert_label  # a double-click on the track asks for the label
+        self.restore_layout()
         self.timeline.view.installEventFilter(self)  # type a phoneme on the track to relabel
         document.path_changed.connect(self._update_title)
         document.dirty_changed.connect(self._update_title)
         document.reset.connect(self._update_title)
         solution.status_changed.connect(self.solve_label.setText)
-        playhead.time_changed.connect(lambda t: self.time_label.setText(f"{t:.3f} s"))
+        playhead.time_changed.connect(self._show_time)
+        self.view_state.time_format_changed.connect(self._show_time)
+        self.view_state.time_format_changed.connect(self._show_selection)
+        selection.changed.connect(self._show_selection)
+        document.changed.connect(self._show_selection)
+        document.changed.connect(self._show_time)
+        document.reset.connect(self._show_selection)
+        self._show_time()
         session.recent_changed.connect(self._fill_recent)
         self._update_title()
+
+    def _show_time(self, *_) -> None:
+        self.time_label.setText(time_text(self.playhead.time, self.document.settings.fps, self.view_state.time_format))
+
+    def _show_selection(self, *_) -> None:
+        """The selected visemes' frames (their first and last), e.g. "2 selected: frames 12-20"."""
+        keys = [self.document.track[i] for i in self.selection.indices]
+        fps, fmt = self.document.settings.fps, self.view_state.time_format
+        if not keys:
+            self.selection_label.setText("")
+        elif len(keys) == 1:
+            self.selection_label.setText(f"{keys[0].label} at {time_text(keys[0].time, fps, fmt)}")
+        else:
+            a, b = frame_of(keys[0].time, fps), frame_of(keys[-1].time, fps)
+            self.selection_label.setText(f"{len(keys)} selected: frames {a}-{b}")
 
     def show_autosave_problem(self, text: str | None) -> None:
         """The autosave warning in the status bar until `text` is None (writes work again)."""
@@ -136,21 +186,38 @@ class MainWindow(QMainWindow):
                      "Relabel the selected visemes (or just type the phoneme on the track)")
         self._action(m, "Select &All", lambda: sel.set(range(len(doc.track))), S.SelectAll, "Select every viseme",
                      local=True)
-        self._action(m, "Nudge &Left", lambda: self.controller.nudge(-1), "Left",
-                     "Move the selected visemes one frame earlier", local=True)
-        self._action(m, "Nudge &Right", lambda: self.controller.nudge(1), "Right",
-                     "Move the selected visemes one frame later", local=True)
+        self._action(m, "Clear Selection", sel.clear, "Escape", "Select nothing", local=True)
+        self._action(m, "Step / Nudge &Left", lambda: self.step(-1), "Left",
+                     "Move the selected visemes one frame earlier; with nothing selected, the playhead", local=True)
+        self._action(m, "Step / Nudge &Right", lambda: self.step(1), "Right",
+                     "Move the selected visemes one frame later; with nothing selected, the playhead", local=True)
+        self._action(m, "Step / Nudge Left 10 Frames", lambda: self.step(-10), "Shift+Left",
+                     "Ten frames earlier (the selection, or the playhead)", local=True)
+        self._action(m, "Step / Nudge Right 10 Frames", lambda: self.step(10), "Shift+Right",
+                     "Ten frames later (the selection, or the playhead)", local=True)
+        m.addSeparator()
         self.snap_action = self._action(m, "&Snap to Frames", view.set_snap_to_frames, None,
-                                        "Dragged, nudged and inserted visemes land on frames", checkable=True)
+                                        "Dragged, nudged and inserted visemes land on frames (saved with the project)",
+                                        checkable=True)
         self._mirror(self.snap_action, view.snap_to_frames, view.snap_changed)
+        self._action(m, "Snap All &Keys to Frames", doc.snap_all_keys, None,
+                     "Move every viseme to its nearest frame (one undo step)")
 
-        m = self.menuBar().addMenu("&View")
+        m = self.view_menu = self.menuBar().addMenu("&View")
         self._action(m, "Zoom &In", lambda: self.timeline.zoom(2.0), S.ZoomIn, "Zoom in on time (Ctrl+wheel)")
         self._action(m, "Zoom &Out", lambda: self.timeline.zoom(0.5), S.ZoomOut, "Zoom out")
-        self._action(m, "&Fit", self.timeline.fit, "Ctrl+0", "Show the whole utterance")
+        self._action(m, "Zoom to &Selection", self.timeline.zoom_to_selection, "Ctrl+E",
+                     "Show the selected visemes' phones")
+        self._action(m, "Zoom to &Fit", self.timeline.fit, "Ctrl+0", "Show the whole utterance")
         spectrogram = self._action(m, "&Spectrogram", view.set_spectrogram, None,
                                    "Show a spectrogram of the recording under the waveform", checkable=True)
         self._mirror(spectrogram, view.spectrogram, view.spectrogram_changed)
+        self._choice_menu(m, "&Time Display", {"seconds": "&Seconds", "frames": "&Frames", "timecode": "&Timecode"},
+                          view.time_format, view.set_time_format, view.time_format_changed,
+                          "Show time on the axis, the status bar and the tooltips as")
+        self._choice_menu(m, "Follow &Playhead", {"off": "&Off", "page": "&Page by Page", "continuous": "&Continuously"},
+                          view.follow, view.set_follow, view.follow_changed,
+                          "During playback, the view follows the playhead")
         pm = m.addMenu("&Parameters")
         self.parameter_actions = {}
         for name in doc.viseme_set.parameter_names:
@@ -162,11 +229,46 @@ class MainWindow(QMainWindow):
             pm.addAction(a)
             self.parameter_actions[name] = a
         view.parameters_changed.connect(self._parameters_to_menu)
+        m.addSeparator()
+        self.panels_menu = m.addMenu("Pa&nels")
+        for dock in (self.preview_dock, self.inspector_dock):
+            self.panels_menu.addAction(dock.toggleViewAction())
 
-        m = self.menuBar().addMenu("&Playback")
+        m = self.playback_menu = self.menuBar().addMenu("&Playback")
         self._action(m, "&Play / Pause", self.play_toggled.emit, "Space", "Play the audio with the mouth preview")
-        self._action(m, "Go to &Start", lambda: self.playhead.set_time(0.0), "Home", "Playhead to the start")
-        self._action(m, "Go to &End", lambda: self.playhead.set_time(doc.duration), "End", "Playhead to the end")
+        self._action(m, "Play &Selection", self._play_selection, "Shift+Space",
+                     "Play the selected visemes' phones (nothing selected: the visible range)")
+        self.loop_action = self._action(m, "&Loop", self.loop_toggled.emit, "Ctrl+L",
+                                        "Play the selection (or the whole clip) over and over", checkable=True)
+        self.half_speed_action = self._action(m, "&Half Speed", self.half_speed_toggled.emit, "Ctrl+H",
+                                              "Play at half speed (the sound an octave lower)", checkable=True)
+        self._action(m, "Go to &Start", lambda: self._playhead_to(0.0), "Home", "Playhead to the start")
+        self._action(m, "Go to &End", lambda: self._playhead_to(doc.duration), "End", "Playhead to the end")
+        self._action(m, "Previous &Frame", lambda: self.step_playhead(-1), ",", "Playhead one frame earlier",
+                     local=True)
+        self._action(m, "&Next Frame", lambda: self.step_playhead(1), ".", "Playhead one frame later", local=True)
+
+        m = self.help_menu = self.menuBar().addMenu("&Help")
+        self._action(m, "&Keyboard Shortcuts", self.show_shortcuts, "F1", "Every shortcut of the menus")
+        self._action(m, "&About", self.show_about, None, "About the Viseme Editor")
+
+    def _choice_menu(self, parent, title: str, choices: dict, current: str, choose, changed, tip: str) -> None:
+        """A submenu of exclusive choices that shows a view-state value, whoever sets it."""
+        from PySide6.QtGui import QActionGroup
+
+        menu = parent.addMenu(title)
+        group = QActionGroup(self)
+        actions = {}
+        for value, text in choices.items():
+            a = QAction(text, self)
+            a.setCheckable(True)
+            a.setChecked(value == current)
+            a.setStatusTip(f"{tip}: {text.replace('&', '').lower()}")
+            a.triggered.connect(lambda _=False, v=value: choose(v))
+            group.addAction(a)
+            menu.addAction(a)
+            actions[value] = a
+        changed.connect(lambda v: actions[v].setChecked(True))
 
     @staticmethod
     def _mirror(action: QAction, value: bool, changed) -> None:
@@ -209,11 +311,99 @@ class MainWindow(QMainWindow):
         if path:
             self.session.open_with_prompt(path)
 
-    def insert_at_playhead(self) -> None:
+    def insert_at_playhead(self, typed: str = "") -> None:
+        """Insert a viseme at the playhead, its label asked for (`typed` starts the answer)."""
+        label = self.ask_insert_label(typed)
+        if not label:
+            return
         try:
-            self.controller.insert_and_select(self.playhead.time)
+            self.controller.insert_and_select(self.playhead.time, label)
         except InputError as e:
             self.prompter.error("Cannot insert", str(e))
+
+    def ask_insert_label(self, typed: str = "") -> str | None:
+        """The label of a new viseme: picked or typed (None: cancelled)."""
+        from viseme_editor.widgets.track_controller import default_label
+
+        labels = list(self.document.viseme_set.labels(self.document.label_set))
+        label = self.prompter.item("Insert viseme", "Phoneme or viseme of the new key:", labels,
+                                   typed or default_label(self.document))
+        label = label.strip() if label else ""
+        if label and not self.document.viseme_set.can_resolve(label, self.document.label_set):
+            self.prompter.error("Cannot insert", f"{label!r} is not a label of the viseme set")
+            return None
+        return label or None
+
+    # ------------------------------------------------------------------ moving around
+    def step(self, frames: int) -> None:
+        """Left / Right: nudge the selected visemes, or with nothing selected step the playhead."""
+        if self.selection.indices:
+            self.controller.nudge(frames)
+            first = self.document.track[self.selection.indices[0]].time
+            self.timeline.ensure_visible(first)
+        else:
+            self.step_playhead(frames)
+
+    def step_playhead(self, frames: int) -> None:
+        """The playhead `frames` frames on, to a frame of the project rate (from between frames, the
+        next one in the direction of the step); kept in view."""
+        import math
+
+        fps = self.document.settings.fps
+        k = self.playhead.time * fps
+        here = round(k) if abs(k - round(k)) < 1e-6 else (math.floor(k) if frames > 0 else math.ceil(k))
+        self._playhead_to((here + frames) / fps)
+
+    def _playhead_to(self, t: float) -> None:
+        self.playhead.set_time(t)
+        self.timeline.ensure_visible(self.playhead.time)
+
+    def _play_selection(self) -> None:
+        keys = [self.document.track[i] for i in self.selection.indices]
+        if keys:
+            start = min(k.span[0] if k.span else k.time for k in keys)
+            end = max(k.span[1] if k.span else k.time for k in keys)
+            if end - start < 0.1:
+                start, end = start - 0.05, end + 0.05
+        else:
+            start, end = self.timeline.visible_range()
+        start, end = max(0.0, start), min(self.document.duration, end)
+        if end > start:
+            self.play_range_requested.emit(start, end)
+
+    # ------------------------------------------------------------------ help
+    def shortcut_rows(self) -> list[tuple[str, str, str]]:
+        """(menu, action, keys) of every action with a shortcut, read from the menus themselves."""
+        rows = []
+        for menu_action in self.menuBar().actions():
+            menu = menu_action.menu()
+            if menu is None:
+                continue
+            for title, action in _menu_actions(menu):
+                keys = ", ".join(k.toString(QKeySequence.SequenceFormat.NativeText) for k in action.shortcuts())
+                if keys:
+                    rows.append((menu_action.text().replace("&", ""), title, keys))
+        return rows
+
+    def shortcuts_html(self) -> str:
+        from html import escape
+
+        rows = "".join(f"<tr><td>{escape(m)}</td><td>{escape(a)}</td><td><b>{escape(k)}</b></td></tr>"
+                       for m, a, k in self.shortcut_rows())
+        more = ("<p>On the tracks: click a viseme to select it, Ctrl+click to add it, Shift+click for a range, "
+                "drag on empty track to select with a band; double-click empty track to insert; type a phoneme to "
+                "relabel. Words: drag to move with their phonemes, drag "
+                "an edge to stretch them, double-click to retype. Drag the playhead to scrub. Ctrl+wheel zooms, "
+                "Shift+wheel scrolls time.</p>")
+        return f"<table cellspacing='6'><tr><th>Menu</th><th>Action</th><th>Keys</th></tr>{rows}</table>{more}"
+
+    def show_shortcuts(self) -> None:
+        self.prompter.info("Keyboard shortcuts", self.shortcuts_html())
+
+    def show_about(self) -> None:
+        self.prompter.info(f"About {APP_TITLE}", f"<b>{APP_TITLE}</b><p>Lip-sync curves from speech: a viseme "
+                           "track over the audio, solved into mouth-parameter curves (spacetime constraints, "
+                           "Cohen-Massaro, splines) and exported to animation tools.</p>")
 
     def eventFilter(self, watched: QObject, event: QEvent) -> bool:
         if watched is self.timeline.view and event.type() == QEvent.Type.KeyPress and self._typed_label(event):
@@ -259,8 +449,26 @@ class MainWindow(QMainWindow):
             ev.acceptProposedAction()
             self.session.open_with_prompt(paths[0])
 
+    def save_layout(self) -> None:
+        """The docks' places and the window's size, for the next run (QSettings)."""
+        from PySide6.QtCore import QSettings
+
+        settings = QSettings()
+        settings.setValue(LAYOUT_KEY, self.saveState())
+        settings.setValue(GEOMETRY_KEY, self.saveGeometry())
+
+    def restore_layout(self) -> bool:
+        from PySide6.QtCore import QSettings
+
+        settings = QSettings()
+        geometry, state = settings.value(GEOMETRY_KEY), settings.value(LAYOUT_KEY)
+        if geometry is not None:
+            self.restoreGeometry(geometry)
+        return state is not None and self.restoreState(state)
+
     def closeEvent(self, ev) -> None:  # noqa: N802
         if self.session.confirm_close():
+            self.save_layout()
             ev.accept()
         else:
             ev.ignore()

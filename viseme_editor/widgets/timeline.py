@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import QRectF, Qt, QTimer
+from PySide6.QtCore import QLineF, QPointF, QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QPainterPath, QPen
-from PySide6.QtWidgets import QGraphicsItem, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QGraphicsItem, QScrollBar, QVBoxLayout, QWidget
 
 from viseme_editor.model.view_state import DEFAULT_PARAMETERS, ViewState
 from viseme_editor.widgets.track_controller import TrackController
@@ -16,12 +16,17 @@ from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsIte
 from viseme_editor.widgets.waveform import WaveformItem
 from viseme_editor.widgets import spectrogram
 from viseme_editor.widgets.spectrogram import Spectrogram
+from viseme_editor.widgets.timecode import fps_text, timecode
 
 AXIS_WIDTH = 96
 CURVE = QColor(20, 90, 170)
 OVERLAY = QColor(200, 60, 140)
 OVERLAY_STALE_ALPHA = 70  # the overlay while a drag's previews stream (it is re-solved at the end)
 TARGET = QColor(90, 90, 90)
+FRAME_GRID = QColor(120, 140, 200, 70)
+FRAME_GRID_PIXELS = 6.0  # the frame grid shows when frames are at least this far apart on screen
+FOLLOW_MARGIN = 0.05  # of the visible span: a paged view puts the playhead this far from its left edge
+SCROLL_STEPS = 1000  # the time scroll bar's units per second
 ROW_HEIGHTS = {"wave": 90, "words": 30, "track": 60, "param": 120}
 SPEC_DEBOUNCE_MS = 60  # the spectrogram detail is recomputed when the view range rests this long
 SPEC_DETAIL_COLUMNS = 600  # columns per recompute (with the margins): ~3 px each on screen, ~5 ms at 48 kHz
@@ -51,8 +56,43 @@ class _Axis(pg.AxisItem):
         return QRectF(self._bounds)
 
 
+class TimeAxis(_Axis):
+    """The time axis in seconds, in frames of the project rate, or in timecode: in frames and
+    timecode the ticks fall on whole frames (pyqtgraph's tick spacing, computed in frames)."""
+
+    def __init__(self) -> None:
+        super().__init__("bottom")
+        self.fps = 30.0
+        self.time_format = "seconds"
+
+    def set_format(self, time_format: str, fps: float) -> None:
+        if (time_format, fps) != (self.time_format, self.fps):
+            self.time_format, self.fps = time_format, float(fps)
+            self.picture = None  # pyqtgraph's cached drawing of the ticks
+            self.update()
+
+    def tickValues(self, minVal, maxVal, size):  # noqa: N802, N803 - pyqtgraph's names
+        if self.time_format == "seconds":
+            return super().tickValues(minVal, maxVal, size)
+        fps = self.fps
+        levels = []
+        for spacing, values in super().tickValues(minVal * fps, maxVal * fps, size):
+            if spacing < 1:
+                continue  # no ticks between frames
+            whole = [v / fps for v in values if abs(v - round(v)) < 1e-6]
+            levels.append((spacing / fps, whole))
+        return levels
+
+    def tickStrings(self, values, scale, spacing):  # noqa: N802 - pyqtgraph's name
+        if self.time_format == "frames":
+            return [str(int(round(v * self.fps))) for v in values]
+        if self.time_format == "timecode":
+            return [timecode(v + 0.5 / self.fps, self.fps) for v in values]
+        return super().tickStrings(values, scale, spacing)
+
+
 def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
-    p = pg.PlotItem(axisItems={"left": _Axis("left"), "bottom": _Axis("bottom")})
+    p = pg.PlotItem(axisItems={"left": _Axis("left"), "bottom": TimeAxis()})
     p.setMenuEnabled(False)
     p.hideButtons()
     p.getAxis("left").setWidth(AXIS_WIDTH)
@@ -66,6 +106,57 @@ def _plot(name: str, show_axis: bool = False) -> pg.PlotItem:
         # plot, e.g. for each new curve during a drag: keep it as a pixmap until it changes
         p.getAxis(side).setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
     return p
+
+
+class FrameGridItem(pg.GraphicsObject):
+    """A thin line at every frame of the project rate, drawn only when frames are at least
+    FRAME_GRID_PIXELS apart on screen (zoomed in); `lines_drawn`: how many the last paint drew."""
+
+    def __init__(self, y_range: tuple[float, float]) -> None:
+        super().__init__()
+        self.fps = 30.0
+        self._duration = 1.0
+        self._y = y_range
+        self.lines_drawn = 0
+        self._pen = QPen(FRAME_GRID)
+        self._pen.setCosmetic(True)
+        self._pen.setWidthF(1.0)
+        self.setZValue(-10)
+
+    def set_fps(self, fps: float) -> None:
+        self.fps = float(fps)
+        self.update()
+
+    def set_duration(self, d: float) -> None:
+        self.prepareGeometryChange()
+        self._duration = max(1e-3, float(d))
+        self.update()
+
+    def boundingRect(self) -> QRectF:  # noqa: N802
+        return QRectF(0.0, self._y[0], self._duration, self._y[1] - self._y[0])
+
+    def viewRangeChanged(self) -> None:  # noqa: N802
+        self.update()
+
+    def paint(self, p, *args) -> None:
+        vb = self.getViewBox()
+        self.lines_drawn = 0
+        if vb is None:
+            return
+        (x0, x1), _ = vb.viewRange()
+        tr = p.transform()
+        px_per_frame = tr.m11() / self.fps
+        if px_per_frame < FRAME_GRID_PIXELS:
+            return
+        first, last = max(0, int(np.ceil(x0 * self.fps))), int(np.floor(min(x1, self._duration) * self.fps))
+        if last < first:
+            return
+        top, bottom = tr.map(QPointF(0, self._y[1])).y(), tr.map(QPointF(0, self._y[0])).y()
+        p.resetTransform()
+        p.setPen(self._pen)
+        xs = tr.m11() * (np.arange(first, last + 1) / self.fps) + tr.dx()
+        p.drawLines([QLineF(x, top, x, bottom) for x in xs])
+        self.lines_drawn = len(xs)
 
 
 class TargetsItem(pg.GraphicsObject):
@@ -246,7 +337,14 @@ def _small_font(bold: bool = False):
 
 class TimelineWidget(QWidget):
     """The rows follow the view state (parameters, spectrogram) and write the visible range to it;
-    the viseme track's mouse intents go to the track controller (each made here when not given)."""
+    the viseme track's mouse intents go to the track controller (each made here when not given).
+
+    `time_bar` is the horizontal scroll bar of the clip (the window places it under the rows): its
+    handle is the visible range. `scrub_started` / `scrub_finished` frame a drag of the playhead
+    (the player plays grains in between)."""
+
+    scrub_started = Signal()
+    scrub_finished = Signal()
 
     def __init__(self, document, selection, solution, playhead, view_state: ViewState | None = None,
                  controller: TrackController | None = None, parent: QWidget | None = None) -> None:
@@ -287,6 +385,14 @@ class TimelineWidget(QWidget):
         self.controller.attach(self.track)
         self.track_plot.addItem(self.track)
         self.track_plot.vb.setMouseEnabled(x=True, y=False)
+        self.frame_grids = [FrameGridItem((-1.0, 1.0)), FrameGridItem((0.0, 1.0)), FrameGridItem((0.0, 1.0))]
+        for plot, grid in zip((self.wave_plot, self.words_plot, self.track_plot), self.frame_grids):
+            plot.addItem(grid, ignoreBounds=True)
+        self._playing = False
+        self._scrubbing = False
+        self.time_bar = QScrollBar(Qt.Orientation.Horizontal)
+        self.time_bar.setToolTip("Where the view is in the clip: drag to scroll (Shift+wheel scrolls too)")
+        self.time_bar.valueChanged.connect(self._bar_moved)
 
         self._init_spectrogram()
 
@@ -309,6 +415,8 @@ class TimelineWidget(QWidget):
         self._view.visible_range_changed.connect(self._follow_visible_range)
         self._view.parameters_changed.connect(self._show_parameters)
         self._view.spectrogram_changed.connect(self._show_spectrogram)
+        self._view.time_format_changed.connect(lambda _name: self._update_time_format())
+        self._view.visible_range_changed.connect(lambda *_: self._update_bar())
         document.reset.connect(self._on_reset)
         document.changed.connect(self._on_changed)
         document.audio_changed.connect(self._on_audio)
@@ -370,8 +478,9 @@ class TimelineWidget(QWidget):
                                    pen=pg.mkPen(QColor(220, 30, 30), width=1.5))
             if plot is self.wave_plot:
                 line.setHoverPen(pg.mkPen(QColor(255, 80, 80), width=3))
-                line.sigDragged.connect(lambda l: self._playhead.set_time(l.value()))
-                line.setToolTip("Playhead: drag to move (Home / End jump to the ends)")
+                line.sigDragged.connect(self._playhead_dragged)
+                line.sigPositionChangeFinished.connect(self._playhead_released)
+                line.setToolTip("Playhead: drag to scrub (Home / End jump to the ends, Left / Right step a frame)")
             plot.addItem(line, ignoreBounds=True)
             self.playhead_lines.append(line)
         # rows on the left of the scroll area's minimum: a plot needs room for its axis labels
@@ -379,6 +488,7 @@ class TimelineWidget(QWidget):
         self._rows = [r for r, _ in rows]
         self.visible = list(names)
         self._place_legend()
+        self._update_time_format()
         if self._extent is not None:
             self._update_extent()  # the new rows' limits
 
@@ -515,6 +625,21 @@ class TimelineWidget(QWidget):
     def _on_changed(self, parts) -> None:
         if parts & {"settings", "viseme_set"}:
             self._place_legend()  # the model's and the overlay's names
+        if "settings" in parts:
+            self._update_time_format()  # the frame rate
+
+    def _update_time_format(self) -> None:
+        fps, name = self._doc.settings.fps, self._view.time_format
+        for plot in self._rows:
+            plot.getAxis("bottom").set_format(name, fps)
+        for grid in self.frame_grids:
+            grid.set_fps(fps)
+        if self._rows:
+            if name == "seconds":
+                self._rows[-1].setLabel("bottom", "time", units="s")
+            else:
+                what = "frames" if name == "frames" else "timecode HH:MM:SS:FF"
+                self._rows[-1].setLabel("bottom", f"time ({what} at {fps_text(fps)} fps)")
 
     def _on_audio(self) -> None:
         if self.spectrogram_on:
@@ -538,11 +663,79 @@ class TimelineWidget(QWidget):
         self._extent = d
         self.track.set_duration(d)
         self.words.set_duration(d)
+        for grid in self.frame_grids:
+            grid.set_duration(d)
+        self._update_bar()
         for p in self._rows:
             p.vb.setLimits(xMin=-0.05 * d, xMax=1.05 * d + 0.5)
 
     def fit(self) -> None:
         self.wave_plot.setXRange(0, self._doc.duration, padding=0.01)
+
+    def zoom_to(self, start: float, end: float, margin: float = 0.1) -> None:
+        """Show start..end with `margin` of its span on each side (at least a few frames)."""
+        span = max(end - start, 4.0 / self._doc.settings.fps)
+        pad = margin * span
+        c = 0.5 * (start + end)
+        self.wave_plot.setXRange(c - 0.5 * span - pad, c + 0.5 * span + pad, padding=0)
+
+    def zoom_to_selection(self) -> bool:
+        """Zoom to the selected visemes (their phones' spans); False when nothing is selected."""
+        keys = [self._doc.track[i] for i in self._sel.indices]
+        if not keys:
+            return False
+        start = min(k.span[0] if k.span else k.time for k in keys)
+        end = max(k.span[1] if k.span else k.time for k in keys)
+        self.zoom_to(start, end)
+        return True
+
+    def ensure_visible(self, t: float) -> None:
+        """Scroll (keeping the zoom) so time t is on screen, a margin in from the edge it left by."""
+        x0, x1 = self.visible_range()
+        span = x1 - x0
+        if x0 <= t <= x1:
+            return
+        start = t - FOLLOW_MARGIN * span if t > x1 else t - (1 - FOLLOW_MARGIN) * span
+        self.wave_plot.setXRange(start, start + span, padding=0)
+
+    def set_playing(self, playing: bool) -> None:
+        """Playback runs: the view follows the playhead (the view state's follow mode)."""
+        self._playing = bool(playing)
+
+    def _follow_during_playback(self, t: float) -> None:
+        mode = self._view.follow
+        if not self._playing or self._scrubbing or mode == "off":
+            return
+        x0, x1 = self.visible_range()
+        span = x1 - x0
+        if mode == "continuous":
+            self.wave_plot.setXRange(t - 0.5 * span, t + 0.5 * span, padding=0)
+        elif t > x1 or t < x0:
+            self.wave_plot.setXRange(t - FOLLOW_MARGIN * span, t + (1 - FOLLOW_MARGIN) * span, padding=0)
+
+    def scroll_by(self, fraction: float) -> None:
+        """Scroll time by `fraction` of the visible span (negative: earlier)."""
+        x0, x1 = self.visible_range()
+        dt = fraction * (x1 - x0)
+        self.wave_plot.setXRange(x0 + dt, x1 + dt, padding=0)
+
+    def _update_bar(self) -> None:
+        x0, x1 = self.visible_range()
+        d = self._doc.duration
+        span = max(x1 - x0, 1e-3)
+        bar = self.time_bar
+        bar.blockSignals(True)
+        bar.setRange(int(min(0.0, x0) * SCROLL_STEPS), int(max(0.0, max(d, x1) - span) * SCROLL_STEPS))
+        bar.setPageStep(max(1, int(span * SCROLL_STEPS)))
+        bar.setSingleStep(max(1, int(span * SCROLL_STEPS / 20)))
+        bar.setValue(int(round(x0 * SCROLL_STEPS)))
+        bar.blockSignals(False)
+
+    def _bar_moved(self, value: int) -> None:
+        x0, x1 = self.visible_range()
+        start = value / SCROLL_STEPS
+        if abs(start - x0) * SCROLL_STEPS >= 1:
+            self.wave_plot.setXRange(start, start + (x1 - x0), padding=0)
 
     def zoom(self, factor: float) -> None:
         (x0, x1), _ = self.wave_plot.vb.viewRange()
@@ -647,7 +840,8 @@ class TimelineWidget(QWidget):
         QTimer.singleShot(0, self, self.flush_stale)
 
     def eventFilter(self, obj, ev) -> bool:  # noqa: N802
-        """Ctrl+wheel zooms time (pyqtgraph's own wheel zoom); a plain wheel scrolls the plots."""
+        """Ctrl+wheel zooms time (pyqtgraph's own wheel zoom); a plain wheel scrolls the plots up and
+        down, Shift+wheel (or a sideways wheel) scrolls time."""
         from PySide6.QtCore import QEvent
 
         if obj is self._watched:
@@ -655,6 +849,12 @@ class TimelineWidget(QWidget):
                 QTimer.singleShot(0, self, self.flush_stale)
             return False
         if ev.type() == QEvent.Type.Wheel and not ev.modifiers() & Qt.KeyboardModifier.ControlModifier:
+            delta = ev.angleDelta()
+            if ev.modifiers() & Qt.KeyboardModifier.ShiftModifier or abs(delta.x()) > abs(delta.y()):
+                # Shift+wheel (or a sideways wheel): scroll time, a tenth of the view per notch
+                steps = (delta.x() or delta.y()) / 120.0
+                self.scroll_by(-0.1 * steps)
+                return True
             scroll = self.parentWidget().parentWidget() if self.parentWidget() is not None else None
             bar = getattr(scroll, "verticalScrollBar", None)
             if bar is not None:
@@ -667,8 +867,20 @@ class TimelineWidget(QWidget):
         if ev.button() == Qt.MouseButton.LeftButton and vb.sceneBoundingRect().contains(ev.scenePos()):
             self._playhead.set_time(vb.mapSceneToView(ev.scenePos()).x())
 
+    def _playhead_dragged(self, line) -> None:
+        if not self._scrubbing:
+            self._scrubbing = True
+            self.scrub_started.emit()  # first: the player plays a grain for every move that follows
+        self._playhead.set_time(line.value())
+
+    def _playhead_released(self, _line) -> None:
+        if self._scrubbing:
+            self._scrubbing = False
+            self.scrub_finished.emit()
+
     def _follow_playhead(self, t: float) -> None:
         for line in self.playhead_lines:
             line.blockSignals(True)
             line.setValue(t)
             line.blockSignals(False)
+        self._follow_during_playback(t)

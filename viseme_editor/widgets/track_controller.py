@@ -22,6 +22,8 @@ class TrackController(QObject):
         super().__init__(parent)
         self._doc, self._sel, self._playhead, self._view = document, selection, playhead, view_state
         self._drag: tuple[tuple[int, ...], tr.Track] | None = None  # (keys moved, track at the press)
+        self._anchor: int | None = None  # the key a Shift+click extends the range from
+        self.ask_label = None  # () -> label or None: what an insert from the track asks (the window's)
         document.reset.connect(self._drop_drag)
 
     def attach(self, item) -> None:
@@ -40,11 +42,18 @@ class TrackController(QObject):
 
     # ------------------------------------------------------------------ clicks
     def click_key(self, index: int, modifiers) -> None:
-        """Ctrl or Shift toggles the key; a plain click selects it alone."""
-        if modifiers & _TOGGLE:
+        """Ctrl toggles the key; Shift selects the range from the last clicked key to it; a plain
+        click selects it alone."""
+        anchor = self._anchor if self._anchor is not None and self._anchor < len(self._doc.track) else None
+        if modifiers & Qt.KeyboardModifier.ShiftModifier and anchor is not None:
+            lo, hi = sorted((anchor, index))
+            self._sel.set(range(lo, hi + 1))
+            return  # the anchor stays: the next Shift+click reshapes the range from it
+        if modifiers & Qt.KeyboardModifier.ControlModifier:
             self._sel.toggle(index)
         else:
             self._sel.set([index])
+        self._anchor = index
 
     def click_empty(self, time: float, modifiers) -> None:
         """The playhead goes there; a plain click also clears the selection."""
@@ -52,11 +61,17 @@ class TrackController(QObject):
             self._sel.clear()
         self._playhead.set_time(time)
 
-    def insert_and_select(self, time: float) -> int:
-        """A viseme of the set's default label at `time` (on a frame with snap), selected alone.
+    def insert_and_select(self, time: float, label: str | None = None) -> int | None:
+        """A viseme at `time` (on a frame with snap), selected alone; its label `label`, else the
+        one `ask_label()` gives (None: cancelled, nothing inserted), else the set's default.
         Raises InputError (nothing changes) when the set cannot resolve the label."""
-        index = self._doc.insert_key(time, default_label(self._doc), snap=self._view.snap_to_frames)
+        if label is None:
+            label = self.ask_label() if self.ask_label is not None else default_label(self._doc)
+            if not label:
+                return None
+        index = self._doc.insert_key(time, label, snap=self._view.snap_to_frames)
         self._sel.set([index])
+        self._anchor = index
         return index
 
     def nudge(self, frames: int) -> None:

@@ -8,6 +8,8 @@ InfiniteLine pattern); the TrackController (track_controller.py) turns them into
 
 from __future__ import annotations
 
+import math
+
 import pyqtgraph as pg
 from PySide6.QtCore import QLineF, QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen, QStaticText, QTransform
@@ -92,7 +94,7 @@ class VisemeTrackItem(_DeviceItem):
     Signals (what the mouse asks for; the item changes nothing itself):
     key_clicked(index, modifiers), empty_clicked(time, modifiers), insert_requested(time) (a double
     click off the keys), drag_started(index) / dragged(dt from the press, s) / drag_finished() (a key
-    dragged), band_selected(start, end) (Shift+drag off the keys, on every move).
+    dragged), band_selected(start, end) (a drag off the keys, on every move: a rubber band).
     """
 
     key_clicked = Signal(int, object)
@@ -151,7 +153,8 @@ class VisemeTrackItem(_DeviceItem):
 
     def tooltip_of(self, index: int) -> str:
         k = self._doc.track[index]
-        text = f"{k.label} at {k.time:.3f} s"
+        fps = self._doc.settings.fps
+        text = f"{k.label} at {k.time:.3f} s, frame {int(math.floor(k.time * fps + 1e-6))}"
         if k.dominance != 1.0:
             text += f", dominance x{k.dominance:.2f}"
         if k.sigma_scale != 1.0:
@@ -236,8 +239,8 @@ class VisemeTrackItem(_DeviceItem):
             return  # no tooltip while dragging (pyqtgraph sends hovers with every move)
         i = self.index_at(ev.pos().x())
         self.setToolTip(self.tooltip_of(i) if i is not None else
-                        "Viseme track: drag a viseme to move it, double-click to insert, "
-                        "Ctrl+click or Shift+drag to select several")
+                        "Viseme track: drag a viseme to move it, double-click to insert, Ctrl+click to add "
+                        "to the selection, Shift+click for a range, drag on empty track to select with a band")
 
     def mouseClickEvent(self, ev) -> None:  # noqa: N802
         if ev.button() != Qt.MouseButton.LeftButton:
@@ -260,13 +263,13 @@ class VisemeTrackItem(_DeviceItem):
         x_press = ev.buttonDownPos().x()
         if ev.isStart():
             i = self.index_at(x_press)
-            if i is None and ev.modifiers() & Qt.KeyboardModifier.ShiftModifier:
-                self._gesture = "band"  # Shift+drag: select a range
+            if i is None:
+                self._gesture = "band"  # a drag off the keys: a rubber band selects a range
             elif i is not None:
                 self._gesture = "move"
                 self.drag_started.emit(i)
         if self._gesture is None:
-            ev.ignore()  # off the keys: the view pans instead
+            ev.ignore()
             return
         ev.accept()
         x, finish = ev.pos().x(), ev.isFinish()
