@@ -223,3 +223,208 @@ def test_snap_all_keys_to_frames_is_one_undo_step(qtbot, animator):
     focus_track(ed)
     qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
     assert doc.track == before
+
+
+# ---------------------------------------------------------------------------- moving around
+
+
+def test_arrows_step_the_playhead_by_frames_when_nothing_is_selected(qtbot, animator):
+    ed = animator
+    fps = ed.document.settings.fps
+    view = focus_track(ed)
+    ed.playhead.set_time(10.4 / fps)  # between frames 10 and 11
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    assert ed.playhead.time == pytest.approx(11 / fps)
+    qtbot.keyClick(view, Qt.Key.Key_Right, Qt.KeyboardModifier.ShiftModifier)
+    assert ed.playhead.time == pytest.approx(21 / fps)
+    qtbot.keyClick(view, Qt.Key.Key_Left)
+    assert ed.playhead.time == pytest.approx(20 / fps)
+    qtbot.keyClick(view, Qt.Key.Key_Left, Qt.KeyboardModifier.ShiftModifier)
+    assert ed.playhead.time == pytest.approx(10 / fps)
+    qtbot.keyClick(view, Qt.Key.Key_Period)
+    assert ed.playhead.time == pytest.approx(11 / fps)
+    qtbot.keyClick(view, Qt.Key.Key_Comma)
+    qtbot.keyClick(view, Qt.Key.Key_Comma)
+    assert ed.playhead.time == pytest.approx(9 / fps)
+    # with a selection, the arrows nudge it and the playhead stays
+    vp = view.viewport()
+    t5 = ed.document.track[5].time
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, t5))
+    here = ed.playhead.time
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    assert ed.playhead.time == here and ed.document.track[5].time > t5
+    # Escape clears the selection: the arrows step the playhead again
+    qtbot.keyClick(view, Qt.Key.Key_Escape)
+    assert ed.selection.indices == ()
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    assert ed.playhead.time > here
+
+
+def test_keys_that_move_the_playhead_keep_it_in_view(qtbot, animator):
+    ed = animator
+    tl = ed.window.timeline
+    view = focus_track(ed)
+    tl.zoom_to(0.1, 0.4)
+    qtbot.keyClick(view, Qt.Key.Key_End)
+    x0, x1 = tl.visible_range()
+    assert ed.playhead.time == pytest.approx(ed.document.duration)
+    assert x0 <= ed.playhead.time <= x1 and x1 - x0 == pytest.approx(0.36, abs=0.01)
+    qtbot.keyClick(view, Qt.Key.Key_Home)
+    x0, x1 = tl.visible_range()
+    assert ed.playhead.time == 0.0 and x0 <= 0.0 <= x1
+    tl.zoom_to(1.0, 1.2)
+    for _ in range(12):  # stepping right walks off the view: it scrolls along
+        qtbot.keyClick(view, Qt.Key.Key_Right, Qt.KeyboardModifier.ShiftModifier)
+    x0, x1 = tl.visible_range()
+    assert x0 <= ed.playhead.time <= x1
+
+
+def _play_and_wait_until(qtbot, ed, condition, timeout=8000):
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    try:
+        qtbot.waitUntil(condition, timeout=timeout)
+    finally:
+        if ed.player.is_playing:
+            qtbot.keyClick(view, Qt.Key.Key_Space)
+
+
+def test_the_view_follows_the_playhead_during_playback_by_page_or_continuously(qtbot, animator):
+    ed = animator
+    tl = ed.window.timeline
+    assert ed.view_state.follow == "page"
+    tl.zoom_to(0.0, 0.3)
+    start = tl.visible_range()
+    _play_and_wait_until(qtbot, ed, lambda: ed.playhead.time > start[1] + 0.1)
+    x0, x1 = tl.visible_range()
+    assert x0 > start[0] and x1 - x0 == pytest.approx(start[1] - start[0], rel=1e-6)
+    assert x0 <= ed.playhead.time <= x1
+    click_menu(qtbot, ed.window.view_menu, "Follow Playhead", "Continuously")
+    assert ed.view_state.follow == "continuous"
+    ed.playhead.set_time(0.0)
+    tl.zoom_to(0.0, 0.3)
+    _play_and_wait_until(qtbot, ed, lambda: ed.playhead.time > 0.6)
+    x0, x1 = tl.visible_range()
+    assert 0.5 * (x0 + x1) == pytest.approx(ed.playhead.time, abs=0.1)
+    click_menu(qtbot, ed.window.view_menu, "Follow Playhead", "Off")
+    ed.playhead.set_time(0.0)
+    tl.zoom_to(0.0, 0.3)
+    before = tl.visible_range()
+    _play_and_wait_until(qtbot, ed, lambda: ed.playhead.time > 0.6)
+    assert tl.visible_range() == before
+
+
+def test_zoom_to_selection_zoom_to_fit_wheel_scroll_and_the_time_scroll_bar(qtbot, animator):
+    ed = animator
+    tl, doc = ed.window.timeline, ed.document
+    vp = tl.view.viewport()
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[6].time))
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier,
+                     pos=track_pos(ed, doc.track[8].time))
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_E, Qt.KeyboardModifier.ControlModifier)
+    x0, x1 = tl.visible_range()
+    assert x0 <= doc.track[6].span[0] and doc.track[8].span[1] <= x1 and x1 - x0 < 0.6
+    bar = tl.time_bar
+    assert bar.isVisible() and bar.pageStep() == pytest.approx((x1 - x0) * 1000, abs=2)
+    assert bar.value() == pytest.approx(x0 * 1000, abs=2)
+    # Shift+wheel scrolls time, the bar follows
+    from PySide6.QtGui import QWheelEvent
+    from PySide6.QtWidgets import QApplication
+
+    pos = track_pos(ed, 0.5 * (x0 + x1))
+    QApplication.sendEvent(vp, QWheelEvent(QPointF(pos), QPointF(vp.mapToGlobal(pos)), QPoint(0, 0), QPoint(0, -120),
+                                           Qt.MouseButton.NoButton, Qt.KeyboardModifier.ShiftModifier,
+                                           Qt.ScrollPhase.NoScrollPhase, False))
+    y0, y1 = tl.visible_range()
+    assert y0 == pytest.approx(x0 + 0.1 * (x1 - x0)) and y1 - y0 == pytest.approx(x1 - x0)
+    assert bar.value() == pytest.approx(y0 * 1000, abs=2)
+    # dragging the bar's handle scrolls the view
+    handle = QPoint(int(bar.width() * (y0 + 0.5 * (y1 - y0)) / doc.duration), bar.height() // 2)
+    qtbot.mousePress(bar, Qt.MouseButton.LeftButton, pos=handle)
+    qtbot.mouseMove(bar, pos=handle - QPoint(bar.width() // 8, 0))
+    qtbot.mouseRelease(bar, Qt.MouseButton.LeftButton, pos=handle - QPoint(bar.width() // 8, 0))
+    z0, _ = tl.visible_range()
+    assert z0 < y0 - 0.05
+    qtbot.keyClick(view, Qt.Key.Key_0, Qt.KeyboardModifier.ControlModifier)  # zoom to fit
+    f0, f1 = tl.visible_range()
+    assert f0 <= 0.0 and f1 >= doc.duration
+    assert bar.maximum() == bar.minimum() or bar.pageStep() >= (bar.maximum() - bar.minimum())
+
+
+def test_dragging_the_playhead_scrubs_audio_grains(qtbot, animator):
+    ed = animator
+    tl = ed.window.timeline
+    vp = tl.view.viewport()
+    ed.playhead.set_time(0.5)
+    qtbot.wait(20)
+    played = []
+    ed.player.grain_played.connect(played.append)
+    start = wave_pos(ed, 0.5)
+    drag(qtbot, vp, start, start + QPoint(int(0.4 * x_per_second(ed)), 0))
+    assert len(played) >= 4, "dragging the playhead plays grains"
+    assert played == sorted(played) and played[-1] == pytest.approx(ed.playhead.time)
+    assert ed.playhead.time == pytest.approx(0.9, abs=0.03)
+    n = len(played)
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=wave_pos(ed, 1.2))  # a click moves it, no grain
+    assert len(played) == n and ed.playhead.time == pytest.approx(1.2, abs=0.02)
+
+
+def test_loop_the_selection(qtbot, animator):
+    ed = animator
+    doc, vp = ed.document, ed.window.timeline.view.viewport()
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[6].time))
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier,
+                     pos=track_pos(ed, doc.track[8].time))
+    start, end = doc.track[6].span[0], doc.track[8].span[1]
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_L, Qt.KeyboardModifier.ControlModifier)
+    assert ed.player.loop and ed.window.loop_action.isChecked()
+    seen = []
+    ed.playhead.time_changed.connect(seen.append)
+    qtbot.keyClick(view, Qt.Key.Key_Space, Qt.KeyboardModifier.ShiftModifier)
+    try:
+        assert ed.player.is_playing
+        qtbot.waitUntil(lambda: len(seen) > 3 and seen[-1] < seen[-2], timeout=8000)  # it came round again
+        assert ed.player.is_playing
+        assert min(seen) >= start - 1e-6 and max(seen) <= end + 1e-6
+    finally:
+        ed.player.stop()
+
+
+def test_half_speed_playback(qtbot, animator):
+    import time
+
+    ed = animator
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_H, Qt.KeyboardModifier.ControlModifier)
+    assert ed.player.speed == 0.5 and ed.window.half_speed_action.isChecked()
+    ed.playhead.set_time(0.0)
+    t0 = time.monotonic()
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    qtbot.wait(600)
+    elapsed, moved = time.monotonic() - t0, ed.playhead.time
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    assert moved / elapsed == pytest.approx(0.5, abs=0.12)
+    qtbot.keyClick(view, Qt.Key.Key_H, Qt.KeyboardModifier.ControlModifier)
+    assert ed.player.speed == 1.0
+
+
+def test_the_player_at_half_speed_on_a_fake_clock():
+    from PySide6.QtMultimedia import QAudioDevice
+    from viseme_editor.core.audio import Audio
+    from viseme_editor.model.playhead import Playhead
+    from viseme_editor.services.playback import FakeTime, Player
+
+    clock, playhead = FakeTime(), Playhead()
+    player = Player(playhead, device=QAudioDevice(), time_source=clock)
+    player.set_audio(Audio(np.zeros((48000 * 2, 1), np.float32), 48000))
+    player.play()
+    clock.advance(0.5)
+    player.tick()
+    assert playhead.time == pytest.approx(0.5)
+    player.set_speed(0.5)
+    clock.advance(0.5)
+    player.tick()
+    assert playhead.time == pytest.approx(0.75)
+    player.stop()

@@ -238,10 +238,12 @@ class MainWindow(QMainWindow):
         self._action(m, "&Play / Pause", self.play_toggled.emit, "Space", "Play the audio with the mouth preview")
         self._action(m, "Play &Selection", self._play_selection, "Shift+Space",
                      "Play the selected visemes' phones (nothing selected: the visible range)")
-        self.loop_action = self._action(m, "&Loop", self.loop_toggled.emit, "Ctrl+L",
+        self.loop_action = self._action(m, "&Loop", lambda *_: None, "Ctrl+L",
                                         "Play the selection (or the whole clip) over and over", checkable=True)
-        self.half_speed_action = self._action(m, "&Half Speed", self.half_speed_toggled.emit, "Ctrl+H",
+        self.loop_action.toggled.connect(self.loop_toggled.emit)
+        self.half_speed_action = self._action(m, "&Half Speed", lambda *_: None, "Ctrl+H",
                                               "Play at half speed (the sound an octave lower)", checkable=True)
+        self.half_speed_action.toggled.connect(self.half_speed_toggled.emit)
         self._action(m, "Go to &Start", lambda: self._playhead_to(0.0), "Home", "Playhead to the start")
         self._action(m, "Go to &End", lambda: self._playhead_to(doc.duration), "End", "Playhead to the end")
         self._action(m, "Previous &Frame", lambda: self.step_playhead(-1), ",", "Playhead one frame earlier",

@@ -6,6 +6,7 @@
     player.play_range(1.0, 2.5, loop=True)    # play the selection, looping
     player.pause(); player.resume(); player.stop(); player.seek(1.2)
     player.begin_scrub(); player.scrub_to(t) ...; player.end_scrub()   # grains while dragging
+    player.set_speed(0.5)                     # half speed (a tape: an octave lower)
     player.status_message.connect(statusbar.showMessage)
 
     Player(playhead, time_source=FakeTime())  # tests: time moves only with advance(s); then tick()

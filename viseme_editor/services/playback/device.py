@@ -165,9 +165,26 @@ class AudioOutput:
         self._audio: Audio | None = None
         self.format: DeviceFormat | None = None
         self.pcm: np.ndarray | None = None
+        self.speed = 1.0
+        self._slow_pcm: np.ndarray | None = None  # the clip converted for playing at `speed`
 
     def set_audio(self, audio: Audio | None) -> None:
-        self._audio, self.format, self.pcm = audio, None, None
+        self._audio, self.format, self.pcm, self._slow_pcm = audio, None, None, None
+
+    def set_speed(self, speed: float) -> None:
+        """Streams opened from now on play the clip at `speed` (slower is lower, like a tape)."""
+        if speed != self.speed:
+            self.speed, self._slow_pcm = float(speed), None
+
+    def play_pcm(self) -> np.ndarray | None:
+        """The clip as streams play it: `pcm`, or at another speed the clip taken as recorded at
+        rate x speed and converted to the device rate (frame f is at f x speed / rate s of the clip)."""
+        if self.speed == 1.0 or self._audio is None or self.format is None:
+            return self.pcm
+        if self._slow_pcm is None:
+            a = self._audio
+            self._slow_pcm = convert_samples(Audio(a.samples, int(round(a.sample_rate * self.speed))), self.format)
+        return self._slow_pcm
 
     def device(self):
         """The device to use now, or None when there is none."""
@@ -201,7 +218,7 @@ class AudioOutput:
         new_sink = self.sink_maker()
         if new_sink is None:
             return None
-        return AudioStream.open(self.pcm, self.format, program, new_sink, buffer_seconds, self._parent)
+        return AudioStream.open(self.play_pcm(), self.format, program, new_sink, buffer_seconds, self._parent)
 
 
 

@@ -101,6 +101,7 @@ class Player(QObject):
         self._wall = WallClock(self._time)
         self._grains: GrainStream | None = None
         self.grains = 0
+        self._speed = 1.0
         self._timer = QTimer(self)
         self._timer.setTimerType(Qt.TimerType.PreciseTimer)
         self._timer.setInterval(int(tick_ms))
@@ -166,7 +167,7 @@ class Player(QObject):
         if self._clock != AUDIO_CLOCK or stream is None or prog is None:
             return None
         raw = stream.played_seconds() - self.output_latency
-        frame, _ = prog.clip_frame(max(0.0, raw) * self._rate - stream.offset)
+        frame, _ = prog.clip_frame(max(0.0, raw) * self._real_rate() - stream.offset)
         return frame / self._rate
 
     @property
@@ -189,6 +190,35 @@ class Player(QObject):
         prog = self._program
         if prog is not None and self._state != STOPPED and prog.loop != self._loop:
             self._restart_at(self.position, self._seconds(prog.end), self._seconds(prog.loop_start), self._loop)
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    def set_speed(self, speed: float) -> None:
+        """Play at `speed` times normal (0.5: half speed, the sound an octave lower, as a tape);
+        a running request goes on from where it is at the new speed."""
+        speed = float(speed)
+        if not (math.isfinite(speed) and 0.1 <= speed <= 4.0):
+            raise ValueError(f"speed must be between 0.1 and 4, got {speed!r}")
+        if speed == self._speed:
+            return
+        prog, state = self._program, self._state
+        if prog is None or state == STOPPED:
+            self._speed = speed
+            self._output.set_speed(speed)
+            return
+        self.tick()
+        t, end = self._position, self._seconds(prog.end)
+        loop_start, loop, back_to = self._seconds(prog.loop_start), prog.loop, self._return_to
+        self._timer.stop()
+        self._close_stream()
+        self._speed = speed
+        self._output.set_speed(speed)
+        self._begin(t, end, loop_start, loop)
+        self._return_to = back_to
+        if state == PAUSED:
+            self.pause()
 
     @property
     def output_latency_ms(self) -> float:
@@ -339,14 +369,14 @@ class Player(QObject):
         if stream is None or why is not None:
             return self._fall_back(self._played_in_program(), LOST_MESSAGE.format(why=why or "no stream"))
         raw = stream.played_seconds() - self.output_latency
-        reading = self._device_clock.read(raw, self._time.now(), stream.end_seconds(prog, self._rate))
+        reading = self._device_clock.read(raw, self._time.now(), stream.end_seconds(prog, self._real_rate()))
         if reading.stall == NEVER_STARTED:
             return self._fall_back(0.0, STALLED_MESSAGE)
         if reading.stall is not None:
             return self._fall_back(self._played_in_program(), LOST_MESSAGE.format(why="it stopped playing"))
         if reading.seconds is None:
             return None
-        return reading.seconds * self._rate - stream.offset
+        return reading.seconds * self._real_rate() - stream.offset
 
     def _fall_back(self, played_frames: float, message: str) -> None:
         self._start_wall_clock(played_frames, message)
@@ -402,7 +432,7 @@ class Player(QObject):
         if not self._output.ready():
             return False
         # frames are device frames from here on: rescale the request if the device rate differs
-        rate = self._output.format.sample_rate
+        rate = self._output.format.sample_rate / self._speed  # frames per second of the clip
         if self._rate != rate:
             self._program = self._program.scaled(rate / self._rate)
             self._rate = rate
@@ -421,12 +451,16 @@ class Player(QObject):
 
     def _start_wall_clock(self, played_frames: float, message: str) -> None:
         self._close_stream()
-        self._wall.start(played_frames / self._rate)
+        self._wall.start(played_frames / self._real_rate())
         self._set_clock(WALL_CLOCK)
         self.status_message.emit(message)
 
     def _wall_frames(self) -> float:
-        return self._wall.seconds() * self._rate
+        return self._wall.seconds() * self._real_rate()
+
+    def _real_rate(self) -> float:
+        """Frames of the request per second of real time (the clip's rate times the speed)."""
+        return self._rate * self._speed
 
     def _open_grain_stream(self) -> None:
         new_sink = self._output.sink_maker()
