@@ -428,3 +428,139 @@ def test_the_player_at_half_speed_on_a_fake_clock():
     player.tick()
     assert playhead.time == pytest.approx(0.75)
     player.stop()
+
+
+# ---------------------------------------------------------------------------- words
+
+
+def _word_keys(doc, index):
+    w = doc.words[index]
+    return [k for k in doc.track if w.start <= k.time <= w.end]
+
+
+def test_dragging_a_word_moves_its_phonemes_with_it(qtbot, animator):
+    ed = animator
+    doc, vp = ed.document, ed.window.timeline.view.viewport()
+    fps = doc.settings.fps
+    before_words, before_track = doc.words, doc.track
+    baldy = before_words[4]
+    inside = [i for i, k in enumerate(before_track) if baldy.start <= k.time <= baldy.end]
+    start = words_pos(ed, 0.5 * (baldy.start + baldy.end))
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, start, start + QPoint(int(0.1 * x_per_second(ed)), 0))
+    moved = doc.words[4]
+    dt = moved.start - baldy.start
+    assert dt == pytest.approx(0.1, abs=1 / fps) and on_frame(moved.start, fps)
+    assert moved.end - moved.start == pytest.approx(baldy.end - baldy.start)
+    for i, k in enumerate(doc.track):
+        if i in inside:
+            assert k.time == pytest.approx(before_track[i].time + dt) and k.label == before_track[i].label
+            assert k.span[0] == pytest.approx(before_track[i].span[0] + dt)
+        else:
+            assert k == before_track[i], "keys outside the word stay"
+    assert doc.words[:4] == before_words[:4]
+    assert doc.undo_stack.undoText() == "Move word baldy"
+    focus_track(ed)
+    qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert doc.words == before_words and doc.track == before_track
+
+
+def test_dragging_a_word_edge_rescales_its_phonemes_inside_it(qtbot, animator):
+    ed = animator
+    doc, vp = ed.document, ed.window.timeline.view.viewport()
+    fps = doc.settings.fps
+    before_words, before_track = doc.words, doc.track
+    baldy = before_words[4]
+    inside = [i for i, k in enumerate(before_track) if baldy.start <= k.time <= baldy.end]
+    start = words_pos(ed, baldy.end)
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, start, start + QPoint(int(0.12 * x_per_second(ed)), 0))
+    w = doc.words[4]
+    assert w.start == baldy.start and w.end == pytest.approx(baldy.end + 0.12, abs=1 / fps) and on_frame(w.end, fps)
+    scale = (w.end - w.start) / (baldy.end - baldy.start)
+    for i in inside:
+        old, new = before_track[i], doc.track[i]
+        assert new.time == pytest.approx(w.start + (old.time - baldy.start) * scale)
+        assert w.start <= new.time <= w.end
+    assert doc.track[inside[-1] + 1] == before_track[inside[-1] + 1]
+    assert doc.undo_stack.count() == 1 and doc.undo_stack.undoText() == "Stretch word baldy"
+
+
+def test_double_click_a_word_to_retype_it_or_its_pronunciation(qtbot, animator, tmp_path):
+    ed = animator
+    doc, vp, prompter = ed.document, ed.window.timeline.view.viewport(), ed.prompter
+    before = doc.track
+    word = doc.words[3]  # "not"
+    assert [k.label for k in _word_keys(doc, 3)] == ["N", "AA1", "T"]
+    prompter.answer("text", "bob")  # a new word: its phonemes from the dictionary
+    double_click(qtbot, vp, words_pos(ed, 0.5 * (word.start + word.end)))
+    assert doc.words[3].text == "bob" and doc.words[3].start == word.start and doc.words[3].end == word.end
+    keys = _word_keys(doc, 3)
+    assert [k.label for k in keys] == ["B", "AA1", "B"] and all(k.word == "bob" for k in keys)
+    outside = [k for k in doc.track if not word.start <= k.time <= word.end]
+    assert outside == [k for k in before if not word.start <= k.time <= word.end], "the rest of the track is untouched"
+    assert doc.undo_stack.count() == 1
+    # its pronunciation alone, typed in ARPAbet
+    prompter.answer("text", "B AO1 B")
+    double_click(qtbot, vp, words_pos(ed, 0.5 * (word.start + word.end)))
+    assert doc.words[3].text == "bob" and [k.label for k in _word_keys(doc, 3)] == ["B", "AO1", "B"]
+    assert doc.undo_stack.count() == 2
+    # a bad phoneme: said, nothing changes
+    prompter.answer("text", "bob = B XX B")
+    double_click(qtbot, vp, words_pos(ed, 0.5 * (word.start + word.end)))
+    assert prompter.errors and "XX" in prompter.errors[-1][1] and doc.undo_stack.count() == 2
+    # the chosen pronunciation is saved with the project
+    path = str(tmp_path / "bob.vproj")
+    assert ed.session.save_as(path)
+    from viseme_editor.io.project import load_project
+
+    state = load_project(path).state
+    assert state.words[3].text == "bob"
+    assert [k.label for k in state.track if word.start <= k.time <= word.end] == ["B", "AO1", "B"]
+    focus_track(ed)
+    qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    qtbot.keyClick(ed.window.timeline.view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert doc.track == before and doc.words[3] == word
+
+
+def test_rubber_band_and_shift_click_select_ranges(qtbot, animator):
+    ed = animator
+    doc, sel, vp = ed.document, ed.selection, ed.window.timeline.view.viewport()
+    a = 0.5 * (doc.track[3].time + doc.track[4].time)
+    b = 0.5 * (doc.track[6].time + doc.track[7].time)
+    view_before = ed.window.timeline.visible_range()
+    drag(qtbot, vp, track_pos(ed, a), track_pos(ed, b))  # a plain drag off the keys: a band
+    assert sel.indices == (4, 5, 6)
+    assert ed.window.timeline.visible_range() == view_before, "the band does not pan the view"
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[3].time))
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier,
+                     pos=track_pos(ed, doc.track[6].time))
+    assert sel.indices == (3, 4, 5, 6)
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier,
+                     pos=track_pos(ed, doc.track[1].time))
+    assert sel.indices == (1, 2, 3), "Shift+click reshapes the range from the first click"
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier,
+                     pos=track_pos(ed, doc.track[8].time))
+    assert sel.indices == (1, 2, 3, 8)
+
+
+def test_a_new_viseme_asks_for_its_label(qtbot, animator):
+    ed = animator
+    doc, sel, vp, prompter = ed.document, ed.selection, ed.window.timeline.view.viewport(), ed.prompter
+    n = len(doc.track)
+    empty = 0.5 * (doc.track[15].time + doc.track[16].time)
+    double_click(qtbot, vp, track_pos(ed, empty))  # no answer: cancelled, nothing inserted
+    assert prompter.items[-1][0] == "Insert viseme" and len(doc.track) == n
+    prompter.answer("item", "F")
+    double_click(qtbot, vp, track_pos(ed, empty))
+    assert len(doc.track) == n + 1 and [doc.track[i].label for i in sel.indices] == ["F"]
+    assert on_frame(doc.track[sel.indices[0]].time, doc.settings.fps)  # snap is on
+    # Insert at the playhead asks too: the typed label is taken
+    ed.playhead.set_time(0.2)
+    prompter.answer("item", "OW1")
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_Insert)
+    assert [doc.track[i].label for i in sel.indices] == ["OW1"]
+    prompter.answer("item", "QQ")  # not a label of the set: said, nothing inserted
+    qtbot.keyClick(view, Qt.Key.Key_Insert)
+    assert len(doc.track) == n + 2 and prompter.errors[-1][0] == "Cannot insert"

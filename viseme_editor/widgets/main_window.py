@@ -13,6 +13,8 @@ from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QTo
 from viseme_editor.core.errors import InputError
 from viseme_editor.model.view_state import ViewState
 from viseme_editor.widgets.inspector import Inspector
+from viseme_editor.model.word_edits import keys_in_word as word_keys
+from viseme_editor.phonetics.arpabet import duration_weight
 from viseme_editor.widgets.timecode import frame_of, time_text
 from viseme_editor.widgets.timeline import TimelineWidget
 from viseme_editor.widgets.track_controller import TrackController
@@ -20,6 +22,30 @@ from viseme_editor.widgets.track_controller import TrackController
 APP_TITLE = "Viseme Editor"
 LAYOUT_KEY = "window/layout"
 GEOMETRY_KEY = "window/geometry"
+
+
+def parse_retyped(typed: str, old_text: str) -> tuple[str, list[str]]:
+    """(word, phones) from what was typed on a word: "word = PHONES", PHONES alone (upper-case
+    ARPAbet: the word keeps its text), or a word (its pronunciation from the dictionary, or
+    guessed). Raises InputError when a phoneme is not ARPAbet or nothing is pronounceable."""
+    from viseme_editor.phonetics.arpabet import is_valid
+    from viseme_editor.phonetics.g2p import pronounce_word
+
+    typed = typed.strip()
+    text, pron = (part.strip() for part in typed.split("=", 1)) if "=" in typed else (typed, "")
+    tokens = text.split()
+    if not pron and tokens and text == text.upper() and all(is_valid(t) for t in tokens):
+        text, pron = old_text, text  # only the pronunciation was typed
+    if pron:
+        phones = pron.upper().split()
+        bad = [p for p in phones if not is_valid(p)]
+        if bad:
+            raise InputError("pronunciation", f"not ARPAbet phonemes: {' '.join(bad)}")
+        return text or old_text, phones
+    phones = [p for token in tokens for p in pronounce_word(token.lower(), original=token)[0]]
+    if not phones:
+        raise InputError("word", f"nothing to pronounce in {typed!r}")
+    return text, phones
 
 
 def _menu_actions(menu, prefix: str = ""):
@@ -92,6 +118,7 @@ class MainWindow(QMainWindow):
 
         self._build_actions()
         self.controller.ask_label = self.ask_insert_label  # a double-click on the track asks for the label
+        self.timeline.words.double_clicked.connect(self.retype_word)
         self.restore_layout()
         self.timeline.view.installEventFilter(self)  # type a phoneme on the track to relabel
         document.path_changed.connect(self._update_title)
@@ -335,6 +362,26 @@ class MainWindow(QMainWindow):
             self.prompter.error("Cannot insert", f"{label!r} is not a label of the viseme set")
             return None
         return label or None
+
+    def retype_word(self, index: int) -> None:
+        """Double-click on a word: type the word (its phonemes from the dictionary), its
+        pronunciation in ARPAbet, or both as "word = PRONUNCIATION"; the word's phonemes are rebuilt
+        over its span, the rest of the track untouched, in one undo step."""
+        doc = self.document
+        word = doc.words[index]
+        phones_now = [doc.track[i].label for i in word_keys(doc.track, word)]
+        current = f"{word.text} = {' '.join(phones_now)}" if phones_now else word.text
+        typed = self.prompter.text("Retype word", "The word, its pronunciation (e.g. HH AH0 L OW1), or both "
+                                   "(hello = HH AH0 L OW1):", current)
+        if not typed or not typed.strip():
+            return
+        try:
+            text, phones = parse_retyped(typed, word.text)
+            if doc.label_set != "arpabet":
+                raise InputError("word", f"retyping a word needs ARPAbet labels; this track uses {doc.label_set}")
+            doc.retype_word(index, text, phones, [duration_weight(p) for p in phones])
+        except InputError as e:
+            self.prompter.error("Cannot retype the word", str(e))
 
     # ------------------------------------------------------------------ moving around
     def step(self, frames: int) -> None:

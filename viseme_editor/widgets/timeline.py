@@ -11,7 +11,7 @@ from PySide6.QtGui import QColor, QPainterPath, QPen
 from PySide6.QtWidgets import QGraphicsItem, QScrollBar, QVBoxLayout, QWidget
 
 from viseme_editor.model.view_state import DEFAULT_PARAMETERS, ViewState
-from viseme_editor.widgets.track_controller import TrackController
+from viseme_editor.widgets.track_controller import TrackController, WordController
 from viseme_editor.widgets.track_items import WARNING, VisemeTrackItem, WordsItem
 from viseme_editor.widgets.waveform import WaveformItem
 from viseme_editor.widgets import spectrogram
@@ -376,6 +376,8 @@ class TimelineWidget(QWidget):
         self.words_plot.setYRange(0, 1, padding=0)
         self.words = WordsItem(document)
         self.words_plot.addItem(self.words)
+        self.word_controller = WordController(document, self._view, self)
+        self.word_controller.attach(self.words)
         self.track_plot = _plot("visemes")
         self.track_plot.setLabel("left", "visemes")
         self.track_plot.getAxis("left").label.setFont(_small_font(bold=True))

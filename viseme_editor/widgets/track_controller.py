@@ -13,6 +13,7 @@ from __future__ import annotations
 from PySide6.QtCore import QObject, Qt
 
 from viseme_editor.core import track as tr
+from viseme_editor.model import word_edits
 
 _TOGGLE = Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier
 
@@ -104,6 +105,49 @@ class TrackController(QObject):
 
     def _drop_drag(self) -> None:
         # a new document mid-drag (an open, a recovery): the drag's base track belongs to the old one
+        self._drag = None
+
+
+class WordController(QObject):
+    """A drag on the word row: the word moves with its phonemes, or one edge moves and its
+    phonemes rescale inside it; one gesture (one undo step), snapped to frames with snap on."""
+
+    def __init__(self, document, view_state, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._doc, self._view = document, view_state
+        self._drag: tuple[int, str, tr.Track, tuple] | None = None  # (word, part, track, words at the press)
+        document.reset.connect(self._drop)
+
+    def attach(self, item) -> None:
+        item.drag_started.connect(self.start)
+        item.dragged.connect(self.drag_by)
+        item.drag_finished.connect(self.finish)
+
+    def start(self, index: int, part: str) -> None:
+        self._drag = (index, part, self._doc.track, self._doc.words)
+        self._doc.begin_gesture()
+
+    def drag_by(self, dt: float) -> None:
+        if self._drag is None:
+            return
+        index, part, track, words = self._drag
+        doc = self._doc
+        fps = doc.settings.fps if self._view.snap_to_frames else None
+        if part == "body":
+            new_track, new_words = word_edits.word_moved(track, words, index, dt, doc.duration, fps)
+            text = f"Move word {words[index].text}"
+        else:
+            edge = words[index].start if part == "start" else words[index].end
+            new_track, new_words = word_edits.word_resized(track, words, index, part, edge + dt, doc.duration, fps)
+            text = f"Stretch word {words[index].text}"
+        doc.set_track_and_words(new_track, new_words, text, merge_key=doc.gesture_key)
+
+    def finish(self) -> None:
+        if self._drag is not None:
+            self._drag = None
+            self._doc.end_gesture()
+
+    def _drop(self) -> None:
         self._drag = None
 
 

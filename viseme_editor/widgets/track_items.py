@@ -56,12 +56,85 @@ class _DeviceItem(pg.GraphicsObject):
 
 
 class WordsItem(_DeviceItem):
+    """The words as boxes. Signals (what the mouse asks for; the item changes nothing itself):
+    drag_started(index, part) with part "body", "start" or "end" (a word, or one of its edges,
+    grabbed), dragged(dt from the press, s), drag_finished(), double_clicked(index)."""
+
+    drag_started = Signal(int, str)
+    dragged = Signal(float)
+    drag_finished = Signal()
+    double_clicked = Signal(int)
+
     def __init__(self, document) -> None:
         super().__init__()
         self._doc = document
         self.font = _font(9)
+        self._dragging = False
+        self.setAcceptHoverEvents(True)
         document.changed.connect(self._document_changed)
-        document.reset.connect(self.update)
+        document.reset.connect(self._document_reset)
+
+    def _document_reset(self) -> None:
+        self._dragging = False
+        self.update()
+
+    def hit(self, x: float) -> tuple[int, str] | None:
+        """(word index, "start" / "end" within HIT_PIXELS of an edge, else "body") at time x."""
+        px = self.pixelWidth() or 1e-3
+        best = None
+        for i, w in enumerate(self._doc.words):
+            for part, edge in (("start", w.start), ("end", w.end)):
+                d = abs(x - edge)
+                if d <= HIT_PIXELS * px and (best is None or d < best[0]):
+                    best = (d, i, part)
+        if best is not None:
+            return best[1], best[2]
+        for i, w in enumerate(self._doc.words):
+            if w.start <= x <= w.end:
+                return i, "body"
+        return None
+
+    def hoverEvent(self, ev) -> None:  # noqa: N802 - pyqtgraph hook
+        if ev.isExit() or self._dragging:
+            return
+        hit = self.hit(ev.pos().x())
+        if hit is None:
+            self.setToolTip("")
+            self.setCursor(Qt.CursorShape.ArrowCursor)
+            return
+        w = self._doc.words[hit[0]]
+        fps = self._doc.settings.fps
+        self.setToolTip(f"'{w.text}' {w.start:.3f}-{w.end:.3f} s, frames {int(math.floor(w.start * fps + 1e-6))}-"
+                        f"{int(math.floor(w.end * fps + 1e-6))}: drag to move it with its phonemes, drag an edge "
+                        "to stretch them, double-click to retype the word or its pronunciation")
+        self.setCursor(Qt.CursorShape.SizeHorCursor if hit[1] != "body" else Qt.CursorShape.OpenHandCursor)
+
+    def mouseClickEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton or not ev.double():
+            return
+        hit = self.hit(ev.pos().x())
+        if hit is not None:
+            ev.accept()
+            self.double_clicked.emit(hit[0])
+
+    def mouseDragEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton:
+            ev.ignore()
+            return
+        x_press = ev.buttonDownPos().x()
+        if ev.isStart():
+            hit = self.hit(x_press)
+            if hit is not None:
+                self._dragging = True
+                self.drag_started.emit(*hit)
+        if not self._dragging:
+            ev.ignore()  # off the words: the view pans
+            return
+        ev.accept()
+        self.dragged.emit(ev.pos().x() - x_press)
+        if ev.isFinish():
+            self._dragging = False
+            self.drag_finished.emit()
 
     def _document_changed(self, parts) -> None:
         if "words" in parts:
