@@ -564,3 +564,94 @@ def test_a_new_viseme_asks_for_its_label(qtbot, animator):
     prompter.answer("item", "QQ")  # not a label of the set: said, nothing inserted
     qtbot.keyClick(view, Qt.Key.Key_Insert)
     assert len(doc.track) == n + 2 and prompter.errors[-1][0] == "Cannot insert"
+
+
+# ---------------------------------------------------------------------------- the rest of the window
+
+
+def test_the_view_menu_brings_back_closed_panels_and_the_layout_is_saved(qtbot, isolated_settings, tmp_path):
+    from PySide6.QtWidgets import QAbstractButton
+    from viseme_editor.app import build_editor
+    from qt_conftest import RecordingPrompter
+
+    first = build_editor(prompter=RecordingPrompter(), recovery_dir=str(tmp_path / "a"), show=True)
+    qtbot.addWidget(first.window)
+    try:
+        qtbot.waitExposed(first.window)
+        w = first.window
+        for dock in (w.inspector_dock, w.preview_dock):
+            close = dock.findChild(QAbstractButton, "qt_dockwidget_closebutton")
+            qtbot.mouseClick(close, Qt.MouseButton.LeftButton)
+            assert not dock.isVisible()
+        click_menu(qtbot, w.view_menu, "Panels", "Mouth preview")
+        assert w.preview_dock.isVisible() and not w.inspector_dock.isVisible()
+        assert w.close()  # as the title bar's close button: the layout is saved
+        assert not w.isVisible()
+    finally:
+        first.close()
+    second = build_editor(prompter=RecordingPrompter(), recovery_dir=str(tmp_path / "b"), show=True)
+    qtbot.addWidget(second.window)
+    try:
+        qtbot.waitExposed(second.window)
+        assert second.window.preview_dock.isVisible() and not second.window.inspector_dock.isVisible()
+        click_menu(qtbot, second.window.view_menu, "Panels", "Inspector")
+        assert second.window.inspector_dock.isVisible()
+    finally:
+        second.close()
+
+
+def test_help_lists_every_shortcut_from_the_actions_with_f1_and_has_about(qtbot, animator):
+    from PySide6.QtGui import QAction, QKeySequence
+
+    ed = animator
+    w = ed.window
+    focus_track(ed)
+    qtbot.keyClick(w.timeline.view, Qt.Key.Key_F1)
+    title, html = ed.prompter.infos[-1]
+    assert title == "Keyboard shortcuts"
+    listed = 0
+    for action in w.findChildren(QAction):
+        for key in action.shortcuts():
+            text = key.toString(QKeySequence.SequenceFormat.NativeText)
+            if action.text() and any(action in m.actions() for m in w.findChildren(type(w.view_menu))):
+                assert text in html, f"{action.text()} ({text}) is missing from the shortcuts"
+                listed += 1
+    assert listed > 20
+    for expected in ("Zoom to Selection", "Ctrl+E", "Previous Frame", "Half Speed", "Undo", "F1"):
+        assert expected in html
+    # a new action with a shortcut shows up: the list is generated, not written
+    extra = QAction("Frobnicate", w)
+    extra.setShortcut(QKeySequence("Ctrl+Alt+F"))
+    w.help_menu.addAction(extra)
+    assert ("Help", "Frobnicate", "Ctrl+Alt+F") in w.shortcut_rows()
+    click_menu(qtbot, w.help_menu, "About")
+    assert ed.prompter.infos[-1][0] == "About Viseme Editor"
+
+
+def test_the_mouth_preview_names_the_phone_whose_span_holds_the_playhead(qtbot, animator):
+    ed = animator
+    doc, vp = ed.document, ed.window.timeline.view.viewport()
+    aa, t = doc.track[9], doc.track[10]
+    assert (aa.label, t.label) == ("AA1", "T") and t.span[0] < 0.5 * (aa.time + t.time)
+    inside_t = t.span[0] + 0.3 * (0.5 * (aa.time + t.time) - t.span[0])  # in T's span, nearer to AA1's key
+    assert abs(inside_t - aa.time) < abs(inside_t - t.time)
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=wave_pos(ed, inside_t))
+    assert ed.playhead.time == pytest.approx(inside_t, abs=0.005)
+    assert ed.preview.label == "T"
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=wave_pos(ed, 0.5 * (aa.span[0] + aa.span[1])))
+    assert ed.preview.label == "AA1"
+
+
+def test_the_inspector_shows_mixed_values_of_a_multi_selection(qtbot, animator):
+    ed = animator
+    doc, vp, insp = ed.document, ed.window.timeline.view.viewport(), ed.window.inspector
+    doc.set_dominance([5], 0.5)
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[5].time))
+    assert insp.dominance_value.text() == "50%"
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ControlModifier,
+                     pos=track_pos(ed, doc.track[6].time))
+    assert insp.dominance_value.text() == "\u2014" and insp.sigma_value.text() == "x1.00"
+    assert insp.label_combo.currentText() == "" and insp.label_combo.lineEdit().placeholderText() == "\u2014"
+    assert any(lab.text() == "\u2014" for _, _, lab in insp.override_rows.values())
+    doc.set_dominance([6], 0.5)
+    assert insp.dominance_value.text() == "50%"

@@ -207,7 +207,9 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
                                                  start_dir=editor.session.start_dir())
     if not folder:
         return 0
-    track = MouthTrack.from_result(result, keys=list(editor.document.track))
+    from viseme_editor.widgets.mouth_preview import phone_spans
+
+    track = MouthTrack.from_result(result, phones=phone_spans(editor.document))
     try:
         paths = export_png_sequence(track, folder, fps=editor.document.settings.fps)
     except (OSError, InputError, ValueError) as exc:

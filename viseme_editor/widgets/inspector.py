@@ -20,6 +20,8 @@ from viseme_editor.core.errors import InputError
 from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
 from viseme_editor.widgets.timecode import fps_text, parse_fps
 
+MIXED = "\u2014"  # shown for a value the selected visemes do not share
+
 
 class GestureSlider(QSlider):
     """A horizontal slider whose drag is one document gesture. `apply(value, merge_key)` does the edit."""
@@ -270,6 +272,9 @@ class Inspector(QWidget):
             self.override_grid.addWidget(lab, r, 2)
             self.override_rows[name] = (cb, sl, lab)
 
+    def _dominance_on(self, key, name: str) -> float:
+        return _effective_dominance(self._doc, key, name)
+
     def refresh(self) -> None:
         self._show()
         self.refreshed.emit()
@@ -293,6 +298,7 @@ class Inspector(QWidget):
         for w in (self.label_combo, self.dominance, self.sigma, self.override_box):
             w.setEnabled(enabled)
         if not enabled:
+            self.label_combo.lineEdit().setPlaceholderText("")
             self.dominance.set_quietly(100)
             self.sigma.set_quietly(0)
             self.label_combo.blockSignals(True)
@@ -308,12 +314,14 @@ class Inspector(QWidget):
         else:
             self.summary.setText(f"{len(keys)} visemes, {keys[0].time:.3f}-{keys[-1].time:.3f} s")
         self.label_combo.blockSignals(True)
-        self.label_combo.setCurrentText(k.label if all(x.label == k.label for x in keys) else "")
+        same_label = all(x.label == k.label for x in keys)
+        self.label_combo.setCurrentText(k.label if same_label else "")
+        self.label_combo.lineEdit().setPlaceholderText("" if same_label else MIXED)
         self.label_combo.blockSignals(False)
         self.dominance.set_quietly(int(round(k.dominance * 100)))
-        self.dominance_value.setText(f"{k.dominance * 100:.0f}%")
+        self.dominance_value.setText(_shown(keys, lambda x: x.dominance, lambda v: f"{v * 100:.0f}%"))
         self.sigma.set_quietly(sigma_to_slider(k.sigma_scale))
-        self.sigma_value.setText(f"x{k.sigma_scale:.2f}")
+        self.sigma_value.setText(_shown(keys, lambda x: x.sigma_scale, lambda v: f"x{v:.2f}"))
         try:
             base = doc.viseme_set.viseme_for(k.label, doc.label_set).dominance
         except InputError:
@@ -327,7 +335,24 @@ class Inspector(QWidget):
             cb.blockSignals(False)
             sl.set_quietly(int(round(value * 100)))
             sl.setEnabled(has)
-            lab.setText(f"{value:.2f}")
+            lab.setText(_shown(keys, lambda x, n=name: round(self._dominance_on(x, n), 2), lambda v: f"{value:.2f}"))
+
+
+def _effective_dominance(doc, key, name: str) -> float:
+    """The dominance a key has on one parameter: its override, else the set's value times its scale."""
+    if name in key.override_map:
+        return key.override_map[name]
+    try:
+        base = doc.viseme_set.viseme_for(key.label, doc.label_set).dominance
+    except InputError:
+        base = {}
+    return min(1.0, base.get(name, 0.0) * key.dominance)
+
+
+def _shown(keys, value_of, text) -> str:
+    """The selection's value as text, or MIXED when the selected keys differ."""
+    values = {value_of(k) for k in keys}
+    return text(value_of(keys[0])) if len(values) == 1 else MIXED
 
 
 def _set_combo(combo: QComboBox, data) -> None:

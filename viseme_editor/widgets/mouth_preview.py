@@ -175,9 +175,19 @@ class MouthPreview(QWidget):
         self.update()
 
 
+def phone_spans(document: Any) -> tuple:
+    """The phones of the document's track as the solver sees them (each key's span, clipped to its
+    neighbours): the label under the playhead is the phone whose span holds it."""
+    from viseme_editor.core.track import alignment_from_track
+
+    return alignment_from_track(document.track, document.label_set, document.words,
+                                audio_duration=document.audio_duration).phones
+
+
 def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthPreview:
     """The editor's preview: follows `playhead`, redraws from `solution.result` whenever a solve is
-    applied, labelled with the viseme keys of `document.track` when a document is given."""
+    applied, labelled with the phone whose span holds the playhead (of `document.track`, when a
+    document is given)."""
     preview = MouthPreview()
     preview.follow(playhead)
 
@@ -186,8 +196,8 @@ def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthP
         if result is None:
             preview.set_track(None)
             return
-        keys = list(document.track) if document is not None else None
-        preview.set_track(MouthTrack.from_result(result, keys=keys))
+        preview.set_track(MouthTrack.from_result(result, phones=phone_spans(document)) if document is not None
+                          else MouthTrack.from_result(result, keys=None))
 
     solution.result_changed.connect(refresh)
     if document is not None:
