@@ -655,3 +655,110 @@ def test_the_inspector_shows_mixed_values_of_a_multi_selection(qtbot, animator):
     assert any(lab.text() == "\u2014" for _, _, lab in insp.override_rows.values())
     doc.set_dominance([6], 0.5)
     assert insp.dominance_value.text() == "50%"
+
+
+# ---------------------------------------------------------------------------- the README's walk-through
+
+
+def test_first_lip_sync_walkthrough(qtbot, animator, tmp_path):
+    """"A first lip-sync in five minutes" (README), step by step."""
+    ed = animator
+    doc, w, prompter = ed.document, ed.window, ed.prompter
+    tl = w.timeline
+    vp = tl.view.viewport()
+    # 1. the demo: words, visemes, curves
+    assert [x.text for x in doc.words] == ["my", "name", "is", "not", "baldy"] and ed.solution.result is not None
+    # 2. frames; 24 fps from the inspector's list
+    click_menu(qtbot, w.view_menu, "Time Display", "Frames")
+    assert w.time_label.text() == "frame 0"
+    combo = w.inspector.fps
+    combo.showPopup()
+    qtbot.waitExposed(combo.view())
+    with wait_latest(qtbot, ed, mode="full"):
+        qtbot.mouseClick(combo.view().viewport(), Qt.MouseButton.LeftButton,
+                         pos=combo.view().visualRect(combo.model().index(combo.findData(24.0), 0)).center())
+    fps = doc.settings.fps
+    assert fps == 24.0 and ed.solution.result.fps == 24.0
+    # 3. Space plays, Space pauses, Home
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    qtbot.waitUntil(lambda: ed.playhead.time > 0.2, timeout=8000)
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    assert not ed.player.is_playing
+    qtbot.keyClick(view, Qt.Key.Key_Home)
+    assert ed.playhead.time == 0.0
+    # 4. "baldy" two frames right, then its right edge two frames further
+    baldy = doc.words[4]
+    start = words_pos(ed, 0.5 * (baldy.start + baldy.end))
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, start, start + QPoint(int(2 / fps * x_per_second(ed)), 0))
+    assert doc.words[4].start == pytest.approx(round((baldy.start + 2 / fps) * fps) / fps)
+    edge = words_pos(ed, doc.words[4].end)
+    before_end = doc.words[4].end
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, edge, edge + QPoint(int(2 / fps * x_per_second(ed)), 0))
+    assert doc.words[4].end == pytest.approx(before_end + 2 / fps, abs=0.6 / fps)
+    assert [k.label for k in _word_keys(doc, 4)] == ["B", "AO1", "L", "D", "IY0"]
+    # 5. B .. IY0 selected, zoomed onto, the frame grid shows
+    labels = [k.label for k in doc.track]
+    b, iy = labels.index("B"), labels.index("IY0")
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[b].time))
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, Qt.KeyboardModifier.ShiftModifier,
+                     pos=track_pos(ed, doc.track[iy].time))
+    assert ed.selection.indices == tuple(range(b, iy + 1)) and w.selection_label.text().startswith("5 selected: frames")
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_E, Qt.KeyboardModifier.ControlModifier)
+    vp.repaint()
+    qtbot.waitUntil(lambda: tl.frame_grids[2].lines_drawn > 0, timeout=3000)
+    # 6. AO1 one frame later, on a frame; Escape; the playhead by frames
+    ao = b + 1
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[ao].time))
+    t_ao = doc.track[ao].time
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    assert on_frame(doc.track[ao].time, fps) and doc.track[ao].time > t_ao
+    qtbot.keyClick(view, Qt.Key.Key_Escape)
+    here = ed.playhead.time
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    qtbot.keyClick(view, Qt.Key.Key_Right)
+    qtbot.keyClick(view, Qt.Key.Key_Comma)
+    assert ed.playhead.time == pytest.approx((math.floor(here * fps + 1e-6) + 1) / fps)
+    # 7. the whole clip again, "not" retyped
+    qtbot.keyClick(view, Qt.Key.Key_0, Qt.KeyboardModifier.ControlModifier)
+    prompter.answer("text", "knot = N AA1 T")
+    nw = doc.words[3]
+    double_click(qtbot, vp, words_pos(ed, 0.5 * (nw.start + nw.end)))
+    assert doc.words[3].text == "knot" and [k.label for k in _word_keys(doc, 3)] == ["N", "AA1", "T"]
+    # 8. the M of "my" firmer: dominance 150% with the keyboard on the inspector's slider
+    m = [k.label for k in doc.track].index("M")
+    qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=track_pos(ed, doc.track[m].time))
+    slider = w.inspector.dominance
+    slider.setFocus()
+    for _ in range(5):
+        qtbot.keyClick(slider, Qt.Key.Key_PageUp)
+    assert doc.track[m].dominance == pytest.approx(1.5)
+    # 9. play the selection, looped, at half speed; Space pauses
+    view = focus_track(ed)
+    qtbot.keyClick(view, Qt.Key.Key_L, Qt.KeyboardModifier.ControlModifier)
+    qtbot.keyClick(view, Qt.Key.Key_H, Qt.KeyboardModifier.ControlModifier)
+    qtbot.keyClick(view, Qt.Key.Key_Space, Qt.KeyboardModifier.ShiftModifier)
+    assert ed.player.is_playing and ed.player.loop and ed.player.speed == 0.5
+    qtbot.wait(300)
+    qtbot.keyClick(view, Qt.Key.Key_Space)
+    assert not ed.player.is_playing
+    # 10. undo, save, export
+    steps = doc.undo_stack.index()
+    qtbot.keyClick(view, Qt.Key.Key_Z, Qt.KeyboardModifier.ControlModifier)
+    assert doc.undo_stack.index() == steps - 1 and doc.track[m].dominance == 1.0
+    path = str(tmp_path / "first.vproj")
+    prompter.answer("save_path", path)
+    qtbot.keyClick(view, Qt.Key.Key_S, Qt.KeyboardModifier.ControlModifier)
+    from viseme_editor.io.project import load_project
+
+    saved = load_project(path).state
+    assert saved.settings.fps == 24.0 and saved.snap_to_frames and saved.words[3].text == "knot"
+    csv = str(tmp_path / "first.csv")
+    prompter.answer("item", "arkit-csv")
+    prompter.answer("save_path", csv)
+    click_menu(qtbot, w.file_menu, "Export...")
+    qtbot.waitUntil(lambda: os.path.exists(csv), timeout=15000)

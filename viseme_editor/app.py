@@ -23,7 +23,9 @@ Plugging in playback and the mouth preview
 ------------------------------------------
     editor = Editor(...)
     editor.install_player(player)        # player: is_playing, play(), pause(), set_audio(audio)
-                                         # [status_message(str), stop()]; it drives
+                                         # [status_message(str), stop(), state_changed(str),
+                                         # begin_scrub() / end_scrub(), play_range(start, end),
+                                         # set_loop(bool), set_speed(float)]; it drives
                                          # editor.playhead.set_time(t) from its clock while playing
     editor.install_preview(widget)       # widget goes into the "Mouth preview" dock; it follows
                                          # editor.playhead.time_changed and editor.solution.result_changed

@@ -4,7 +4,8 @@ resources/screenshots/editor.png.
     .venv/bin/python tests/scripts/screenshot.py [--out PATH]
 
 Starts its own Xvfb on a free display (or uses $DISPLAY with --use-display), opens the demo, selects a
-viseme, turns on the Cohen-Massaro overlay, waits for the solve, and grabs the window.
+viseme, turns on the Cohen-Massaro overlay, shows time in frames zoomed in on "not baldy" (the frame
+grid), waits for the solve, and grabs the window.
 """
 
 from __future__ import annotations
@@ -60,6 +61,9 @@ def shoot(out: str) -> None:
     editor.document.set_settings(overlay="cohen_massaro", text="Overlay")
     editor.playhead.set_time(1.05)
     editor.window.timeline.set_spectrogram(True)
+    # the animator's view: time in frames, zoomed in on "not baldy" so the frame grid shows
+    editor.view_state.set_time_format("frames")
+    editor.window.timeline.zoom_to(0.7, 1.45, margin=0.02)
     editor.document.undo_stack.setClean()
     deadline = time.monotonic() + 3
     while time.monotonic() < deadline:

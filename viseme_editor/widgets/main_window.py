@@ -105,6 +105,7 @@ class MainWindow(QMainWindow):
         self.solve_label = QLabel("")
         self.selection_label = QLabel("")
         self.time_label = QLabel("0.000 s")
+        self.selection_label.setToolTip("The selected visemes and their frames")
         self.time_label.setToolTip("The playhead: its time and frame (View > Time Display: seconds, frames, timecode)")
         self.statusBar().addPermanentWidget(self.solve_label)
         self.statusBar().addPermanentWidget(self.selection_label)
@@ -146,7 +147,7 @@ class MainWindow(QMainWindow):
         if not keys:
             self.selection_label.setText("")
         elif len(keys) == 1:
-            self.selection_label.setText(f"{keys[0].label} at {time_text(keys[0].time, fps, fmt)}")
+            self.selection_label.setText(f"{keys[0].label} selected: {time_text(keys[0].time, fps, fmt)}")
         else:
             a, b = frame_of(keys[0].time, fps), frame_of(keys[-1].time, fps)
             self.selection_label.setText(f"{len(keys)} selected: frames {a}-{b}")

@@ -8,7 +8,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QLineF, QPointF, QRectF, Qt, QTimer, Signal
 from PySide6.QtGui import QColor, QPainterPath, QPen
-from PySide6.QtWidgets import QGraphicsItem, QScrollBar, QVBoxLayout, QWidget
+from PySide6.QtWidgets import QGraphicsItem, QScrollBar, QSizePolicy, QVBoxLayout, QWidget
 
 from viseme_editor.model.view_state import DEFAULT_PARAMETERS, ViewState
 from viseme_editor.widgets.track_controller import TrackController, WordController
@@ -393,6 +393,7 @@ class TimelineWidget(QWidget):
         self._playing = False
         self._scrubbing = False
         self.time_bar = QScrollBar(Qt.Orientation.Horizontal)
+        self.time_bar.setSizePolicy(QSizePolicy.Policy.Expanding, QSizePolicy.Policy.Fixed)
         self.time_bar.setToolTip("Where the view is in the clip: drag to scroll (Shift+wheel scrolls too)")
         self.time_bar.valueChanged.connect(self._bar_moved)
 
