@@ -105,6 +105,13 @@ def test_audio_null_sink_pause_seek_loop(null_sink_env):
     assert out["after_stop"] == pytest.approx(0.5)
 
 
+def test_audio_null_sink_half_speed_runs_on_the_audio_clock(null_sink_env):
+    out = run_child(null_sink_env, "half_speed")
+    assert out["messages"] == [] and out["clocks"] == ["audio"], out  # the device's clock, not the wall's
+    assert out["rate"] == pytest.approx(0.5, abs=0.08), out  # clip seconds per real second
+    assert out["stream_frames"] == pytest.approx(2 * out["clip_frames"], abs=2)  # the clip stretched
+
+
 def test_audio_null_sink_scrub_grains_play(null_sink_env):
     out = run_child(null_sink_env, "scrub")
     assert out["grains"] >= 20
@@ -206,6 +213,18 @@ def _child(scenario: str) -> dict:
         out["after_seek"] = after
         player.stop()
         out["after_stop"] = playhead.time
+    elif scenario == "half_speed":
+        player.set_speed(0.5)
+        rows = []
+        playhead.time_changed.connect(lambda t: rows.append((float(t), time.perf_counter())))
+        player.play()
+        spin(10, lambda: playhead.time > 0.05)  # the stream started (the null sink stalls at first)
+        spin(1.5)
+        moving = [r for r in rows if r[0] > 0.05]
+        out["rate"] = (moving[-1][0] - moving[0][0]) / (moving[-1][1] - moving[0][1]) if len(moving) > 1 else 0.0
+        out["device_rate"] = player.device_format.sample_rate if player.device_format else 0
+        out["stream_frames"] = int(player._output.play_pcm().shape[0]) if player.device_format else 0
+        out["clip_frames"] = int(player._output.pcm.shape[0]) if player.device_format else 0
     elif scenario == "scrub":
         player.begin_scrub()
         for t in np.arange(0.3, 1.3, 0.04):
