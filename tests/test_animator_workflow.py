@@ -762,3 +762,23 @@ def test_first_lip_sync_walkthrough(qtbot, animator, tmp_path):
     prompter.answer("save_path", csv)
     click_menu(qtbot, w.file_menu, "Export...")
     qtbot.waitUntil(lambda: os.path.exists(csv), timeout=15000)
+
+
+def test_dragging_the_edge_two_words_share_moves_the_boundary_between_them(qtbot, animator):
+    ed = animator
+    doc, vp = ed.document, ed.window.timeline.view.viewport()
+    fps = doc.settings.fps
+    before_track = doc.track
+    not_, baldy = doc.words[3], doc.words[4]
+    assert not_.end == baldy.start
+    start = words_pos(ed, not_.end)
+    with wait_latest(qtbot, ed, mode="full"):
+        drag(qtbot, vp, start, start + QPoint(int(0.1 * x_per_second(ed)), 0))
+    a, b = doc.words[3], doc.words[4]
+    assert a.end == b.start and on_frame(a.end, fps) and a.end == pytest.approx(not_.end + 0.1, abs=1 / fps)
+    assert a.start == not_.start and b.end == baldy.end
+    assert [k.label for k in _word_keys(doc, 3)] == ["N", "AA1", "T"]
+    assert [k.label for k in _word_keys(doc, 4)] == ["B", "AO1", "L", "D", "IY0"]
+    times = [k.time for k in doc.track]
+    assert times == sorted(times) and len(times) == len(before_track)
+    assert doc.undo_stack.count() == 1

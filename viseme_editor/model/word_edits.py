@@ -62,27 +62,43 @@ def word_moved(track: tr.Track, words: tuple[Word, ...], index: int, dt: float, 
 def word_resized(track: tr.Track, words: tuple[Word, ...], index: int, edge: str, t: float, end: float,
                  snap_fps: float | None = None) -> tuple[tr.Track, tuple[Word, ...]]:
     """Word `index` with its `edge` ("start" or "end") at time `t`; its keys (and their phones'
-    spans) rescaled inside the new span."""
+    spans) rescaled inside the new span. An edge the next (or previous) word shares moves for both:
+    the boundary between two words, each word's phonemes rescaled inside it."""
     w = words[index]
-    inside = keys_in_word(track, w)
     if snap_fps:
         t = round(t * snap_fps) / snap_fps
-    lo, hi = _neighbour_limits(track, words, index, inside)
-    if edge == "start":
-        start, stop = min(max(t, lo), w.end - MIN_WORD), w.end
+    other = index + 1 if edge == "end" else index - 1
+    shared = 0 <= other < len(words) and abs((words[other].start if edge == "end" else words[other].end)
+                                             - (w.end if edge == "end" else w.start)) < 1e-9
+    if shared:
+        first, second = (index, other) if edge == "end" else (other, index)
+        a, b = words[first], words[second]
+        t = min(max(t, a.start + MIN_WORD), b.end - MIN_WORD)
+        spans = {first: (a.start, t), second: (t, b.end)}
     else:
-        start, stop = w.start, max(min(t, hi, end), w.start + MIN_WORD)
-    scale = (stop - start) / max(w.end - w.start, 1e-9)
+        lo, hi = _neighbour_limits(track, words, index, keys_in_word(track, w))
+        if edge == "start":
+            spans = {index: (min(max(t, lo), w.end - MIN_WORD), w.end)}
+        else:
+            spans = {index: (w.start, max(min(t, hi, end), w.start + MIN_WORD))}
+    new_track = list(track)
+    taken: set[int] = set()
+    for i, (start, stop) in spans.items():
+        old = words[i]
+        scale = (stop - start) / max(old.end - old.start, 1e-9)
 
-    def mapped(x: float) -> float:
-        return start + (x - w.start) * scale
+        def mapped(x: float, old=old, start=start, scale=scale) -> float:
+            return start + (x - old.start) * scale
 
-    sel = set(inside)
-    new_track = tuple(replace(k, time=mapped(k.time), span=None if k.span is None else
-                              (mapped(k.span[0]), mapped(k.span[1]))) if i in sel else k
-                      for i, k in enumerate(track))
-    new_words = words[:index] + (replace(w, start=start, end=stop),) + words[index + 1:]
-    return new_track, new_words
+        for k in keys_in_word(track, old):
+            if k in taken:
+                continue  # a key on the shared boundary belongs to the first word
+            taken.add(k)
+            key = track[k]
+            new_track[k] = replace(key, time=mapped(key.time), span=None if key.span is None else
+                                   (mapped(key.span[0]), mapped(key.span[1])))
+    new_words = tuple(replace(x, start=spans[i][0], end=spans[i][1]) if i in spans else x for i, x in enumerate(words))
+    return tuple(new_track), new_words
 
 
 def word_retyped(track: tr.Track, words: tuple[Word, ...], index: int, text: str,
