@@ -18,6 +18,9 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QFormLayout, QGridLayout, Q
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.core.track import FPS_CHOICES, MODEL_TITLES, MODELS
+from viseme_editor.widgets.timecode import fps_text, parse_fps
+
+MIXED = "\u2014"  # shown for a value the selected visemes do not share
 
 
 class GestureSlider(QSlider):
@@ -133,9 +136,11 @@ class Inspector(QWidget):
         gf.addRow("Constraint", row)
         self.fps = QComboBox()
         for f in FPS_CHOICES:
-            self.fps.addItem(f"{f:g} fps", f)
-        self.fps.setToolTip("Frame rate of the solved curves")
-        self.fps.activated.connect(lambda i: self._doc.set_settings(fps=self.fps.itemData(i), text="Frame rate"))
+            self.fps.addItem(f"{fps_text(f)} fps", f)
+        self.fps.addItem("Custom...", "custom")
+        self.fps.setToolTip("Frame rate of the solved curves, the frame grid and the exports "
+                            "(23.976 and 29.97 are the exact NTSC rates 24000/1001 and 30000/1001)")
+        self.fps.activated.connect(self._fps_chosen)
         gf.addRow("Frame rate", self.fps)
         self.viseme_set = QComboBox()
         self.viseme_set.addItem("default (bundled)", None)
@@ -174,6 +179,25 @@ class Inspector(QWidget):
             self._doc.relabel(self._sel.indices, label)
         except InputError as e:
             self._prompter.error("Cannot relabel", str(e))
+            self.refresh()
+
+    def _fps_chosen(self, i: int) -> None:
+        fps = self.fps.itemData(i)
+        if fps == "custom":
+            text = self._prompter.text("Frame rate", "Frames per second (e.g. 20, 23.976 or 30000/1001):",
+                                       fps_text(self._doc.settings.fps))
+            if text is None:
+                self.refresh()
+                return
+            try:
+                fps = parse_fps(text)
+            except ValueError as e:
+                self._prompter.error("Cannot use frame rate", str(e))
+                self.refresh()
+                return
+        if fps != self._doc.settings.fps:
+            self._doc.set_settings(fps=fps, text="Frame rate")
+        else:
             self.refresh()
 
     def _set_dominance(self, v: int, key) -> None:
@@ -248,6 +272,9 @@ class Inspector(QWidget):
             self.override_grid.addWidget(lab, r, 2)
             self.override_rows[name] = (cb, sl, lab)
 
+    def _dominance_on(self, key, name: str) -> float:
+        return _effective_dominance(self._doc, key, name)
+
     def refresh(self) -> None:
         self._show()
         self.refreshed.emit()
@@ -257,6 +284,8 @@ class Inspector(QWidget):
         s = doc.settings
         self.constraint.set_quietly(constraint_to_slider(s.constraint))
         self.constraint_value.setText("none" if s.constraint == 0 else f"x{s.constraint:.2f}")
+        if self.fps.findData(s.fps) < 0:  # a custom rate: listed before "Custom..."
+            self.fps.insertItem(self.fps.count() - 1, f"{fps_text(s.fps)} fps", s.fps)
         _set_combo(self.fps, s.fps)
         _set_combo(self.model, s.model)
         _set_combo(self.overlay, s.overlay)
@@ -269,6 +298,7 @@ class Inspector(QWidget):
         for w in (self.label_combo, self.dominance, self.sigma, self.override_box):
             w.setEnabled(enabled)
         if not enabled:
+            self.label_combo.lineEdit().setPlaceholderText("")
             self.dominance.set_quietly(100)
             self.sigma.set_quietly(0)
             self.label_combo.blockSignals(True)
@@ -284,12 +314,14 @@ class Inspector(QWidget):
         else:
             self.summary.setText(f"{len(keys)} visemes, {keys[0].time:.3f}-{keys[-1].time:.3f} s")
         self.label_combo.blockSignals(True)
-        self.label_combo.setCurrentText(k.label if all(x.label == k.label for x in keys) else "")
+        same_label = all(x.label == k.label for x in keys)
+        self.label_combo.setCurrentText(k.label if same_label else "")
+        self.label_combo.lineEdit().setPlaceholderText("" if same_label else MIXED)
         self.label_combo.blockSignals(False)
         self.dominance.set_quietly(int(round(k.dominance * 100)))
-        self.dominance_value.setText(f"{k.dominance * 100:.0f}%")
+        self.dominance_value.setText(_shown(keys, lambda x: x.dominance, lambda v: f"{v * 100:.0f}%"))
         self.sigma.set_quietly(sigma_to_slider(k.sigma_scale))
-        self.sigma_value.setText(f"x{k.sigma_scale:.2f}")
+        self.sigma_value.setText(_shown(keys, lambda x: x.sigma_scale, lambda v: f"x{v:.2f}"))
         try:
             base = doc.viseme_set.viseme_for(k.label, doc.label_set).dominance
         except InputError:
@@ -303,7 +335,24 @@ class Inspector(QWidget):
             cb.blockSignals(False)
             sl.set_quietly(int(round(value * 100)))
             sl.setEnabled(has)
-            lab.setText(f"{value:.2f}")
+            lab.setText(_shown(keys, lambda x, n=name: round(self._dominance_on(x, n), 2), lambda v: f"{value:.2f}"))
+
+
+def _effective_dominance(doc, key, name: str) -> float:
+    """The dominance a key has on one parameter: its override, else the set's value times its scale."""
+    if name in key.override_map:
+        return key.override_map[name]
+    try:
+        base = doc.viseme_set.viseme_for(key.label, doc.label_set).dominance
+    except InputError:
+        base = {}
+    return min(1.0, base.get(name, 0.0) * key.dominance)
+
+
+def _shown(keys, value_of, text) -> str:
+    """The selection's value as text, or MIXED when the selected keys differ."""
+    values = {value_of(k) for k in keys}
+    return text(value_of(keys[0])) if len(values) == 1 else MIXED
 
 
 def _set_combo(combo: QComboBox, data) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 from PySide6.QtCore import QObject, Qt
 
 from viseme_editor.core import track as tr
+from viseme_editor.model import word_edits
 
 _TOGGLE = Qt.KeyboardModifier.ControlModifier | Qt.KeyboardModifier.ShiftModifier
 
@@ -22,6 +23,8 @@ class TrackController(QObject):
         super().__init__(parent)
         self._doc, self._sel, self._playhead, self._view = document, selection, playhead, view_state
         self._drag: tuple[tuple[int, ...], tr.Track] | None = None  # (keys moved, track at the press)
+        self._anchor: int | None = None  # the key a Shift+click extends the range from
+        self.ask_label = None  # () -> label or None: what an insert from the track asks (the window's)
         document.reset.connect(self._drop_drag)
 
     def attach(self, item) -> None:
@@ -40,11 +43,18 @@ class TrackController(QObject):
 
     # ------------------------------------------------------------------ clicks
     def click_key(self, index: int, modifiers) -> None:
-        """Ctrl or Shift toggles the key; a plain click selects it alone."""
-        if modifiers & _TOGGLE:
+        """Ctrl toggles the key; Shift selects the range from the last clicked key to it; a plain
+        click selects it alone."""
+        anchor = self._anchor if self._anchor is not None and self._anchor < len(self._doc.track) else None
+        if modifiers & Qt.KeyboardModifier.ShiftModifier and anchor is not None:
+            lo, hi = sorted((anchor, index))
+            self._sel.set(range(lo, hi + 1))
+            return  # the anchor stays: the next Shift+click reshapes the range from it
+        if modifiers & Qt.KeyboardModifier.ControlModifier:
             self._sel.toggle(index)
         else:
             self._sel.set([index])
+        self._anchor = index
 
     def click_empty(self, time: float, modifiers) -> None:
         """The playhead goes there; a plain click also clears the selection."""
@@ -52,11 +62,17 @@ class TrackController(QObject):
             self._sel.clear()
         self._playhead.set_time(time)
 
-    def insert_and_select(self, time: float) -> int:
-        """A viseme of the set's default label at `time` (on a frame with snap), selected alone.
+    def insert_and_select(self, time: float, label: str | None = None) -> int | None:
+        """A viseme at `time` (on a frame with snap), selected alone; its label `label`, else the
+        one `ask_label()` gives (None: cancelled, nothing inserted), else the set's default.
         Raises InputError (nothing changes) when the set cannot resolve the label."""
-        index = self._doc.insert_key(time, default_label(self._doc), snap=self._view.snap_to_frames)
+        if label is None:
+            label = self.ask_label() if self.ask_label is not None else default_label(self._doc)
+            if not label:
+                return None
+        index = self._doc.insert_key(time, label, snap=self._view.snap_to_frames)
         self._sel.set([index])
+        self._anchor = index
         return index
 
     def nudge(self, frames: int) -> None:
@@ -89,6 +105,49 @@ class TrackController(QObject):
 
     def _drop_drag(self) -> None:
         # a new document mid-drag (an open, a recovery): the drag's base track belongs to the old one
+        self._drag = None
+
+
+class WordController(QObject):
+    """A drag on the word row: the word moves with its phonemes, or one edge moves and its
+    phonemes rescale inside it; one gesture (one undo step), snapped to frames with snap on."""
+
+    def __init__(self, document, view_state, parent: QObject | None = None) -> None:
+        super().__init__(parent)
+        self._doc, self._view = document, view_state
+        self._drag: tuple[int, str, tr.Track, tuple] | None = None  # (word, part, track, words at the press)
+        document.reset.connect(self._drop)
+
+    def attach(self, item) -> None:
+        item.drag_started.connect(self.start)
+        item.dragged.connect(self.drag_by)
+        item.drag_finished.connect(self.finish)
+
+    def start(self, index: int, part: str) -> None:
+        self._drag = (index, part, self._doc.track, self._doc.words)
+        self._doc.begin_gesture()
+
+    def drag_by(self, dt: float) -> None:
+        if self._drag is None:
+            return
+        index, part, track, words = self._drag
+        doc = self._doc
+        fps = doc.settings.fps if self._view.snap_to_frames else None
+        if part == "body":
+            new_track, new_words = word_edits.word_moved(track, words, index, dt, doc.duration, fps)
+            text = f"Move word {words[index].text}"
+        else:
+            edge = words[index].start if part == "start" else words[index].end
+            new_track, new_words = word_edits.word_resized(track, words, index, part, edge + dt, doc.duration, fps)
+            text = f"Stretch word {words[index].text}"
+        doc.set_track_and_words(new_track, new_words, text, merge_key=doc.gesture_key)
+
+    def finish(self) -> None:
+        if self._drag is not None:
+            self._drag = None
+            self._doc.end_gesture()
+
+    def _drop(self) -> None:
         self._drag = None
 
 

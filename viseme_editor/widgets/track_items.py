@@ -8,6 +8,8 @@ InfiniteLine pattern); the TrackController (track_controller.py) turns them into
 
 from __future__ import annotations
 
+import math
+
 import pyqtgraph as pg
 from PySide6.QtCore import QLineF, QPointF, QRectF, Qt, Signal
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetrics, QPen, QStaticText, QTransform
@@ -54,12 +56,85 @@ class _DeviceItem(pg.GraphicsObject):
 
 
 class WordsItem(_DeviceItem):
+    """The words as boxes. Signals (what the mouse asks for; the item changes nothing itself):
+    drag_started(index, part) with part "body", "start" or "end" (a word, or one of its edges,
+    grabbed), dragged(dt from the press, s), drag_finished(), double_clicked(index)."""
+
+    drag_started = Signal(int, str)
+    dragged = Signal(float)
+    drag_finished = Signal()
+    double_clicked = Signal(int)
+
     def __init__(self, document) -> None:
         super().__init__()
         self._doc = document
         self.font = _font(9)
+        self._dragging = False
+        self.setAcceptHoverEvents(True)
         document.changed.connect(self._document_changed)
-        document.reset.connect(self.update)
+        document.reset.connect(self._document_reset)
+
+    def _document_reset(self) -> None:
+        self._dragging = False
+        self.update()
+
+    def hit(self, x: float) -> tuple[int, str] | None:
+        """(word index, "start" / "end" within HIT_PIXELS of an edge, else "body") at time x."""
+        px = self.pixelWidth() or 1e-3
+        best = None
+        for i, w in enumerate(self._doc.words):
+            for part, edge in (("start", w.start), ("end", w.end)):
+                d = abs(x - edge)
+                if d <= HIT_PIXELS * px and (best is None or d < best[0]):
+                    best = (d, i, part)
+        if best is not None:
+            return best[1], best[2]
+        for i, w in enumerate(self._doc.words):
+            if w.start <= x <= w.end:
+                return i, "body"
+        return None
+
+    def hoverEvent(self, ev) -> None:  # noqa: N802 - pyqtgraph hook
+        if ev.isExit() or self._dragging:
+            return
+        hit = self.hit(ev.pos().x())
+        if hit is None:
+            self.setToolTip("")
+            self.setCursor(Qt.CursorShape.ArrowCursor)
+            return
+        w = self._doc.words[hit[0]]
+        fps = self._doc.settings.fps
+        self.setToolTip(f"'{w.text}' {w.start:.3f}-{w.end:.3f} s, frames {int(math.floor(w.start * fps + 1e-6))}-"
+                        f"{int(math.floor(w.end * fps + 1e-6))}: drag to move it with its phonemes, drag an edge "
+                        "to stretch them, double-click to retype the word or its pronunciation")
+        self.setCursor(Qt.CursorShape.SizeHorCursor if hit[1] != "body" else Qt.CursorShape.OpenHandCursor)
+
+    def mouseClickEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton or not ev.double():
+            return
+        hit = self.hit(ev.pos().x())
+        if hit is not None:
+            ev.accept()
+            self.double_clicked.emit(hit[0])
+
+    def mouseDragEvent(self, ev) -> None:  # noqa: N802
+        if ev.button() != Qt.MouseButton.LeftButton:
+            ev.ignore()
+            return
+        x_press = ev.buttonDownPos().x()
+        if ev.isStart():
+            hit = self.hit(x_press)
+            if hit is not None:
+                self._dragging = True
+                self.drag_started.emit(*hit)
+        if not self._dragging:
+            ev.ignore()  # off the words: the view pans
+            return
+        ev.accept()
+        self.dragged.emit(ev.pos().x() - x_press)
+        if ev.isFinish():
+            self._dragging = False
+            self.drag_finished.emit()
 
     def _document_changed(self, parts) -> None:
         if "words" in parts:
@@ -92,7 +167,7 @@ class VisemeTrackItem(_DeviceItem):
     Signals (what the mouse asks for; the item changes nothing itself):
     key_clicked(index, modifiers), empty_clicked(time, modifiers), insert_requested(time) (a double
     click off the keys), drag_started(index) / dragged(dt from the press, s) / drag_finished() (a key
-    dragged), band_selected(start, end) (Shift+drag off the keys, on every move).
+    dragged), band_selected(start, end) (a drag off the keys, on every move: a rubber band).
     """
 
     key_clicked = Signal(int, object)
@@ -151,7 +226,8 @@ class VisemeTrackItem(_DeviceItem):
 
     def tooltip_of(self, index: int) -> str:
         k = self._doc.track[index]
-        text = f"{k.label} at {k.time:.3f} s"
+        fps = self._doc.settings.fps
+        text = f"{k.label} at {k.time:.3f} s, frame {int(math.floor(k.time * fps + 1e-6))}"
         if k.dominance != 1.0:
             text += f", dominance x{k.dominance:.2f}"
         if k.sigma_scale != 1.0:
@@ -236,8 +312,8 @@ class VisemeTrackItem(_DeviceItem):
             return  # no tooltip while dragging (pyqtgraph sends hovers with every move)
         i = self.index_at(ev.pos().x())
         self.setToolTip(self.tooltip_of(i) if i is not None else
-                        "Viseme track: drag a viseme to move it, double-click to insert, "
-                        "Ctrl+click or Shift+drag to select several")
+                        "Viseme track: drag a viseme to move it, double-click to insert, Ctrl+click to add "
+                        "to the selection, Shift+click for a range, drag on empty track to select with a band")
 
     def mouseClickEvent(self, ev) -> None:  # noqa: N802
         if ev.button() != Qt.MouseButton.LeftButton:
@@ -260,13 +336,13 @@ class VisemeTrackItem(_DeviceItem):
         x_press = ev.buttonDownPos().x()
         if ev.isStart():
             i = self.index_at(x_press)
-            if i is None and ev.modifiers() & Qt.KeyboardModifier.ShiftModifier:
-                self._gesture = "band"  # Shift+drag: select a range
+            if i is None:
+                self._gesture = "band"  # a drag off the keys: a rubber band selects a range
             elif i is not None:
                 self._gesture = "move"
                 self.drag_started.emit(i)
         if self._gesture is None:
-            ev.ignore()  # off the keys: the view pans instead
+            ev.ignore()
             return
         ev.accept()
         x, finish = ev.pos().x(), ev.isFinish()
