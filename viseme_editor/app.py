@@ -174,10 +174,17 @@ def _install_playback(editor: Editor) -> None:
     from viseme_editor.services.playback import create_player
     from viseme_editor.widgets.mouth_preview import create_preview
 
+    from viseme_editor.widgets.mouth_drawings import MouthDrawings
+
     editor.install_player(create_player(editor.playhead, editor.document))
-    preview = create_preview(editor.playhead, editor.solution, editor.document)
+    editor.drawings = MouthDrawings(editor.window)
+    problem = editor.drawings.restore()
+    if problem:
+        editor.window.statusBar().showMessage(problem, 10_000)
+    preview = create_preview(editor.playhead, editor.solution, editor.document, editor.drawings)
     editor.install_preview(preview)
     preview.set_time(editor.playhead.time)
+    _install_drawings_menu(editor)
     menu = editor.window.file_menu
     quit_action = menu.actions()[-1]
     export = QAction("Export Mouth &PNG Sequence...", editor.window)
@@ -191,11 +198,66 @@ def _install_playback(editor: Editor) -> None:
     menu.insertSeparator(quit_action)
 
 
+def _install_drawings_menu(editor: Editor) -> None:
+    """View > Mouth Drawings: the parametric mouth, a bundled drawn set, or the animator's folder."""
+    from PySide6.QtGui import QActionGroup
+
+    from viseme_editor.widgets.mouth_drawings import BUNDLED_SETS, bundled_folder
+
+    drawings, window = editor.drawings, editor.window
+    menu = window.view_menu.addMenu("Mouth &Drawings")
+    group = QActionGroup(menu)
+    choices: dict[str, QAction] = {}
+
+    def add(title: str, path: str | None, tip: str) -> QAction:
+        action = menu.addAction(title)
+        action.setCheckable(True)
+        action.setStatusTip(tip)
+        group.addAction(action)
+        action.triggered.connect(lambda: choose(path))
+        choices[path or ""] = action
+        return action
+
+    def choose(path: str | None) -> None:
+        try:
+            drawings.choose(path)
+        except ValueError as exc:
+            editor.prompter.error("Mouth drawings", str(exc))
+        drawings.persist()
+        show_choice()
+
+    def choose_folder() -> None:
+        path = editor.prompter.directory("Folder of mouth drawings (named by shape: AI E O ... MBP FV rest, "
+                                         "or A-H X)", start_dir=drawings.path or editor.session.start_dir())
+        if path:
+            choose(path)
+        show_choice()
+
+    def show_choice() -> None:
+        current = drawings.path or ""
+        for path, action in choices.items():
+            action.setChecked(bool(path) == bool(current) and (not path or same_folder(path, current)))
+
+    add("&Parametric Mouth", None, "Draw the mouth from the curves")
+    for name, title in BUNDLED_SETS.items():
+        add(f"{title} (bundled drawings)", bundled_folder(name), f"Draw the bundled {title} mouth shapes")
+    menu.addSeparator()
+    editor.drawings_folder_action = menu.addAction("Choose &Folder...")
+    editor.drawings_folder_action.setStatusTip("Draw your own mouth shapes: a folder of PNG or SVG images named by shape")
+    editor.drawings_folder_action.triggered.connect(choose_folder)
+    editor.drawings_actions = choices
+    show_choice()
+
+
+def same_folder(a: str, b: str) -> bool:
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
 def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
     """Export the mouth of the full solve of the document as it is now into `folder` (asked for when
     None); the frame count."""
     from viseme_editor.core.errors import InputError
-    from viseme_editor.mouth.png_sequence import export_png_sequence
+    from viseme_editor.mouth.png_sequence import export_folder_sequence, export_png_sequence
     from viseme_editor.mouth import MouthTrack
 
     # the full solve of the state now, never a drag preview or an older state's (solved now if need
@@ -212,8 +274,13 @@ def export_mouth_sequence(editor: Editor, folder: str | None = None) -> int:
     from viseme_editor.widgets.mouth_preview import phone_spans
 
     track = MouthTrack.from_result(result, phones=phone_spans(editor.document))
+    drawings = getattr(editor, "drawings", None)
+    frames = None if drawings is None else drawings.frames(editor.document, result)
     try:
-        paths = export_png_sequence(track, folder, fps=editor.document.settings.fps)
+        if frames is not None:  # the animator's drawings, at their own size, on a transparent background
+            paths = export_folder_sequence(frames, folder, frames.folder.natural_size())
+        else:
+            paths = export_png_sequence(track, folder, fps=editor.document.settings.fps)
     except (OSError, InputError, ValueError) as exc:
         editor.prompter.error("Export mouth PNG sequence", f"{folder}: cannot write the images ({exc})")
         return 0

@@ -42,7 +42,7 @@ def write_png_sequence(run, output: str, options: dict, images: dict) -> list[Pa
     if folder is not None:
         shapes = frame_shapes(data, folder.shape_set, min_hold=options.get("min_hold", 1),
                               on_twos=options.get("on_twos", False))
-        size = images["size"] or _drawing_size(folder)
+        size = images["size"] or folder.natural_size(DEFAULT_SIZE)
         frames = FolderFrames(folder, shapes, data.fps)
         return export_folder_sequence(frames, output, size, background=colour)
     track = MouthTrack.from_result(run.result, phones=[(p.start, p.end, p.text) for p in data.phones])
@@ -50,14 +50,6 @@ def write_png_sequence(run, output: str, options: dict, images: dict) -> list[Pa
     if colour is None or background == "skin":
         return export_png_sequence(track, output, fps=data.fps, size=size, transparent=colour is None)
     return _over_colour(export_png_sequence(track, output, fps=data.fps, size=size, transparent=True), colour)
-
-
-def _drawing_size(folder) -> tuple[int, int]:
-    from PySide6.QtGui import QImageReader
-
-    reader = QImageReader(str(folder.files[folder.shapes[-1]]))
-    size = reader.size()
-    return (size.width(), size.height()) if size.isValid() and not size.isEmpty() else DEFAULT_SIZE
 
 
 def _over_colour(paths: list[Path], colour) -> list[Path]:

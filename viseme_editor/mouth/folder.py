@@ -69,6 +69,13 @@ class MouthFolder:
     def shapes(self) -> tuple[str, ...]:
         return SETS[self.shape_set]
 
+    def natural_size(self, default: tuple[int, int] = (320, 240)) -> tuple[int, int]:
+        """The size the drawings were made at (the rest drawing's), else `default`."""
+        from PySide6.QtGui import QImageReader
+
+        size = QImageReader(str(self.files[self.shapes[-1]])).size()
+        return (size.width(), size.height()) if size.isValid() and not size.isEmpty() else default
+
     def drawing(self, shape: str, width: int, height: int) -> QImage:
         """The drawing of ``shape`` scaled to fit width x height (aspect kept), unpadded."""
         key = (shape, int(width), int(height), 0)

@@ -81,6 +81,13 @@ class MouthPreview(QWidget):
         return self._track
 
     @property
+    def drawing_shown(self) -> str | None:
+        """The shape whose drawing is shown (a mouth folder's), or None for the parametric mouth."""
+        if self._drawings is None:
+            return None
+        return self._drawings.shape_at(0.0 if self._pose_time != self._pose_time else self._pose_time)
+
+    @property
     def show_label(self) -> bool:
         return self._show_label
 
@@ -199,10 +206,11 @@ def phone_spans(document: Any) -> tuple:
                                 audio_duration=document.audio_duration).phones
 
 
-def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthPreview:
+def create_preview(playhead: Any, solution: Any, document: Any = None, drawings: Any = None) -> MouthPreview:
     """The editor's preview: follows `playhead`, redraws from `solution.result` whenever a solve is
     applied, labelled with the phone whose span holds the playhead (of `document.track`, when a
-    document is given)."""
+    document is given). `drawings`: a widgets.mouth_drawings.MouthDrawings whose folder, when one
+    is chosen, is drawn instead of the parametric mouth."""
     preview = MouthPreview()
     preview.follow(playhead)
 
@@ -210,11 +218,16 @@ def create_preview(playhead: Any, solution: Any, document: Any = None) -> MouthP
         result = getattr(solution, "result", None)
         if result is None:
             preview.set_track(None)
+            preview.set_drawings(None)
             return
         preview.set_track(MouthTrack.from_result(result, phones=phone_spans(document)) if document is not None
                           else MouthTrack.from_result(result, keys=None))
+        if drawings is not None and document is not None:
+            preview.set_drawings(drawings.frames(document, result))
 
     solution.result_changed.connect(refresh)
+    if drawings is not None:
+        drawings.changed.connect(refresh)
     if document is not None:
         document.changed.connect(lambda parts: "track" in parts and refresh())
         document.reset.connect(refresh)
