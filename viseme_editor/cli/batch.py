@@ -1,8 +1,13 @@
-"""``viseme-solve batch INPUTS... -o OUTDIR --format F [--jobs N] [--dask ADDRESS] [--force]``.
+"""``viseme-solve batch INPUTS... -o OUTDIR --format F [--jobs N] [--dask ADDRESS] [--force] [--speaker S]``.
 
-INPUTS are files, folders (their alignment and audio files, by extension, not recursive) or glob patterns. A file is a job when it is an
-alignment file, or an audio file with its transcript beside it (same stem, ``.txt``); ``.txt`` files
-themselves are transcripts, not jobs, and hidden files are skipped. Each job writes
+INPUTS are files, folders (their alignment, audio and project files, by extension, not recursive) or glob
+patterns. A file is a job when it is an alignment file, an editor project, or an audio file with its
+transcript beside it (same stem, ``.txt``); ``.txt`` files themselves are transcripts, not jobs, and
+hidden files are skipped. Every input is read as the single solve reads it: ``--speaker NAME|INDEX``
+picks that speaker of each (an input without it fails alone, its error listing the speakers it has);
+without it a multi-speaker input is read at its default speaker and stderr and the summary say which
+were dropped; a Papagayo project keeps its frame rate unless ``--fps`` is given, an editor project its
+frame rate, constraint, viseme set and recording unless options say otherwise. Each job writes
 ``OUTDIR/<stem><extension of F>`` (``<name><extension>`` where two inputs share a stem) atomically.
 
 Jobs run in parallel across processes (``--jobs``, default: the number of cores), or on a Dask
@@ -38,9 +43,10 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
 from viseme_editor.core.errors import InputError
-from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
-                                       add_solve_options, add_version, export_options, format_extension,
-                                       fps_and_constraint, same_file, whole_number)
+from viseme_editor.cli.options import (CONSTRAINT_DEFAULT, PROG, Parser, UsageError, add_export_options,
+                                       add_format_option, add_solve_options, add_speaker_option, add_version,
+                                       export_options, format_extension, fps_and_constraint, same_file,
+                                       whole_number)
 from viseme_editor.cli.status import say
 
 EXIT_OK, EXIT_FAILED = 0, 1
@@ -48,7 +54,7 @@ TRANSCRIPT_EXT = ".txt"
 # In a folder, only files with these extensions are jobs (a README or an image beside the takes is
 # not a failed job); files named on the command line are always tried.
 INPUT_EXTENSIONS = {".textgrid", ".lab", ".mlf", ".rec", ".tsv", ".json", ".xml", ".pgo", ".pg2", ".csv",
-                    ".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff"}
+                    ".wav", ".flac", ".ogg", ".oga", ".opus", ".mp3", ".aif", ".aiff", ".vproj"}
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,8 @@ class JobResult:
     message: str = ""
     frames: int = 0
     seconds: float = 0.0
+    dropped: tuple[str, ...] = ()  # the speakers of a multi-speaker input that were not read
+    notes: tuple[str, ...] = ()  # lines for stderr about this input (the speakers dropped, a missing recording)
 
 
 # ----------------------------------------------------------------------------- collecting
@@ -149,40 +157,76 @@ def up_to_date(job: Job) -> bool:
 
 
 def run_job(job: Job, fmt: str, settings: dict[str, Any], options: dict[str, Any]) -> JobResult:
-    """Solve one input and write its output. Never raises for a bad input: the result says why."""
+    """Solve one input and write its output. Never raises for a bad input: the result says why.
+
+    settings: fps, constraint, visemes, distribute, speaker, and fps_given / constraint_given (a
+    Papagayo project keeps its own frame rate, an editor project its own settings, unless given)."""
     t0 = time.perf_counter()
     if job.problem:
         return JobResult(job.input, job.output, "failed", job.problem)
+
+    def failed(message: str) -> JobResult:
+        return JobResult(job.input, job.output, "failed", message, seconds=time.perf_counter() - t0)
+
     try:
         import warnings
 
         from viseme_editor import pipeline
         from viseme_editor.io.atomic import write_atomic
-        from viseme_editor.visemes import BuildSettings, load_viseme_set
         from viseme_editor.cli.solve import render
 
+        notes: list[str] = []
         try:
-            text = pipeline.read_transcript(job.transcript) if job.transcript else None
-            vs = load_viseme_set(settings.get("visemes"))
-            bs = BuildSettings(fps=settings.get("fps", 30.0), constraint=settings.get("constraint", 1.0))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                run = pipeline.run(job.input, text=text, text_source=job.transcript, settings=bs, viseme_set=vs,
-                                   timing=pipeline.DISTRIBUTE if settings.get("distribute") else pipeline.ALIGN)
-            data = render(run, fmt, options)
-            write_atomic(job.output, data)
-        except pipeline.SolveFailed as e:
-            return JobResult(job.input, job.output, "failed", str(e), seconds=time.perf_counter() - t0)
-        except InputError as e:
-            return JobResult(job.input, job.output, "failed", str(e), seconds=time.perf_counter() - t0)
+                run, dropped = _solve_input(job, settings, notes)
+            write_atomic(job.output, render(run, fmt, options))
+        except (pipeline.SolveFailed, InputError) as e:
+            return failed(str(e))
         except (ValueError, OSError) as e:
-            return JobResult(job.input, job.output, "failed", f"{job.input}: {e}", seconds=time.perf_counter() - t0)
+            return failed(f"{job.input}: {e}")
         status = "relaxed" if run.status == "relaxed" else "ok"
         return JobResult(job.input, job.output, status, "", int(run.result.trajectory.shape[0]),
-                         time.perf_counter() - t0)
+                         time.perf_counter() - t0, dropped=dropped, notes=tuple(notes))
     except Exception as e:  # a bug in one job must not stop the batch
-        return JobResult(job.input, job.output, "failed", f"{job.input}: internal error ({type(e).__name__}: {e})",
-                         seconds=time.perf_counter() - t0)
+        return failed(f"{job.input}: internal error ({type(e).__name__}: {e})")
+
+
+def _quiet(stage: str, message: str) -> None:
+    pass
+
+
+def _solve_input(job: Job, settings: dict[str, Any], notes: list[str]):
+    """(the pipeline run, the speakers dropped) of one input, read the way the single solve reads it."""
+    import dataclasses
+
+    from viseme_editor import pipeline
+    from viseme_editor.cli.solve import dropped_speakers_line, run_project
+    from viseme_editor.io.project import is_project_file
+    from viseme_editor.visemes import BuildSettings, load_viseme_set
+
+    speaker = settings.get("speaker")
+    bs = BuildSettings(fps=settings.get("fps", 30.0), constraint=settings.get("constraint", 1.0))
+    if is_project_file(job.input):
+        if speaker is not None:
+            raise InputError(job.input, "is an editor project: it holds one track and has no speakers to choose "
+                                        f"(--speaker {speaker})")
+        vs = load_viseme_set(settings["visemes"]) if settings.get("visemes") is not None else None
+        run = run_project(job.input, bs, vs, _quiet, fps_given=settings.get("fps_given", True),
+                          constraint_given=settings.get("constraint_given", True), warn=notes.append)
+        return run, ()
+    text = pipeline.read_transcript(job.transcript) if job.transcript else None
+    vs = load_viseme_set(settings.get("visemes"))
+    alignment, recording = pipeline.read_input(
+        job.input, text=text, text_source=job.transcript, speaker=speaker,
+        timing=pipeline.DISTRIBUTE if settings.get("distribute") else pipeline.ALIGN)
+    if speaker is None and alignment.dropped_speakers:
+        notes.append(dropped_speakers_line(job.input, alignment))
+    if not settings.get("fps_given", True) and alignment.fps:  # a Papagayo project: its own frame rate
+        bs = dataclasses.replace(bs, fps=float(alignment.fps))
+    duration = None if recording is None else float(recording.duration)
+    run = pipeline.solve_alignment(alignment, vs, bs, audio_duration=duration)
+    return run, alignment.dropped_speakers if speaker is None else ()
 
 
 # ----------------------------------------------------------------------------- running
@@ -577,11 +621,16 @@ class _DaskLogsQuiet:
             logging.getLogger(n).setLevel(level)
 
 
+def _dropped_column(r: JobResult) -> str:
+    return f" (dropped the speakers {', '.join(repr(s) for s in r.dropped)})" if r.dropped else ""
+
+
 def summary_table(results: Iterable[JobResult]) -> str:
     rows = [("file", "status", "frames", "seconds", "output / error")]
     for r in results:
         rows.append((r.input, r.status, str(r.frames) if r.frames else "-",
-                     f"{r.seconds:.2f}" if r.seconds else "-", " ".join((r.message or r.output).split())))
+                     f"{r.seconds:.2f}" if r.seconds else "-", " ".join((r.message or r.output).split())
+                     + _dropped_column(r)))
     widths = [max(len(row[c]) for row in rows) for c in range(4)]
     lines = ["  ".join(row[c].ljust(widths[c]) for c in range(4)) + "  " + row[4] for row in rows]
     counts: dict[str, int] = {}
@@ -606,6 +655,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask distributed scheduler (tcp://host:port)")
     p.add_argument("--force", action="store_true", help="redo jobs whose output is up to date")
     add_solve_options(p)
+    add_speaker_option(p)
     add_export_options(p)
     return p
 
@@ -628,7 +678,9 @@ def batch_main(argv: Sequence[str]) -> int:
         raise InputError(outdir, f"cannot create the output folder ({e.strerror or e})") from None
     files, problems = expand_inputs(args.inputs)
     jobs = plan_jobs(files, outdir, format_extension(args.format))
-    settings = {"fps": fps, "constraint": constraint, "visemes": args.visemes, "distribute": args.distribute}
+    settings = {"fps": fps, "constraint": constraint, "visemes": args.visemes, "distribute": args.distribute,
+                "speaker": args.speaker, "fps_given": args.fps is not None,
+                "constraint_given": args.constraint != CONSTRAINT_DEFAULT}
     bar = ProgressBar(len(jobs))
     with StopSignals() as stop:
         try:
@@ -638,6 +690,8 @@ def batch_main(argv: Sequence[str]) -> int:
             bar.close()
         results += [JobResult(msg.split(": ", 1)[0], "", "failed", msg) for msg in problems]
         for r in results:
+            for note in r.notes:
+                say(note)
             if r.status == "failed":
                 say(f"error: {r.message}")
         sys.stdout.write(summary_table(results))

@@ -103,12 +103,15 @@ def refuse_overwriting_inputs(output: str, inputs: Iterable[tuple[str, str | Non
 # ----------------------------------------------------------------------------- shared options
 
 
+CONSTRAINT_DEFAULT = "1"  # the --constraint default: an editor project keeps its own constraint then
+
+
 def add_solve_options(parser: argparse.ArgumentParser) -> None:
     """--fps, --visemes, --constraint, --distribute: how an input becomes curves."""
     parser.add_argument("--fps", metavar="N", default=None,
                         help="frame rate of the curves (default 30; a Papagayo or editor project: its own)")
     parser.add_argument("--visemes", metavar="SET.json", help="viseme set file (default: the bundled set)")
-    parser.add_argument("--constraint", metavar="X", default="1",
+    parser.add_argument("--constraint", metavar="X", default=CONSTRAINT_DEFAULT,
                         help="global physical-limit scale: 1 = the set's limits, larger = tighter (damped), 0 = none")
     parser.add_argument("--distribute", action="store_true",
                         help="audio input: spread the transcript over the voiced regions instead of forced alignment")

@@ -44,13 +44,11 @@ from typing import Sequence, TextIO
 
 from viseme_editor.core.errors import InputError
 from viseme_editor.io.atomic import write_atomic
-from viseme_editor.cli.options import (PROG, Parser, UsageError, add_export_options, add_format_option,
-                                       add_image_options, add_solve_options, add_speaker_option, add_version,
+from viseme_editor.cli.options import (CONSTRAINT_DEFAULT, PROG, Parser, UsageError, add_export_options,
+                                       add_format_option, add_image_options, add_solve_options, add_speaker_option, add_version,
                                        export_options, fps_and_constraint, image_options,
                                        refuse_overwriting_inputs)
 from viseme_editor.io.project import is_project_file
-
-CONSTRAINT_DEFAULT = "1"  # the --constraint default: a project's own constraint is kept then
 from viseme_editor.cli.status import EXIT_OK, EXIT_SOLVER, CommandFailed, one_line, say
 
 USAGE = f"""%(prog)s INPUT [options]
@@ -237,14 +235,16 @@ def _run(args: argparse.Namespace, text: str | None, text_source: str | None, se
     if is_project_file(args.input):
         if text is not None:
             raise InputError(args.input, "is an editor project; --text/--text-file only apply to audio input")
-        return _run_project(args, settings, viseme_set, progress)
+        if args.speaker is not None:
+            raise UsageError("--speaker: an editor project holds one track, it has no speakers to choose")
+        return run_project(args.input, settings, viseme_set, progress, fps_given=args.fps is not None,
+                           constraint_given=args.constraint != CONSTRAINT_DEFAULT, audio=args.audio)
     t0 = time.perf_counter()
     alignment, recording = pipeline.read_input(
         args.input, audio=args.audio, text=text, text_source=text_source, speaker=args.speaker,
         timing=pipeline.DISTRIBUTE if args.distribute else pipeline.ALIGN, progress=progress)
     if args.speaker is None and alignment.dropped_speakers:
-        say(f"{args.input}: read the speaker {alignment.speaker!r} and dropped "
-            + ", ".join(repr(s) for s in alignment.dropped_speakers) + " (choose another with --speaker NAME|INDEX)")
+        say(dropped_speakers_line(args.input, alignment))
     if args.fps is None and alignment.fps:  # a Papagayo project is solved at its own frame rate
         settings = dataclasses.replace(settings, fps=float(alignment.fps))
     duration = None if recording is None else float(recording.duration)
@@ -252,40 +252,46 @@ def _run(args: argparse.Namespace, text: str | None, text_source: str | None, se
                                     timings={"input": time.perf_counter() - t0})
 
 
-def _run_project(args: argparse.Namespace, settings, viseme_set, progress):
-    """An editor project: its own keys, and unless the options say otherwise its frame rate,
-    constraint, viseme set and recording."""
+def dropped_speakers_line(path: str, alignment) -> str:
+    """The line that says which speakers of a multi-speaker `path` were not read."""
+    return (f"{path}: read the speaker {alignment.speaker!r} and dropped "
+            + ", ".join(repr(s) for s in alignment.dropped_speakers) + " (choose another with --speaker NAME|INDEX)")
+
+
+def run_project(path: str, settings, viseme_set, progress, *, fps_given: bool, constraint_given: bool,
+                audio: str | None = None, warn=say):
+    """An editor project: its own keys, and unless the options say otherwise (``fps_given``,
+    ``constraint_given``, ``audio``, a `viseme_set`) its frame rate, constraint, viseme set and
+    recording. `warn` is told when the project's recording is missing."""
     from viseme_editor import pipeline
     from viseme_editor.core.track import alignment_from_track
     from viseme_editor.io.project import load_project
     from viseme_editor.pipeline.document import load_recording
     from viseme_editor.visemes import parse_viseme_set
 
-    if args.speaker is not None:
-        raise UsageError("--speaker: an editor project holds one track, it has no speakers to choose")
-    progress("load", f"reading {args.input}")
-    data = load_project(args.input)
+    progress("load", f"reading {path}")
+    data = load_project(path)
     state = data.state
     if viseme_set is None:
         viseme_set = _project_viseme_set(state, parse_viseme_set)
     changes = {}
-    if args.fps is None:
+    if not fps_given:
         changes["fps"] = float(state.settings.fps)
-    if args.constraint == CONSTRAINT_DEFAULT:
+    if not constraint_given:
         changes["constraint"] = float(state.settings.constraint)
     settings = dataclasses.replace(settings, **changes)
     state = dataclasses.replace(state, settings=dataclasses.replace(
         state.settings, fps=float(settings.fps), constraint=float(settings.constraint)))  # the document is solved
-    audio_path = args.audio or data.audio_path
+    audio_path = audio or data.audio_path
     duration = None
     if audio_path:
-        if args.audio is None and not os.path.isfile(audio_path):
-            say(f"{args.input}: the project's recording {audio_path} is missing; solved without it")
+        if audio is None and not os.path.isfile(audio_path):
+            warn(f"{path}: the project's recording {audio_path} is missing; solved without it")
         else:
             duration = float(load_recording(audio_path).duration)
     keys = alignment_from_track(state.track, state.label_set, state.words, duration)
     return pipeline.solve_document(state, viseme_set, settings, audio_duration=duration, progress=progress,
-                                   alignment=dataclasses.replace(keys, source=os.fspath(args.input)))
+                                   alignment=dataclasses.replace(keys, source=os.fspath(path)))
 
 
 def _project_viseme_set(state, parse_viseme_set):
