@@ -12,6 +12,7 @@ import numpy as np
 from . import pieces
 from .assemble import Stacked, assemble, rest_pins, target_arrays
 from .driver import run, unscale
+from .hard_limits import keep_hard_limits
 from .evaluate import DEFAULT_ELASTIC_PENALTY, HARD_TOLERANCE, hard_violation, make_result, window_result
 from .ipm import IpmOutcome
 from .problem import Parameter, Problem
@@ -98,8 +99,8 @@ def _solve_stacked(problem: Problem, params: list[int], warm_start: SolveResult 
         retry = run(soft, None, cancel, tol, left)
         retry.iterations += outcome.iterations
         if retry.status in ("optimal", "cancelled") or outcome.status != "optimal":
-            st, outcome = soft, retry
-    return st, outcome
+            st, outcome, pin_rest = soft, retry, False
+    return st, keep_hard_limits(problem, st, outcome, pins=pins, pin_rest=pin_rest, cancel=cancel, tol=tol)
 
 
 def _limits_changed(problem: Problem, previous: SolveResult | None, params) -> bool:
@@ -192,6 +193,8 @@ def solve_window(problem: Problem, previous: SolveResult, start: float, end: flo
     # warm: the previous curve with its duals (a start from the curve alone, duals not centred, made
     # the interior point cycle); run() restarts cold when that does not converge quickly
     outcome = run(st, previous, cancel, tol, max_iter, limits_changed=_limits_changed(problem, previous, params))
+    outcome = keep_hard_limits(problem, st, outcome, pins=pins, cancel=cancel, tol=tol,
+                               anchor=previous.trajectory[lo:hi + 1, params])
     if outcome.status not in ("cancelled",):
         trajectory[lo:hi + 1, params] = unscale(st, outcome.state.x)
     result = make_result(problem, trajectory, outcome, st, _time.perf_counter() - t0, previous=previous,
