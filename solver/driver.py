@@ -30,6 +30,8 @@ LIMITS_WORK = 3.0
 EXACT_NEWTON = 60
 # Newton steps allowed for polishing the interior point's answer where soft rows are exact.
 POLISH_NEWTON = 10
+# Newton steps for finishing a stalled interior point (measured: 13-14 where it stalls).
+STALLED_NEWTON = 30
 # A previous result that missed more than this share of the soft rows skips semismooth Newton.
 WIDELY_RELAXED = 0.02
 
@@ -135,13 +137,32 @@ def _run_ipm(st: Stacked, x0: np.ndarray, warm: dict | None, cancel, tol: float,
         x0 = feasible_start(st, rows, x0)
     state = initial_state(st, rows, x0, warm)
     outcome = _iterate(st, state, tol, max_iter if warm is None else min(max_iter, WARM_ITERATIONS), cancel)
+    outcome = _finish_stalled(st, outcome, tol, max_iter, cancel)
     left = max_iter - outcome.iterations
     if warm is not None and outcome.status not in ("optimal", "cancelled") and left > 0:
         # a poor warm start must never cost the answer: fall back to a cold start (within max_iter)
         state = initial_state(st, rows, feasible_start(st, rows, unconstrained_start(st)))
-        cold = _iterate(st, state, tol, left, cancel)
+        cold = _finish_stalled(st, _iterate(st, state, tol, left, cancel), tol, left, cancel)
         cold.iterations += outcome.iterations
         outcome = cold
+    return outcome
+
+
+def _finish_stalled(st: Stacked, outcome: IpmOutcome, tol: float, max_iter: int, cancel) -> IpmOutcome:
+    """Semismooth Newton from a stalled interior point (residuals tiny, complementarity stuck)."""
+    if outcome.status != "stalled":
+        return outcome
+    left = max_iter - outcome.iterations
+    if left > 0:
+        y = outcome.state.z_upper - outcome.state.z_lower
+        fast = solve_ssn(st, outcome.state.x, y, tol=tol, max_newton=min(left, STALLED_NEWTON),
+                         max_work=STALLED_NEWTON, cancel=cancel)
+        outcome.iterations += fast.iterations
+        if fast.status == "optimal":
+            return IpmOutcome(state=state_from_multipliers(st, fast.x, fast.y), status="optimal",
+                              iterations=outcome.iterations, residual=fast.residual,
+                              message=f"{outcome.message}; finished by semismooth Newton ({fast.iterations} steps)")
+    outcome.status = "max_iterations"
     return outcome
 
 

@@ -82,8 +82,10 @@ def keep_hard_limits(problem: Problem, st: Stacked, outcome: IpmOutcome, *, pins
     state.x = ((projected - st.offset) / st.scale).T.reshape(-1)
     status = outcome.status if outcome.status != "optimal" or moved <= HARD_TOLERANCE else "inaccurate"
     message = (f"{outcome.message}; stopped at KKT residual {outcome.residual:.1e} with a hard limit missed by "
-               f"{broken:.1e} of the scale: projected onto the hard limits (moved {moved:.1e} of the scale)")
-    return IpmOutcome(state=state, status=status, iterations=outcome.iterations + found.iterations,
+               f"{broken:.1e} of the scale: projected onto the hard limits (moved {moved:.1e} of the scale, "
+               f"{found.iterations} more iterations)")
+    # (the projection's iterations are not counted against max_iter: it is the price of a result at all)
+    return IpmOutcome(state=state, status=status, iterations=outcome.iterations,
                       residual=outcome.residual, message=message)
 
 

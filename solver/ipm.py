@@ -32,6 +32,13 @@ FEASIBLE_BELOW = 0.1
 # The feasible start keeps hard rows this fraction of their width inside their bounds.
 START_MARGIN = 0.05
 MU_FLOOR = 0.1
+# Stalled: primal and dual residuals below STALL_RESIDUAL, but the best max(residual, mu) has not
+# halved in STALL_ITERATIONS iterations. Seen where a range's inside is nearly flat (only the tie-break
+# pulls there): the iterates swing between its two sides and mu stays ~1e-3 for 100 iterations, while
+# semismooth Newton from that point converges in ~14 steps (the driver hands it over).
+STALL_RESIDUAL = 1e-8
+STALL_ITERATIONS = 10
+STALL_GAIN = 0.5
 TRACE = False  # print per-iteration progress (debugging)
 
 
@@ -359,6 +366,7 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
     # no count here: the driver spends a solve's budget over several calls, and result.iterations totals them
     status, message = "max_iterations", "no convergence within the iteration limit"
     best: tuple = (np.inf, None, np.inf)
+    best_anchor: tuple = (np.inf, 0)  # the last best score that halved the one before, and its iteration
     it = 0
     rph, rps = np.empty((2, H)), np.empty_like(cur.ss)
     for it in range(1, max_iter + 1):
@@ -401,6 +409,11 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
         score = max(residual, mu)
         if score < best[0]:
             best = (score, cur, residual)
+            if score < STALL_GAIN * best_anchor[0]:
+                best_anchor = (score, it)
+        elif residual < STALL_RESIDUAL and it - best_anchor[1] >= STALL_ITERATIONS:
+            status, message = "stalled", f"complementarity stalled at mu {mu:.1e} after {it} iterations"
+            break
         Wh = zh / sh
         Ws = zs / ss
         E = g * g * (Ws[0] + Ws[1]) + Ws[2]
@@ -459,7 +472,7 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
             ss=np.where(ms > 0, np.maximum(ss + a_s * dss, 1e-300), 1.0),
             zs=np.where(ms > 0, np.maximum(zs + a_s * dzs, 1e-300), 0.0),
         )
-    if status in ("max_iterations", "inaccurate") and best[1] is not None:
+    if status in ("max_iterations", "inaccurate", "stalled") and best[1] is not None:
         # round-off stalls the last digits: keep the best iterate, and call it converged when close
         cur, residual = best[1], best[2]
         if best[0] < ACCEPTABLE_RESIDUAL:
