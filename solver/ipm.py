@@ -112,9 +112,10 @@ class Rows:
         for b in self.blocks:
             m = b.per_param
             dst = self._block(out, b)
-            dst[:] = 0.0
-            for a, ca in enumerate(b.stencil):
-                dst += ca * X[:, a:a + m]
+            first, *rest = b.stencil
+            np.multiply(X[:, :m], first, out=dst)
+            for a, ca in enumerate(rest, start=1):
+                _add_scaled(dst, ca, X[:, a:a + m])
         if self.n_generic:
             xp = np.concatenate([x, [0.0, 0.0]])
             out[self.g0:] = self.c0 * xp[self.i0] + self.c1 * xp[self.i1] + self.c2 * xp[self.i2]
@@ -125,7 +126,7 @@ class Rows:
         for b in self.blocks:
             V, m = self._block(v, b), b.per_param
             for a, ca in enumerate(b.stencil):
-                Y[:, a:a + m] += ca * V
+                _add_scaled(Y[:, a:a + m], ca, V)
         y = Y.reshape(-1)
         if self.n_generic:
             vg = v[self.g0:]
@@ -148,6 +149,16 @@ class Rows:
             off1 += np.bincount(self.idx2, weights=self.cc_off1 * np.concatenate((dg, dg)), minlength=N + 2)[:N]
             off2 += np.bincount(self.i0, weights=self.cc_off2 * dg, minlength=N + 2)[:N]
         return diag, off1, off2
+
+
+def _add_scaled(dst: np.ndarray, coef: float, src: np.ndarray) -> None:
+    """dst += coef * src in place, without a temporary for the stencils' +-1 (same rounding as before)."""
+    if coef == 1.0:
+        np.add(dst, src, out=dst)
+    elif coef == -1.0:
+        np.subtract(dst, src, out=dst)
+    else:
+        dst += coef * src
 
 
 def banded_mul(diag: np.ndarray, off1: np.ndarray, off2: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -369,6 +380,8 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
     best_anchor: tuple = (np.inf, 0)  # the last best score that halved the one before, and its iteration
     it = 0
     rph, rps = np.empty((2, H)), np.empty_like(cur.ss)
+    work = tuple(np.empty((2, H)) if i % 2 == 0 else np.empty_like(cur.ss) for i in range(8))
+    v = np.empty(rows.R)
     for it in range(1, max_iter + 1):
         if cancel is not None and cancel():
             status, message, it = "cancelled", "cancelled by the caller", it - 1
@@ -426,21 +439,43 @@ def interior_point(st: Stacked, state: IpmState, *, tol: float = 1e-9, max_iter:
             break
 
         def newton(rch: np.ndarray, rcs: np.ndarray):
-            th = (zh * rph - rch) / sh
-            ts = ms * (zs * rps - rcs) / ss
+            # the (2, H) and (3, S) results go to buffers allocated once per solve (the corrector's
+            # right-hand side is formed from the predictor's before this overwrites them)
+            th, ts, ah, as_, dsh, dss, dzh, dzs = work
+            np.multiply(zh, rph, out=th)
+            np.subtract(th, rch, out=th)
+            np.divide(th, sh, out=th)
+            np.multiply(zs, rps, out=ts)
+            np.subtract(ts, rcs, out=ts)
+            np.divide(ts, ss, out=ts)
+            np.multiply(ts, ms, out=ts)
             rhs_e = -r_de + g * (ts[0] + ts[1]) + ts[2]
-            v = np.concatenate([th[1] - th[0], ts[1] - ts[0] + g * dw * rhs_e / E])
-            rhs_x = -r_dx - rows.tmul(v)
-            dx, _ = lapack.dpbtrs(factor, (free * rhs_x)[:, None], lower=1)
+            np.subtract(th[1], th[0], out=v[:H])
+            np.subtract(ts[1], ts[0], out=v[H:])
+            v[H:] += g * dw * rhs_e / E
+            rhs_x = rows.tmul(v)
+            np.add(rhs_x, r_dx, out=rhs_x)
+            np.multiply(rhs_x, free, out=rhs_x)
+            np.negative(rhs_x, out=rhs_x)
+            dx, _ = lapack.dpbtrs(factor, rhs_x[:, None], lower=1)
             dx = free * dx[:, 0]
             cdx = rows.mul(dx)
             cdh, cds = cdx[:H], cdx[H:]
             de = (rhs_e - g * dw * cds) / E
             gde = g * de
-            ah = np.stack([-cdh, cdh])
-            as_ = np.stack([-cds - gde, cds - gde, -de])
-            dsh, dss = mh * (-rph - ah), ms * (-rps - as_)
-            dzh, dzs = Wh * ah + th, Ws * as_ + ts
+            np.negative(cdh, out=ah[0])
+            ah[1] = cdh
+            np.negative(cds, out=as_[0])
+            np.subtract(as_[0], gde, out=as_[0])
+            np.subtract(cds, gde, out=as_[1])
+            np.negative(de, out=as_[2])
+            for d_s, r_p, a, m_ in ((dsh, rph, ah, mh), (dss, rps, as_, ms)):
+                np.add(r_p, a, out=d_s)
+                np.negative(d_s, out=d_s)
+                np.multiply(d_s, m_, out=d_s)
+            for d_z, w_, a, t_ in ((dzh, Wh, ah, th), (dzs, Ws, as_, ts)):
+                np.multiply(w_, a, out=d_z)
+                np.add(d_z, t_, out=d_z)
             return dx, de, dsh, dzh, dss, dzs
 
         # predictor (affine scaling); step lengths and centring per parameter
