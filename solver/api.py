@@ -116,8 +116,9 @@ def _limits_changed(problem: Problem, previous: SolveResult | None, params) -> b
 
 def _rests_conflict(problem: Problem, params: list[int]) -> bool:
     """True when two rest values cannot both be held within the physical limits: going from rest to
-    rest over the clip needs |r1 - r0| <= accel_limit * T^2 / 4 (accelerate, then brake) and
-    <= velocity limit * T. Pinning them would leave the interior point nothing feasible to find."""
+    rest over the clip covers at most accel_limit * T^2 / 4 (accelerate, then brake), and with a
+    velocity limit v at most v * (T - v / accel_limit) (accelerate to v, cruise, brake). Pinning them
+    would leave the interior point nothing feasible to find."""
     T = max(problem.duration - 3.0 / problem.fps, 1.0 / problem.fps)
     for pi in params:
         par = problem.parameters[pi]
@@ -125,11 +126,20 @@ def _rests_conflict(problem: Problem, params: list[int]) -> bool:
             continue
         gap = par.rest_end - par.rest_start
         vel = par.rise_limit if gap > 0 else par.fall_limit
-        if par.accel_limit is not None and abs(gap) > par.accel_limit * T * T / 4:
-            return True
-        if vel is not None and abs(gap) > vel * T:
+        if abs(gap) > _longest_travel(par.accel_limit, vel, T):
             return True
     return False
+
+
+def _longest_travel(accel: float | None, vel: float | None, T: float) -> float:
+    """How far a curve at rest at both ends of T seconds can go within |S''| <= accel and |S'| <= vel."""
+    if accel is None:
+        return np.inf if vel is None else vel * T
+    if accel <= 0:
+        return 0.0
+    if vel is None or T < 2.0 * vel / accel:  # the peak velocity accel * T / 2 stays below vel
+        return accel * T * T / 4
+    return vel * (T - vel / accel)
 
 
 def _unchanged_parameters(problem: Problem, previous: SolveResult, elastic_penalty: float, tol: float) -> list[int]:

@@ -96,3 +96,15 @@ def test_problems_built_from_real_files_solve(path, constraint):
     for result in (warm, window):
         assert result.status in ("optimal", "relaxed"), result.message
         assert _broken(moved, result) <= HARD_TOLERANCE
+
+
+def test_rests_too_far_apart_for_both_limits_together_become_soft():
+    # 4 units in 5.25 s: within the acceleration limit alone (7 units) and the velocity limit alone
+    # (4.2), not both (accelerate to 0.8 in 0.8 s, cruise, brake: 3.6)
+    par = solver.Parameter(name="p", targets=(solver.Target(time=2.0, mean=-1.0, weight=0.5),),
+                           accel_limit=1.0, rise_limit=0.8, fall_limit=0.8, rest_start=0.0, rest_end=-4.0)
+    problem = solver.Problem(fps=24.0, n_frames=129, parameters=(par,))
+    result = solver.solve(problem)
+    assert result.status == "relaxed"
+    assert [v.kind for v in result.violations if v.kind.startswith("rest")]
+    assert _broken(problem, result) <= HARD_TOLERANCE
