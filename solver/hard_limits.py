@@ -66,7 +66,7 @@ def keep_hard_limits(problem: Problem, st: Stacked, outcome: IpmOutcome, *, pins
     projected = unscale(pst, found.state.x)
     if not np.isfinite(projected).all():
         projected = curves
-    still = hard_violation(proj, list(range(len(params))), projected)
+    still = hard_violation(problem, params, projected)
     if still > HARD_TOLERANCE:
         # the projection stopped early too (limits far below the values' scale): move toward a curve
         # known to keep the limits until no limit is broken (the set is convex)
@@ -74,7 +74,7 @@ def keep_hard_limits(problem: Problem, st: Stacked, outcome: IpmOutcome, *, pins
                                                                  st.frame_lo, frame_hi)
         if anchors is not None:
             projected = pull_inside(problem, params, projected, anchors)
-            still = hard_violation(proj, list(range(len(params))), projected)
+            still = hard_violation(problem, params, projected)
     if not still < broken:
         return outcome
     moved = float(np.max(np.abs(projected - curves) / st.scale))
