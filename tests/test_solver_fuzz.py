@@ -15,7 +15,9 @@ from problem_factory import move_target
 from solver.evaluate import HARD_TOLERANCE, hard_violation
 from solver.hard_limits import anchor_curves, pull_inside
 
-ALIGNMENTS = sorted((Path(__file__).parent / "data" / "alignments").iterdir())
+# every alignment file of the test data, the real-file corpus included (its SOURCES.md aside)
+ALIGNMENTS = sorted(p for p in (Path(__file__).parent / "data" / "alignments").rglob("*")
+                    if p.is_file() and p.suffix.lower() != ".md")
 FUZZ = settings(max_examples=6, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow])
 
@@ -87,7 +89,12 @@ def test_problems_built_from_real_files_solve(path, constraint):
     from viseme_editor import pipeline
     from viseme_editor.visemes import BuildSettings
 
-    run = pipeline.run(path, settings=BuildSettings(constraint=constraint))
+    from viseme_editor.core.errors import InputError
+
+    try:
+        run = pipeline.run(path, settings=BuildSettings(constraint=constraint))
+    except InputError as exc:  # the corpus's refused files (tests/test_import_real_files.py checks why)
+        pytest.skip(f"refused: {exc}")
     assert run.result.status in ("optimal", "relaxed"), run.result.message
     assert _broken(run.problem, run.result) <= HARD_TOLERANCE
     moved, lo, hi = _drag(run.problem, 1)
