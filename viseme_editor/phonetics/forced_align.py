@@ -76,6 +76,7 @@ from viseme_editor.io.audio import load_audio
 from viseme_editor.core.alignment import ARPABET, Alignment, Phone, Word
 from viseme_editor.phonetics import cmu
 from viseme_editor.phonetics.arpabet import SILENCE, base, duration_weight, is_vowel
+from viseme_editor.phonetics.refine import refine_alignment
 from viseme_editor.phonetics.g2p import DICTIONARY, Transcription, TranscribedWord, text_to_phonemes
 from viseme_editor.phonetics.voiced import (
     Region,
@@ -418,11 +419,21 @@ def _words_text(words: Sequence[TranscribedWord], a: int, b: int, limit: int = 6
 
 @dataclass(frozen=True)
 class AlignReport:
-    """How a recording was aligned: the chunks (start, end, aligned by pocketsphinx or not) and how
-    many words were spread over speech regions instead of aligned."""
+    """How a recording was aligned: the chunks (start, end, aligned by pocketsphinx or not), how
+    many words were spread over speech regions instead of aligned, and how many stop boundaries the
+    refinement moved (kept out of ``Alignment.notes``, which the editor shows as a message)."""
 
     chunks: tuple[tuple[float, float, bool], ...]
     words_spread: int
+    boundaries_moved: int = 0  # stop boundaries moved onto closures and bursts (``refine=True``)
+    refined: bool = False
+
+    @property
+    def refinement_note(self) -> str:
+        """What the stop refinement did, in one line (empty when it was off)."""
+        if not self.refined:
+            return ""
+        return f"stop boundaries refined on the waveform: {self.boundaries_moved} moved onto closures and bursts"
 
 
 def force_align(
@@ -431,16 +442,19 @@ def force_align(
     *,
     fallback: bool = True,
     max_chunk_seconds: float = MAX_CHUNK_SECONDS,
+    refine: bool = True,
 ) -> Alignment:
     """Phones and words of ``transcript`` timed on ``audio`` (an :class:`Audio` or a path).
 
     Recordings longer than ``max_chunk_seconds`` are aligned in chunks of at most that length, cut
-    at pauses (memory and time linear in length).
+    at pauses (memory and time linear in length). With ``refine`` (the default) the stops' boundaries
+    are then moved onto their closure gaps and release bursts in the waveform where it shows them
+    clearly (:mod:`viseme_editor.phonetics.refine`).
 
     Raises :class:`InputError` when the audio cannot be read, holds no speech, or the transcript has
     no words; with ``fallback=False`` also when pocketsphinx cannot align every word.
     """
-    return force_align_report(audio, transcript, fallback=fallback, max_chunk_seconds=max_chunk_seconds)[0]
+    return force_align_report(audio, transcript, fallback=fallback, max_chunk_seconds=max_chunk_seconds, refine=refine)[0]
 
 
 def force_align_report(
@@ -449,6 +463,7 @@ def force_align_report(
     *,
     fallback: bool = True,
     max_chunk_seconds: float = MAX_CHUNK_SECONDS,
+    refine: bool = True,
 ) -> tuple[Alignment, AlignReport]:
     """:func:`force_align` and a report of the chunks it used."""
     if not isinstance(audio, Audio):
@@ -485,7 +500,10 @@ def force_align_report(
         source="pocketsphinx+fallback" if run.fell_back else "pocketsphinx",
         notes=tuple(run.notes) + tuple(transcription.warnings),
     )
-    return alignment, AlignReport(tuple(run.chunks), run.words_spread)
+    moved = 0
+    if refine:
+        alignment, moved = refine_alignment(alignment, audio)
+    return alignment, AlignReport(tuple(run.chunks), run.words_spread, moved, refine)
 
 
 class _Run:
