@@ -40,6 +40,14 @@ with a note. The words up to the first failure are kept; then, in this order:
 
 Every step taken is said in ``Alignment.notes`` (source "pocketsphinx", or "pocketsphinx+fallback").
 
+Stops refined on the waveform
+-----------------------------
+pocketsphinx's 10 ms frames and blurred models can start a stop's closure on the vowel before it
+(the P of "up" on the vowel's loudest part). By default (``refine=True``) each stop's start is then
+moved to the onset of its closure gap and its end to just after its release burst where the signal
+shows them clearly (:mod:`viseme_editor.phonetics.refine`); ``AlignReport.boundaries_moved`` counts
+the moves (not a note: ``Alignment.notes`` is shown to the user as a message).
+
 Long recordings
 ---------------
 pocketsphinx's time and memory grow faster than the length of what it aligns (an hour passed 8 GB),

@@ -111,7 +111,9 @@ def _frame_db(x: np.ndarray, hop: int) -> np.ndarray:
 def _gaps(sig: _Signal, lo: float, hi: float) -> list[tuple[float, float]]:
     """(onset, end) of each clear closure gap whose onset lies in [lo, hi]."""
     db = sig.db
-    k_lo, k_hi = max(1, sig.frame(lo)), min(len(db) - 1, sig.frame(hi))
+    # only onsets inside [lo, hi]: the first frame starting at or after lo, the last starting by hi
+    k_lo = max(1, int(np.ceil(lo * sig.sr / sig.hop - 1e-9)))
+    k_hi = min(len(db) - 1, sig.frame(hi))
     min_frames = int(round(_MIN_GAP / HOP))
     before = int(round(_BEFORE / HOP))
     gaps = []
