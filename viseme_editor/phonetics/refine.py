@@ -9,12 +9,14 @@ near the aligner's boundaries and moves the boundaries onto them:
 - energy: RMS in 5 ms frames, in dB relative to the utterance's speech level (the 95th percentile of
   the frames above the noise floor's 10th percentile + 10 dB);
 - a closure gap: at least 15 ms of frames 35 dB or more under that level, after a louder stretch
-  (at least 10 dB over the gap's threshold in the 30 ms before it);
-- the closure onset must lie within 60 ms of the stop's start and between the middles of the phone
-  before and of the stop itself (so the phone order is kept);
+  (at least 6 dB over the gap's threshold in the 30 ms before it);
+- the closure onset must lie within 60 ms of the stop's start, after the middle of the phone before
+  and before the middle of the phone after (so the phone order is kept); a gap two stops could take
+  goes to the one whose start is nearer;
 - the release: the first sharp rise (10 dB in one frame) of the energy above 2 kHz at the gap's end,
   else the gap's end. The stop's end is moved to 10 ms after it when the aligner ended the stop
-  before the release or more than 40 ms after it (the aspiration between is the aligner's call);
+  before the release or more than 60 ms after it (the aspiration between is the aligner's call:
+  moving the following vowel's onset onto the burst would put it before its voicing);
 - a stop after a pause keeps its start (its closure is silence either way); two proposals for one
   boundary (the release of one stop, the closure of the next) give the closure;
 - a move that leaves any phone shorter than 20 ms is not made.
