@@ -234,9 +234,10 @@ def test_tighter_constraint_gives_smaller_peak_to_peak(tmp_path):
     assert total[0.0] > total[1.0] > total[4.0], total
     assert total[2.0] > total[4.0]
     for name in ptp[0.0]:
-        # (lower_lip_tuck stays ~1e-4 here; lip_protrusion's AO overshoot grows to 0.604 vs 0.595 at
-        # 4: the final silence's pull to rest makes the slow curve come down sooner)
-        assert ptp[4.0][name] <= ptp[0.0][name] + 0.015, name
+        # (lower_lip_tuck stays ~1e-4 here; lip_protrusion's AO rounding peaks at 0.63 at 4 vs 0.58 at
+        # 0: four times slower lips start rounding late after the T of "not", now on its closure at
+        # 0.878 s, and overshoot the rounding target of "baldy" by 0.05 on the way)
+        assert ptp[4.0][name] <= ptp[0.0][name] + 0.06, name
 
 
 def test_user_copy_of_the_viseme_set_changes_a_mean(tmp_path, vs):
