@@ -631,15 +631,17 @@ def test_help_lists_every_shortcut_from_the_actions_with_f1_and_has_about(qtbot,
 def test_the_mouth_preview_names_the_phone_whose_span_holds_the_playhead(qtbot, animator):
     ed = animator
     doc, vp = ed.document, ed.window.timeline.view.viewport()
-    aa, t = doc.track[9], doc.track[10]
-    assert (aa.label, t.label) == ("AA1", "T") and t.span[0] < 0.5 * (aa.time + t.time)
-    inside_t = t.span[0] + 0.3 * (0.5 * (aa.time + t.time) - t.span[0])  # in T's span, nearer to AA1's key
+    # two neighbours where the second's span starts before their midpoint: there the nearest key is
+    # the first, the phone under the playhead the second
+    aa, t = next((a, b) for a, b in zip(doc.track, doc.track[1:])
+                 if b.span and b.span[0] < 0.5 * (a.time + b.time) - 0.03 and a.label != b.label)
+    inside_t = t.span[0] + 0.5 * (0.5 * (aa.time + t.time) - t.span[0])  # in t's span, nearer to aa's key
     assert abs(inside_t - aa.time) < abs(inside_t - t.time)
     qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=wave_pos(ed, inside_t))
     assert ed.playhead.time == pytest.approx(inside_t, abs=0.005)
-    assert ed.preview.label == "T"
+    assert ed.preview.label == t.label
     qtbot.mouseClick(vp, Qt.MouseButton.LeftButton, pos=wave_pos(ed, 0.5 * (aa.span[0] + aa.span[1])))
-    assert ed.preview.label == "AA1"
+    assert ed.preview.label == aa.label
 
 
 def test_the_inspector_shows_mixed_values_of_a_multi_selection(qtbot, animator):
