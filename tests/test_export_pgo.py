@@ -124,3 +124,17 @@ def test_the_editors_export_offers_pgo_and_writes_the_demo_track(assembled_edito
     assert [w.text for w in back.words] == [w.text for w in doc.words]
     spoken = [k for k in doc.track if load_viseme_set().viseme_for(k.label).name != "sil"]
     assert len([p for p in back.phones if p.label != "rest"]) == len(spoken)
+
+
+def test_a_rhubarb_track_is_drawn_by_its_own_shapes_not_read_as_arpabet(tmp_path):
+    # Rhubarb's B is a slightly open mouth with clenched teeth, D wide open, F rounded: as ARPAbet
+    # letters they would be a closure (MBP), a D (etc) and a labiodental (FV)
+    src = tmp_path / "line.tsv"
+    src.write_text("0.00\tX\n0.20\tB\n0.50\tD\n0.90\tF\n1.20\tX\n")
+    data = solved(src, 30.0)
+    assert data.label_set == "rhubarb"
+    out = tmp_path / "line.pgo"
+    export(data, "pgo", out)
+    phonemes = [label for w in papagayo_ng_open(out.read_text())["voices"][0]["words"] for _, label in w["phonemes"]]
+    assert phonemes == ["etc", "AI", "U"]
+    assert "MBP" not in phonemes and "FV" not in phonemes

@@ -34,6 +34,7 @@ class ExportData:
     phones: tuple[Interval, ...] = ()
     words: tuple[Interval, ...] = ()
     viseme_set: Any = None  # viseme_editor.visemes.VisemeSet (for the nearest mouth shape)
+    label_set: str = "arpabet"  # what the phones' labels are (arpabet, rhubarb, preston_blair, oculus)
     source: str = ""
     sound_file: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
@@ -65,7 +66,8 @@ class ExportData:
         phones = tuple(Interval(float(e.start), float(e.end), e.phoneme) for e in run.track)
         words = tuple(Interval(float(w.start), float(w.end), w.text) for w in run.alignment.words)
         return cls(trajectory=r.trajectory, fps=float(run.problem.fps), parameter_names=tuple(r.parameter_names),
-                   phones=phones, words=words, viseme_set=run.viseme_set, source=run.alignment.source or "")
+                   phones=phones, words=words, viseme_set=run.viseme_set, source=run.alignment.source or "",
+                   label_set=run.alignment.label_set)
 
     @classmethod
     def from_document(cls, document: Any, result: Any) -> "ExportData":
@@ -85,7 +87,8 @@ class ExportData:
         words = tuple(Interval(float(w.start), float(w.end), getattr(w, "text", "")) for w in (document.words or ()))
         return cls(trajectory=result.trajectory, fps=fps, parameter_names=tuple(result.parameter_names),
                    phones=tuple(phones), words=words, viseme_set=document.viseme_set,
-                   source=document.path or "", sound_file=document.audio_path or "")
+                   source=document.path or "", sound_file=document.audio_path or "",
+                   label_set=getattr(document, "label_set", None) or "arpabet")
 
 
 def positive_int(name: str, value: Any, low: int = 1) -> int:

@@ -47,10 +47,12 @@ class _Word:
     phonemes: list[tuple[int, str]] = field(default_factory=list)
 
 
-def _viseme(viseme_set, label: str):
+def _viseme(viseme_set, label: str, label_set: str = "arpabet"):
+    """The viseme of `label` read in the track's own label set first (a Rhubarb B is an open mouth,
+    an ARPAbet B a closure), then in the others."""
     from viseme_editor.core.errors import InputError
 
-    for label_set in ("arpabet", LABEL_SET, "rhubarb"):
+    for label_set in dict.fromkeys((label_set, "arpabet", LABEL_SET, "rhubarb")):
         try:
             return viseme_set.viseme_for(label, label_set)
         except (InputError, KeyError, ValueError):
@@ -70,6 +72,7 @@ class _Converter:
         self.by_viseme = {self.viseme_set.viseme_for(s, LABEL_SET).name: s for s in self.shapes.names}
         self.silence = self.viseme_set.viseme_for(REST[LABEL_SET], LABEL_SET).name
         self.parameter_names = data.parameter_names
+        self.label_set = data.label_set
         self.cache: dict[str, str | None] = {}
 
     def __call__(self, label: str) -> str | None:
@@ -79,9 +82,9 @@ class _Converter:
         return self.cache[label]
 
     def _convert(self, label: str) -> str | None:
-        if label in self.names:
+        if self.label_set == LABEL_SET and label in self.names:
             return None if label == REST[LABEL_SET] else label
-        viseme = _viseme(self.viseme_set, label)
+        viseme = _viseme(self.viseme_set, label, self.label_set)
         if viseme is None:
             return "etc"
         if viseme.name == self.silence:
