@@ -453,8 +453,9 @@ def test_dragging_a_word_moves_its_phonemes_with_it(qtbot, animator):
     assert dt == pytest.approx(0.1, abs=1 / fps) and on_frame(moved.start, fps)
     assert moved.end - moved.start == pytest.approx(baldy.end - baldy.start)
     for i, k in enumerate(doc.track):
-        if i in inside:
-            assert k.time == pytest.approx(before_track[i].time + dt) and k.label == before_track[i].label
+        if i in inside:  # with snap on (the default) each key lands on the frame nearest its moved time
+            assert k.time == pytest.approx(before_track[i].time + dt, abs=0.5 / fps + 1e-9) and on_frame(k.time, fps)
+            assert k.label == before_track[i].label
             assert k.span[0] == pytest.approx(before_track[i].span[0] + dt)
         else:
             assert k == before_track[i], "keys outside the word stay"
@@ -478,10 +479,11 @@ def test_dragging_a_word_edge_rescales_its_phonemes_inside_it(qtbot, animator):
     w = doc.words[4]
     assert w.start == baldy.start and w.end == pytest.approx(baldy.end + 0.12, abs=1 / fps) and on_frame(w.end, fps)
     scale = (w.end - w.start) / (baldy.end - baldy.start)
-    for i in inside:
+    for i in inside:  # rescaled, then on the nearest frame (snap is on by default)
         old, new = before_track[i], doc.track[i]
-        assert new.time == pytest.approx(w.start + (old.time - baldy.start) * scale)
-        assert w.start <= new.time <= w.end
+        assert new.time == pytest.approx(w.start + (old.time - baldy.start) * scale, abs=0.5 / fps + 1e-9)
+        assert on_frame(new.time, fps) and w.start <= new.time <= w.end
+    assert [doc.track[i].time for i in inside] == sorted({doc.track[i].time for i in inside})
     assert doc.track[inside[-1] + 1] == before_track[inside[-1] + 1]
     assert doc.undo_stack.count() == 1 and doc.undo_stack.undoText() == "Stretch word baldy"
 

@@ -56,7 +56,26 @@ def word_moved(track: tr.Track, words: tuple[Word, ...], index: int, dt: float, 
     new_words = words[:index] + (replace(w, start=w.start + dt, end=w.end + dt),) + words[index + 1:]
     sel = set(inside)
     new_track = tuple(k.moved(k.time + dt) if i in sel else k for i, k in enumerate(track))
+    if snap_fps:
+        new_track = _keys_on_frames(new_track, inside, snap_fps, w.start + dt, w.end + dt)
     return new_track, new_words
+
+
+def _keys_on_frames(track: tr.Track, indices: Sequence[int], fps: float, start: float, stop: float) -> tr.Track:
+    """The keys `indices` (in time order) each on its nearest frame, one frame apart at least, strictly
+    inside start..stop (a key on a word's edge would belong to both words); the track unchanged when
+    they do not fit (a word shorter than its keys' frames)."""
+    lo, hi = math.floor(start * fps + 1e-9) + 1, math.ceil(stop * fps - 1e-9) - 1
+    frames: list[int] = []
+    for i in sorted(indices, key=lambda i: track[i].time):
+        frame = max(round(track[i].time * fps), lo, frames[-1] + 1 if frames else lo)
+        frames.append(frame)
+    if frames and frames[-1] > hi:
+        return track
+    out = list(track)
+    for i, frame in zip(sorted(indices, key=lambda i: track[i].time), frames):
+        out[i] = replace(track[i], time=frame / fps)
+    return tuple(out)
 
 
 def word_resized(track: tr.Track, words: tuple[Word, ...], index: int, edge: str, t: float, end: float,
@@ -98,7 +117,12 @@ def word_resized(track: tr.Track, words: tuple[Word, ...], index: int, edge: str
             new_track[k] = replace(key, time=mapped(key.time), span=None if key.span is None else
                                    (mapped(key.span[0]), mapped(key.span[1])))
     new_words = tuple(replace(x, start=spans[i][0], end=spans[i][1]) if i in spans else x for i, x in enumerate(words))
-    return tuple(new_track), new_words
+    new_track = tuple(new_track)
+    if snap_fps:
+        for i, (start, stop) in spans.items():
+            moved = [k for k in keys_in_word(track, words[i]) if k in taken]
+            new_track = _keys_on_frames(new_track, moved, snap_fps, start, stop)
+    return new_track, new_words
 
 
 def word_retyped(track: tr.Track, words: tuple[Word, ...], index: int, text: str,
