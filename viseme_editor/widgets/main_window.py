@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-from PySide6.QtCore import QEvent, QObject, Qt, Signal
+from PySide6.QtCore import QEvent, QKeyCombination, QObject, Qt, Signal
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import QDockWidget, QLabel, QMainWindow, QScrollArea, QToolBar, QWidget
 
@@ -456,9 +456,26 @@ class MainWindow(QMainWindow):
                            "Cohen-Massaro, splines) and exported to animation tools.</p>")
 
     def eventFilter(self, watched: QObject, event: QEvent) -> bool:
-        if watched is self.timeline.view and event.type() == QEvent.Type.KeyPress and self._typed_label(event):
-            return True
+        if watched is self.timeline.view and event.type() == QEvent.Type.KeyPress:
+            if self._playback_key(event) or self._typed_label(event):
+                return True
         return super().eventFilter(watched, event)
+
+    def _playback_key(self, event) -> bool:
+        """A playback shortcut that reached the track as a plain key press triggers its action.
+
+        Qt delivers shortcuts only in the active window; a key that reaches the focused track
+        before the window system has activated the window (right after it is shown, as on Xvfb)
+        comes as a key press instead. When the shortcut fires, no key press follows, so an action
+        never runs twice."""
+        mods = event.modifiers() & ~Qt.KeyboardModifier.KeypadModifier
+        pressed = QKeySequence(QKeyCombination(mods, event.keyCombination().key()))
+        for action in self.playback_menu.actions():
+            if action.isEnabled() and any(k.matches(pressed) == QKeySequence.SequenceMatch.ExactMatch
+                                          for k in action.shortcuts()):
+                action.trigger()
+                return True
+        return False
 
     def _typed_label(self, event) -> bool:
         """A letter typed on the track with visemes selected opens Relabel with it."""
