@@ -11,6 +11,11 @@ with a line holding a single ``.`` (we read the first entry; entries that point 
 A line with no times, or only one time, cannot be placed on the track and is an error. Files whose
 times have a decimal point and stay below 10 000 are read as seconds (wavesurfer/Audacity-style
 label files saved as .lab), with a note.
+
+State-level output (HVite ``-f``) names HMM states: ``sil[2]``, ``sil-k+ih[3]``. The state suffix and
+the triphone context (``left-centre+right``) are dropped to the centre phone, and consecutive states
+of one phone become one phone. A new phone starts where the centre label changes or where a line
+carries an auxiliary name (the model name HVite writes on a phone's first state, then the word).
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ from ._common import (
 )
 
 _NUM_RE = re.compile(r"^[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?$")
+_STATE_RE = re.compile(r"^(?P<model>.+)\[(?P<state>\d+)\]$")
 _WORD_SILENCE = {"sent-start", "sent-end", "<s>", "</s>", "!enter", "!exit", "sil", "sp", "<sil>", "silence", ""}
 
 
@@ -100,12 +106,15 @@ def read_htk_text(path: PathLike, text: str) -> Alignment:
         else:
             raise InputError(path, f"label line {s[:40]!r} has no start and end times, so it cannot be "
                                    "placed in time", line=n)
-        if rest and _is_num(rest[0]):
-            rest = rest[1:]  # the score
-        word = rest[0] if rest and not _is_num(rest[0]) else None
-        rows.append((n, start_tok, end_tok, label, word))
+        rows.append((n, start_tok, end_tok, label, rest))
     if not rows:
         raise InputError(path, "contains no labels")
+    if any(_STATE_RE.match(r[3]) for r in rows):
+        states = len(rows)
+        rows = _merge_states(rows)
+        notes.append(f"state-level labels: {states} HMM states read as {len(rows)} phones")
+    else:
+        rows = [(n, a, b, label, _phone_level_word(rest)) for n, a, b, label, rest in rows]
     fractional = any("." in r[1] or "." in r[2] or "e" in r[1].lower() or "e" in r[2].lower() for r in rows)
     values = [(parse_number(path, r[1], "start time", r[0]), parse_number(path, r[2], "end time", r[0])) for r in rows]
     seconds = fractional and max(max(v) for v in values) < 1e4
@@ -137,6 +146,41 @@ def read_htk_text(path: PathLike, text: str) -> Alignment:
     if current:
         words.append(Word(current[1], current[2], current[0]))
     return finish(path, raw, label_set=label_set, words=words, notes=notes)
+
+
+def _centre_phone(model: str) -> str:
+    """The centre phone of an HTK model name: ``sil-k+ih`` -> ``k`` (monophones stay as they are)."""
+    centre = model.rsplit("-", 1)[-1] if "-" in model[1:] else model
+    return centre.split("+", 1)[0] if "+" in centre[:-1] else centre
+
+
+def _phone_level_word(rest: list[str]) -> str | None:
+    """The auxiliary name after the label and its score: the word HVite puts on a word's first phone."""
+    if rest and _is_num(rest[0]):
+        rest = rest[1:]  # the score
+    return rest[0] if rest and not _is_num(rest[0]) else None
+
+
+def _merge_states(rows: list) -> list:
+    """State-level rows ``(line, start, end, state label, fields after it)`` -> one row per phone with
+    its word."""
+    merged: list[list] = []
+    for n, start_tok, end_tok, label, rest in rows:
+        names = [tok for tok in rest if not _is_num(tok)]  # auxiliary names, without their scores
+        match = _STATE_RE.match(label)
+        model = match.group("model") if match else label
+        phone = _centre_phone(model)
+        word = None
+        if names:
+            # HVite writes the model name on a phone's first state and then the word; a lone name
+            # that is not the model is the word
+            is_model = _centre_phone(names[0]) == phone
+            word = (names[1] if len(names) > 1 else None) if is_model else names[0]
+        if merged and not names and merged[-1][3] == phone:
+            merged[-1][2] = end_tok
+            continue
+        merged.append([n, start_tok, end_tok, phone, word])
+    return [tuple(r) for r in merged]
 
 
 def read_htk(path: PathLike) -> Alignment:
