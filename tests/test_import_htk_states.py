@@ -1,4 +1,5 @@
-"""HTK state-level label files (HVite -f): states and triphones read as one phone each."""
+"""HTK state-level label files (HVite -f): states and triphones read as one phone each; and the
+message for a file whose labels are of no supported phone set."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from viseme_editor.core.errors import InputError
 from viseme_editor.io.alignment import read_alignment, read_htk
 
 # HVite's state alignment in the HTK Book's label structure, start end name [score] {auxname
@@ -66,3 +68,39 @@ def test_state_level_lab_without_names_splits_where_the_centre_phone_changes(tmp
     a = read_htk(_write(tmp_path, "my.lab", lab))
     assert [(p.label, round(p.start, 6), round(p.end, 6)) for p in a.phones] == [
         ("sil", 0.0, 0.06), ("M", 0.06, 0.15), ("AY", 0.15, 0.3), ("sil", 0.3, 0.35)]
+
+
+# ---------------------------------------------------------------- labels of no supported phone set
+
+def _textgrid(phones: list[tuple[float, float, str]]) -> str:
+    end = phones[-1][1]
+    lines = ['File type = "ooTextFile"', 'Object class = "TextGrid"', "", "xmin = 0", f"xmax = {end}",
+             "tiers? <exists>", "size = 1", "item []:", "    item [1]:", '        class = "IntervalTier"',
+             '        name = "phones"', "        xmin = 0", f"        xmax = {end}",
+             f"        intervals: size = {len(phones)}"]
+    for i, (a, b, text) in enumerate(phones, 1):
+        lines += [f"        intervals [{i}]:", f"            xmin = {a}", f"            xmax = {b}",
+                  f'            text = "{text}"']
+    return "\n".join(lines) + "\n"
+
+
+# "ni hao, xia xue" as a Mandarin MFA pinyin model labels it: initials and finals with tone digits
+PINYIN = ["", "n", "i3", "h", "ao3", "", "x", "ia4", "x", "ve3", ""]
+
+
+def test_a_pinyin_textgrid_is_refused_as_no_supported_phone_set(tmp_path):
+    phones = [(round(0.1 * i, 1), round(0.1 * (i + 1), 1), lab) for i, lab in enumerate(PINYIN)]
+    path = _write(tmp_path, "mandarin.TextGrid", _textgrid(phones))
+    with pytest.raises(InputError) as e:
+        read_alignment(path)
+    message = str(e.value)
+    assert "unknown phone label 'ia4'" in message
+    assert ("not a supported phone set (ARPAbet, IPA, X-SAMPA, Rhubarb, Preston Blair, Oculus)"
+            in message)
+    assert "X-SAMPA phone such as" not in message
+
+
+def test_one_typo_in_an_arpabet_file_still_names_arpabet(tmp_path):
+    phones = [(0.0, 0.1, "sil"), (0.1, 0.2, "M"), (0.2, 0.3, "AY1"), (0.3, 0.4, "N"), (0.4, 0.5, "QX")]
+    with pytest.raises(InputError, match=r"unknown phone label 'QX'.*expected an ARPAbet"):
+        read_alignment(_write(tmp_path, "typo.TextGrid", _textgrid(phones)))

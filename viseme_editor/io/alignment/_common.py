@@ -232,8 +232,12 @@ def label_set_for(
     first = next(p for p in raw if p.label == bad)
     meant = _labels.likely_set(in_file_order, order)
     shown = bad if len(bad) <= 40 else bad[:37] + "..."
-    raise InputError(path, f"unknown phone label {shown!r} ({first.place()}): expected "
-                           f"{_labels.DESCRIPTION[meant]}{hint}", line=first.line)
+    if _labels.fits_a_set(in_file_order, order):
+        expected = f"expected {_labels.DESCRIPTION[meant]}"
+    else:
+        expected = f"the file's labels are not a supported phone set ({_labels.SUPPORTED_SETS})"
+    raise InputError(path, f"unknown phone label {shown!r} ({first.place()}): {expected}{hint}",
+                     line=first.line)
 
 
 def resolve_labels(path: PathLike, raw: list[RawPhone], order: tuple[str, ...] = _labels.CLASSIFY_ORDER,

@@ -89,6 +89,14 @@ DESCRIPTION = {
     XSAMPA: "an X-SAMPA phone such as r\\, @ or tS",
 }
 
+# Named when a file's labels fit none of the sets well (another language's phone set, say).
+SUPPORTED_SETS = "ARPAbet, IPA, X-SAMPA, Rhubarb, Preston Blair, Oculus"
+
+# A file is "of" its likely set when at most one distinct label, or at most a quarter of them, fall
+# outside it (a typo or two); more than that is another phone set, such as pinyin with tone digits.
+MAX_STRAY_LABELS = 1
+MAX_STRAY_SHARE = 0.25
+
 
 def canonical(label: str, label_set: str) -> str | None:
     """The canonical spelling of ``label`` in ``label_set``, or None if it does not belong there."""
@@ -167,6 +175,15 @@ def classify(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> 
         if canonical(lab, meant) is None:
             return None, lab
     return None, labels[0] if labels else ""  # pragma: no cover - every label fits the set
+
+
+def fits_a_set(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> bool:
+    """Whether :func:`likely_set` holds ``labels`` well enough to name it when some are unknown."""
+    labels = list(dict.fromkeys(labels))
+    meant = likely_set(labels, order)
+    spoken = [lab for lab in labels if lab.strip().lower() not in ARPABET_SILENCE]
+    stray = sum(canonical(lab, meant) is None for lab in spoken)
+    return stray <= MAX_STRAY_LABELS or stray <= MAX_STRAY_SHARE * len(spoken)
 
 
 def likely_set(labels: Iterable[str], order: tuple[str, ...] = CLASSIFY_ORDER) -> str:
