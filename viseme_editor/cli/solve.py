@@ -212,7 +212,7 @@ def _solve(argv: Sequence[str], progress: _Progress) -> int:
         progress.close()
         _warn(run, args)
         return EXIT_OK
-    data = render(run, fmt, options)
+    data = render(run, fmt, {**options, "output": args.output})  # pgo: the sound path relative to it
     if args.output is None:
         progress.close()
         try:

@@ -57,7 +57,7 @@ def render(data: ExportData, fmt: str, **options: Any) -> str:
 
 def export(data: ExportData, fmt: str, path: str | os.PathLike[str], **options: Any) -> str:
     """Render ``data`` in ``fmt`` and write it atomically to ``path``; returns the path."""
-    text = render(data, fmt, **options)
+    text = render(data, fmt, output=path, **options)  # pgo writes the sound path relative to it
     write_atomic(path, text)
     return os.fspath(path)
 

@@ -65,7 +65,8 @@ class ExportData:
         phones = tuple(Interval(float(e.start), float(e.end), e.phoneme) for e in run.track)
         words = tuple(Interval(float(w.start), float(w.end), w.text) for w in run.alignment.words)
         return cls(trajectory=r.trajectory, fps=float(run.problem.fps), parameter_names=tuple(r.parameter_names),
-                   phones=phones, words=words, viseme_set=run.viseme_set, source=run.alignment.source or "")
+                   phones=phones, words=words, viseme_set=run.viseme_set, source=run.alignment.source or "",
+                   sound_file=run.alignment.audio_path or "")
 
     @classmethod
     def from_document(cls, document: Any, result: Any) -> "ExportData":

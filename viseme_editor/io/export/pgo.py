@@ -23,6 +23,7 @@ else the nearest). A frame rate that is not whole is rounded (Papagayo stores wh
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,16 +156,99 @@ def _orphan(out: list[_Word], phone: Interval, fps: int) -> _Word:
     return _Word(ORPHAN_WORD, start, end)
 
 
-def render(data: ExportData, **_ignored) -> str:
+def render(data: ExportData, *, output: str | os.PathLike[str] | None = None, **_ignored) -> str:
     fps = max(1, int(round(data.fps)))
     words = _words(data, fps, _Converter(data))
     text = " ".join(w.text for w in words)
-    duration = max([int(math.ceil(data.duration * fps - 1e-9)) + 1] + [w.end + 1 for w in words])
-    lines = ["lipsync version 1", data.sound_file or "", str(fps), str(duration), "1",
+    source = _source_project(data.source)
+    kept = source is not None and source.fps == fps and _keep_source_frames(words, source)
+    phrase = source.phrase if kept else (words[0].start, words[-1].end) if words else (0, 0)
+    covered = max([w.end + 1 for w in words], default=0)
+    if kept and source.duration >= covered:
+        duration = source.duration  # the recording's length as Papagayo counted it
+    else:
+        duration = max(int(math.ceil(data.duration * fps - 1e-9)) + 1, covered)
+    lines = ["lipsync version 1", _sound_line(data.sound_file, output), str(fps), str(duration), "1",
              "\tVoice 1", f"\t{text}", "\t1" if words else "\t0"]
     if words:
-        lines += [f"\t\t{text}", f"\t\t{words[0].start}", f"\t\t{words[-1].end}", f"\t\t{len(words)}"]
+        lines += [f"\t\t{text}", f"\t\t{phrase[0]}", f"\t\t{phrase[1]}", f"\t\t{len(words)}"]
         for w in words:
             lines.append(f"\t\t\t{w.text} {w.start} {w.end} {len(w.phonemes)}")
             lines += [f"\t\t\t\t{frame} {label}" for frame, label in w.phonemes]
     return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------- what the source project had
+
+
+def _sound_line(sound_file: str, output: str | os.PathLike[str] | None) -> str:
+    """The recording's path as Papagayo writes it: the bare name beside the project, else relative
+    to the project's folder (Papagayo-NG reads it so), else absolute; "" when there is none."""
+    if not sound_file:
+        return ""
+    if output is None:
+        return sound_file
+    sound = os.path.abspath(sound_file)
+    folder = os.path.dirname(os.path.abspath(os.fspath(output)))
+    if os.path.dirname(sound) == folder:
+        return os.path.basename(sound)
+    try:
+        return os.path.relpath(sound, folder)
+    except ValueError:  # another drive (Windows)
+        return sound
+
+
+@dataclass
+class _Source:
+    """The frames of a Papagayo project the track was read from."""
+
+    fps: int
+    duration: int
+    phrase: tuple[int, int]  # the first phrase's start, the last one's end
+    words: list[tuple[str, int, int]]
+
+
+def _source_project(source: str) -> _Source | None:
+    """The frames of ``source`` when it is a readable Papagayo project (first voice), else None."""
+    if not source.lower().endswith(".pgo") or not os.path.isfile(source):
+        return None
+    try:
+        with open(source, encoding="utf-8", errors="replace") as fh:
+            lines = [ln.strip() for ln in fh.read().splitlines()]
+        fps, duration, n_voices = int(lines[2]), int(lines[3]), int(lines[4])
+        if n_voices < 1:
+            return None
+        i, phrases, words = 8, [], []
+        for _ in range(int(lines[7])):
+            phrases.append((int(lines[i + 1]), int(lines[i + 2])))
+            n_words, i = int(lines[i + 3]), i + 4
+            for _ in range(n_words):
+                word, start, end, n_phonemes = lines[i].rsplit(None, 3)
+                words.append((word, int(start), int(end)))
+                i += 1 + int(n_phonemes)
+    except (OSError, ValueError, IndexError):
+        return None
+    if not phrases:
+        return None
+    return _Source(fps, duration, (phrases[0][0], phrases[-1][1]), words)
+
+
+def _keep_source_frames(words: list[_Word], source: _Source) -> bool:
+    """Give the words the end frames the source had when they are its words unchanged, and say
+    whether all are (then the phrase and the sound duration are the source's too).
+
+    Reading a project keeps words from overlapping, so a word that ended on the frame the next one
+    starts (Papagayo allows it) comes back one frame shorter: any end from there to the source's
+    own end is the source's word."""
+    if len(words) != len(source.words):
+        return False
+    ends = []
+    for i, (w, (text, start, end)) in enumerate(zip(words, source.words)):
+        next_start = source.words[i + 1][1] if i + 1 < len(source.words) else end + 1
+        if w.text != _token(text) or w.start != start or not min(end, next_start - 1) <= w.end <= end:
+            return False
+        ends.append(end)
+    for w, end in zip(words, ends):
+        w.end = end
+    first, last = source.phrase
+    return first <= words[0].start and last >= words[-1].end
