@@ -63,9 +63,9 @@ def test_a_papagayo_project_is_solved_at_its_own_frame_rate(capsys):
 
 
 def test_a_papagayo_projects_recording_is_found_beside_it(tmp_path, capsys):
-    audio = next(Path(__file__).parents[1].glob("viseme_editor/resources/demo/*.wav"), None)
-    if audio is None:
-        pytest.skip("no bundled recording")
+    from viseme_editor.core.bundled import resource_path
+
+    audio = resource_path("demo", "demo.wav")  # the bundled recording of the Papagayo sample's line
     shutil.copy(audio, tmp_path / "baldy.wav")
     shutil.copy(DATA / "papagayo_my_name_is_not_baldy.pgo", tmp_path / "p.pgo")
     _, found, _ = _solve(capsys, str(tmp_path / "p.pgo"))

@@ -37,9 +37,7 @@ SPOKEN = [
 
 
 def fresh_decoder() -> None:
-    """A new pocketsphinx decoder: the shared one carries words added by earlier alignments in the
-    same process, which can shift a boundary by a frame, so these goals are measured as a user's
-    first alignment of each take is."""
+    """A new pocketsphinx decoder, without the words earlier alignments in this process added."""
     from viseme_editor.phonetics import forced_align
 
     with forced_align._lock:
@@ -64,17 +62,45 @@ def spoken(tmp_path_factory):
     return out
 
 
+# The takes of SPOKEN aligned and solved in a fresh interpreter, as `viseme-solve` runs them: in
+# the test process, state left by earlier tests (not found yet) once moved an alignment by a frame.
+FRESH_RUN = r"""
+import json, sys
+import numpy as np, soundfile as sf
+spoken, folder = json.loads(sys.argv[1]), sys.argv[2]
+from speech_edges_support import boundary_misses
+from viseme_editor import pipeline
+from viseme_editor.phonetics import espeak
+out = []
+for i, (text, voice, rate, before, after) in enumerate(spoken):
+    s = espeak.synthesize(text, voice=voice, rate_wpm=rate)
+    sr = s.sample_rate
+    x = np.concatenate([np.zeros(int(before * sr), np.float32), s.samples, np.zeros(int(after * sr), np.float32)])
+    path = f"{folder}/take{i}.wav"
+    sf.write(path, x, sr, subtype="PCM_16")
+    run = pipeline.run(path, text=text)
+    out.append({"text": text, "source": run.alignment.source, "status": run.status,
+                "missed": [m.describe() for m in run.missed],
+                "at_edges": [m.describe() for m in boundary_misses(run)]})
+print(json.dumps(out))
+"""
+
+
 @needs_espeak
-def test_tight_clips_solve_optimal_and_miss_nothing_at_their_edges(spoken):
-    relaxed = []
-    for text, before, run in spoken:
-        assert run.alignment.source == "pocketsphinx", run.alignment.notes
-        assert not boundary_misses(run), text
-        if run.status != "optimal":
-            relaxed.append((text, run.status, [m.describe() for m in run.missed]))
-    # at most one take relaxed, and never at a clip edge (checked above): in one full-suite run the
-    # aligner put "vase" a frame differently and its EY missed the lower-lip release by a hair
-    assert len(relaxed) <= 1 and all(status == "relaxed" for _, status, _ in relaxed), relaxed
+def test_tight_clips_solve_optimal_and_miss_nothing_at_their_edges(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-c", FRESH_RUN, json.dumps(SPOKEN), str(tmp_path)], env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for take in json.loads(proc.stdout.strip().splitlines()[-1]):
+        assert take["source"] == "pocketsphinx", take
+        assert take["status"] == "optimal", take
+        assert not take["at_edges"], take
 
 
 @needs_espeak
